@@ -1,0 +1,32 @@
+# The README's two commands: `make repro` (the pipeline) and `make test` (the tests).
+# Each sets up its own virtual environment from a fresh clone.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: setup repro test lint bench clean
+
+setup: $(STAMP)
+
+# torch is pinned here, for the install only: 2.13.0 is the CPU wheel that lies on this
+# machine's disk; the package itself accepts any torch>=2.1.
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q torch==2.13.0
+	$(BIN)/pip install -q -e '.[pipeline,test]'
+	touch $(STAMP)
+
+repro: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro
+
+lint: $(STAMP)
+	$(BIN)/ruff check wmhri stages tests
+	$(BIN)/ruff format --check wmhri stages tests
+
+test: $(STAMP) lint
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/pytest
+
+clean:
+	rm -rf $(VENV) data/*.h5 data/metrics data/plots

@@ -1,0 +1,1 @@
+"""Pipeline stages: each a thin command that reads artefacts, calls `wmhri`, writes artefacts."""

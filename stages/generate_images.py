@@ -1,0 +1,70 @@
+"""`wmhri generate-images`: render (or import) the image bank `images.h5`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from wmhri import artefacts
+from wmhri.console import err
+from wmhri.errors import check_range
+from wmhri.plots import grid, save_png
+from wmhri.render import RenderConfig, Renderer
+from wmhri.scenes import contact_rows, import_folder, split_per_state
+from wmhri.task import N_STATES, STATE_NAMES
+
+DEFAULTS = RenderConfig()
+
+
+def command(
+    per_state: Annotated[int, typer.Option(help="Images rendered per state.")] = 100,
+    size: Annotated[int, typer.Option(help="Image height and width in pixels.")] = DEFAULTS.size,
+    val_fraction: Annotated[
+        float, typer.Option(help="Fraction of each state's images held out for validation.")
+    ] = 0.2,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    from_dir: Annotated[
+        Path | None,
+        typer.Option(
+            help="Import real photos from DIR/<state-name>/*.png|*.jpg instead of rendering."
+        ),
+    ] = None,
+    out: Annotated[Path, typer.Option(help="Output image bank.")] = Path("data/images.h5"),
+    plot: Annotated[Path, typer.Option(help="Contact sheet PNG.")] = Path("data/plots/images.png"),
+) -> None:
+    """Render randomised scenes of the 12 task states (or import photos) into an image bank."""
+    check_range("--per-state", per_state, 1)
+    check_range("--size", size, 16, 512)
+    check_range("--val-fraction", val_fraction, 0.0, 0.9)
+    rng = np.random.default_rng(seed)
+    if from_dir is not None:
+        images, states = import_folder(from_dir, size)
+    else:
+        renderer = Renderer(RenderConfig(size=size))
+        states = np.repeat(np.arange(N_STATES), per_state)
+        images = np.stack([renderer.render(int(s), rng) for s in _bar(states)])
+    split = split_per_state(states, val_fraction, rng)
+    params = {
+        "per_state": per_state,
+        "size": size,
+        "val_fraction": val_fraction,
+        "seed": seed,
+        "from_dir": str(from_dir) if from_dir else None,
+    }
+    artefacts.write(
+        out,
+        "images",
+        {"images": images, "state": states, "split": split, "state_names": np.array(STATE_NAMES)},
+        params=params,
+    )
+    save_png(plot, grid(contact_rows(images, states, 8), list(STATE_NAMES)))
+    err.print(f"wrote {out} ({len(images)} images, {int(split.sum())} validation) and {plot}")
+
+
+def _bar(states: np.ndarray):
+    from wmhri.console import progress
+
+    return progress(states, len(states), "rendering")

@@ -1,0 +1,32 @@
+"""`wmhri inspect FILE`: an artefact's kind, provenance and datasets."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from wmhri import artefacts
+from wmhri.console import out
+
+
+def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]) -> None:
+    """Print an artefact's kind, provenance and datasets."""
+    attrs, rows = artefacts.describe(file)
+    meta = Table(title=str(file), show_header=False)
+    for key in ("kind", "schema_version", "wmhri_version", "created"):
+        meta.add_row(key, str(attrs.get(key)))
+    meta.add_row("params", json.dumps(attrs.get("params", {})))
+    for item in attrs.get("inputs", []):
+        meta.add_row(
+            f"input {item.get('role', '')}",
+            f"{item.get('path')}  sha256 {str(item.get('sha256'))[:12]}",
+        )
+    table = Table("dataset", "shape", "dtype")
+    for row in rows:
+        table.add_row(*row)
+    out.print(meta)
+    out.print(table)

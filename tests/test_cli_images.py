@@ -1,0 +1,93 @@
+import cv2
+import numpy as np
+
+from wmhri import artefacts
+from wmhri.task import STATE_NAMES
+
+
+def test_generate_images_writes_bank_and_sheet(cli, tmp_path):
+    out, plot = tmp_path / "images.h5", tmp_path / "sheet.png"
+    r = cli("generate-images", "--per-state", "5", "--size", "32", "--out", out, "--plot", plot)
+    assert r.exit_code == 0, r.output
+    art = artefacts.read(out, "images")
+    assert art["images"].shape == (60, 32, 32, 3)
+    assert np.bincount(art["state"]).tolist() == [5] * 12
+    assert np.bincount(art["state"][art["split"] == 1]).tolist() == [1] * 12
+    sheet = cv2.imread(str(plot))
+    assert sheet is not None and sheet.shape[0] > 12 * 32
+
+
+def test_bad_option_writes_nothing(cli, tmp_path):
+    out = tmp_path / "images.h5"
+    r = cli("generate-images", "--per-state", "0", "--out", out)
+    assert r.exit_code == 2
+    assert r.stderr.strip().splitlines() == ["error: --per-state must be >= 1, got 0"]
+    assert not out.exists()
+
+
+def _photo_dir(root, skip=None):
+    rng = np.random.default_rng(0)
+    for name in STATE_NAMES:
+        if name == skip:
+            continue
+        (root / name).mkdir(parents=True)
+        for i in range(2):
+            cv2.imwrite(
+                str(root / name / f"{i}.png"), rng.integers(0, 255, (80, 100, 3), dtype=np.uint8)
+            )
+
+
+def test_from_dir_imports_photos(cli, tmp_path):
+    _photo_dir(tmp_path / "photos")
+    out = tmp_path / "images.h5"
+    r = cli(
+        "generate-images",
+        "--from-dir",
+        tmp_path / "photos",
+        "--out",
+        out,
+        "--plot",
+        tmp_path / "p.png",
+    )
+    assert r.exit_code == 0, r.output
+    art = artefacts.read(out)
+    assert art["images"].shape == (24, 64, 64, 3)
+    assert art.params["from_dir"] == str(tmp_path / "photos")
+
+
+def test_from_dir_errors_name_the_path(cli, tmp_path):
+    root = tmp_path / "photos"
+    _photo_dir(root, skip="handover-holding2")
+    out = tmp_path / "images.h5"
+    r = cli("generate-images", "--from-dir", root, "--out", out)
+    assert r.exit_code == 1 and "handover-holding2" in r.stderr and not out.exists()
+    (root / "handover-holding2").mkdir()
+    (root / "handover-holding2" / "a.png").write_bytes(b"garbage")
+    r = cli("generate-images", "--from-dir", root, "--out", out)
+    assert r.exit_code == 1 and "unreadable image" in r.stderr and "a.png" in r.stderr
+    (root / "pointing").mkdir()
+    r = cli("generate-images", "--from-dir", root, "--out", out)
+    assert "unknown state folder 'pointing'" in r.stderr and not out.exists()
+
+
+def test_existing_output_survives_a_failure(cli, tmp_path, tiny_bank):
+    out = tmp_path / "images.h5"
+    out.write_bytes(tiny_bank.read_bytes())
+    before = out.read_bytes()
+    r = cli("generate-images", "--from-dir", tmp_path / "nowhere", "--out", out)
+    assert r.exit_code == 1 and r.stderr.startswith("error: --from-dir")
+    assert out.read_bytes() == before
+
+
+def test_inspect(cli, tiny_bank, tmp_path):
+    r = cli("inspect", tiny_bank)
+    assert r.exit_code == 0 and "images" in r.stdout and "(72, 64, 64, 3)" in r.stdout
+    bad = tmp_path / "x.txt"
+    bad.write_text("hello")
+    r = cli("inspect", bad)
+    assert r.exit_code == 1 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_help_lists_only_working_commands(cli):
+    r = cli("--help")
+    assert r.exit_code == 0 and "generate-images" in r.stdout

@@ -1,0 +1,375 @@
+"""The one module that owns the HDF5 layout of every wmhri artefact.
+
+Each kind has a schema: its datasets' names, dtypes and shapes (with named dimensions that
+must agree across datasets) and a schema version. Every file carries root attributes
+`kind`, `schema_version`, `wmhri_version`, `created`, `params` and `inputs`; all attributes
+are JSON strings or plain numbers, never pickles. Writes are atomic: a temporary file in
+the same folder, fsync, then `os.replace`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import datetime as dt
+import hashlib
+import json
+import os
+import signal
+import tempfile
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+
+from wmhri import __version__
+from wmhri.errors import WmhriError
+
+TMP_PREFIX = ".wmhri-tmp-"
+WEIGHTS = "weights"  # group holding a model's parameters, one dataset per state_dict entry
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """A dataset's name, dtype kind and shape; str dims are named and must agree."""
+
+    name: str
+    dtype: str  # "uint8", "int64", "float32", "bool", "str"
+    shape: tuple[int | str | None, ...]  # None: any size; str: a named dimension
+    chunk_images: bool = False  # chunk one image per chunk and gzip-compress
+
+
+@dataclass(frozen=True)
+class Kind:
+    """The schema of one artefact kind."""
+
+    name: str
+    version: int
+    datasets: tuple[Dataset, ...]
+    has_weights: bool = False
+
+
+def _images(name: str) -> Dataset:
+    return Dataset(name, "uint8", ("N", "H", "W", 3), chunk_images=True)
+
+
+KINDS: dict[str, Kind] = {
+    k.name: k
+    for k in (
+        Kind(
+            "images",
+            1,
+            (
+                _images("images"),
+                Dataset("state", "int64", ("N",)),
+                Dataset("split", "uint8", ("N",)),  # 0 train, 1 validation
+                Dataset("state_names", "str", ("S",)),
+            ),
+        ),
+        Kind("vae", 1, (Dataset("loss_curve", "float32", ("E", 3)),), has_weights=True),
+        Kind(
+            "transitions",
+            1,
+            (
+                Dataset("mu", "float32", ("T", "D")),
+                Dataset("logvar", "float32", ("T", "D")),
+                Dataset("next_mu", "float32", ("T", "D")),
+                Dataset("next_logvar", "float32", ("T", "D")),
+                Dataset("action", "int64", ("T",)),
+                Dataset("reward", "float32", ("T",)),
+                Dataset("terminated", "bool", ("T",)),
+                Dataset("truncated", "bool", ("T",)),
+                Dataset("episode", "int64", ("T",)),
+                Dataset("step", "int64", ("T",)),
+                Dataset("state", "int64", ("T",)),  # true states: diagnostics only
+                Dataset("next_state", "int64", ("T",)),
+                Dataset("coverage", "int64", (12, 4)),
+            ),
+        ),
+        Kind(
+            "mdn",
+            1,
+            (
+                Dataset("centroids", "float32", (12, "D")),
+                Dataset("initial_latents", "float32", (None, "D")),
+                Dataset("loss_curve", "float32", ("E", 3)),
+            ),
+            has_weights=True,
+        ),
+        Kind(
+            "controller",
+            1,
+            (
+                Dataset("curve_return", "float32", ("P",)),
+                Dataset("curve_success", "bool", ("P",)),
+                Dataset("curve_real_steps", "int64", ("P",)),
+            ),
+            has_weights=True,
+        ),
+        Kind(
+            "dreams",
+            1,
+            (
+                _images("seed_images"),
+                Dataset("latents", "float32", ("R", "L", "D")),
+                Dataset("actions", "int64", ("R", "L")),
+                Dataset("rewards", "float32", ("R", "L")),
+                Dataset("dones", "bool", ("R", "L")),
+                Dataset("images", "uint8", ("R", "L", "H", "W", 3)),
+            ),
+        ),
+    )
+}
+
+
+@dataclass
+class Artefact:
+    """A loaded artefact: its data in memory, its attributes decoded from JSON."""
+
+    path: Path
+    kind: str
+    data: dict[str, np.ndarray]
+    attrs: dict[str, Any]
+    weights: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def params(self) -> dict[str, Any]:
+        return self.attrs.get("params", {})
+
+    @property
+    def inputs(self) -> list[dict[str, str]]:
+        return self.attrs.get("inputs", [])
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.data[name]
+
+
+def sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def provenance(inputs: Mapping[str, str | Path]) -> list[dict[str, str]]:
+    """The `inputs` attribute: role, path and SHA-256 of each input artefact."""
+    return [{"role": role, "path": str(p), "sha256": sha256(p)} for role, p in inputs.items()]
+
+
+@contextlib.contextmanager
+def atomic_path(final: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside `final`; on success fsync it and move it into place.
+
+    On any exception, Ctrl-C or SIGTERM the temporary file is removed and `final` is left
+    as it was. After SIGKILL a `.wmhri-tmp-*` file may remain; `clean_stale_temps` removes it.
+    """
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    clean_stale_temps(final.parent)
+    fd, tmp_name = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=final.suffix, dir=final.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    previous = _raise_on_sigterm()
+    try:
+        yield tmp
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, final)
+        with contextlib.suppress(OSError):
+            dir_fd = os.open(final.parent, os.O_RDONLY)
+            os.fsync(dir_fd)
+            os.close(dir_fd)
+    finally:
+        tmp.unlink(missing_ok=True)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _raise_on_sigterm():
+    """Turn SIGTERM into KeyboardInterrupt so `finally` blocks clean up (main thread only)."""
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt("terminated")
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        return None
+
+
+def clean_stale_temps(folder: Path) -> None:
+    """Remove temporary files left by a killed writer (older than a minute)."""
+    now = dt.datetime.now().timestamp()
+    for p in folder.glob(f"{TMP_PREFIX}*"):
+        with contextlib.suppress(OSError):
+            if now - p.stat().st_mtime > 60:
+                p.unlink()
+
+
+def write(
+    path: str | Path,
+    kind: str,
+    data: Mapping[str, np.ndarray],
+    *,
+    params: Mapping[str, Any] | None = None,
+    inputs: list[dict[str, str]] | None = None,
+    attrs: Mapping[str, Any] | None = None,
+    weights: Mapping[str, np.ndarray] | None = None,
+) -> Path:
+    """Validate `data` against the kind's schema and write it atomically to `path`."""
+    spec = _kind(kind, path)
+    arrays = {d.name: _coerce(d, data, path) for d in spec.datasets}
+    _check_dims(spec, arrays, path)
+    root = {
+        "kind": kind,
+        "schema_version": spec.version,
+        "wmhri_version": __version__,
+        "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+        "params": params or {},
+        "inputs": inputs or [],
+        **(attrs or {}),
+    }
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        for key, value in root.items():
+            f.attrs[key] = json.dumps(value)
+        for d in spec.datasets:
+            _write_dataset(f, d, arrays[d.name])
+        if spec.has_weights:
+            group = f.create_group(WEIGHTS)
+            for name, w in (weights or {}).items():
+                group.create_dataset(name, data=np.asarray(w, np.float32))
+    return Path(path)
+
+
+def _write_dataset(f: h5py.File, d: Dataset, a: np.ndarray) -> None:
+    if d.dtype == "str":
+        f.create_dataset(d.name, data=a.astype(object), dtype=h5py.string_dtype())
+    elif d.chunk_images and a.size:
+        chunks = (1,) * (a.ndim - 3) + a.shape[-3:]
+        f.create_dataset(d.name, data=a, chunks=chunks, compression="gzip", compression_opts=4)
+    else:
+        f.create_dataset(d.name, data=a)
+
+
+def read(path: str | Path, kind: str | None = None) -> Artefact:
+    """Load and validate an artefact; raise `WmhriError` naming the file and the problem."""
+    path = Path(path)
+    if not path.is_file():
+        raise WmhriError(f"{path}: no such file; run the stage that makes it first")
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = {k: _decode_attr(path, k, v) for k, v in f.attrs.items()}
+            found = attrs.get("kind")
+            if found not in KINDS:
+                raise WmhriError(f"{path}: not a wmhri artefact (no known 'kind' attribute)")
+            if kind is not None and found != kind:
+                raise WmhriError(
+                    f"{path}: is a '{found}' artefact, expected '{kind}'; pass a {kind} file"
+                )
+            spec = KINDS[found]
+            version = attrs.get("schema_version")
+            if not isinstance(version, int) or version > spec.version:
+                raise WmhriError(
+                    f"{path}: schema_version {version} is newer than this wmhri "
+                    f"({__version__}) reads ({spec.version}); upgrade wmhri"
+                )
+            data = {d.name: _read_dataset(f, d, path) for d in spec.datasets}
+            weights = {}
+            if spec.has_weights:
+                if WEIGHTS not in f or not isinstance(f[WEIGHTS], h5py.Group):
+                    raise WmhriError(f"{path}: missing group '{WEIGHTS}'; file is incomplete")
+                weights = {k: _read_array(f[WEIGHTS][k], path) for k in f[WEIGHTS]}
+    except WmhriError:
+        raise
+    except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:
+        raise WmhriError(
+            f"{path}: not a readable HDF5 file ({_short(exc)}); "
+            "it may be truncated or corrupt, rerun the stage that makes it"
+        ) from exc
+    _check_dims(spec, data, path)
+    for name, a in [*data.items(), *weights.items()]:
+        if a.dtype.kind == "f" and not np.isfinite(a).all():
+            raise WmhriError(
+                f"{path}: dataset '{name}' contains NaN or inf; rerun the stage that makes it"
+            )
+    return Artefact(path, found, data, attrs, weights)
+
+
+def _read_dataset(f: h5py.File, d: Dataset, path: Path) -> np.ndarray:
+    if d.name not in f or not isinstance(f[d.name], h5py.Dataset):
+        raise WmhriError(f"{path}: missing dataset '{d.name}'; file is incomplete")
+    if d.dtype == "str":
+        return np.array([s.decode() if isinstance(s, bytes) else str(s) for s in f[d.name][()]])
+    a = _read_array(f[d.name], path)
+    if a.dtype != np.dtype(d.dtype):
+        raise WmhriError(f"{path}: dataset '{d.name}' has dtype {a.dtype}, expected {d.dtype}")
+    return a
+
+
+def _read_array(ds: h5py.Dataset, path: Path) -> np.ndarray:
+    if ds.dtype.kind not in "biuf":  # refuse object, opaque and string payloads
+        raise WmhriError(f"{path}: dataset '{ds.name}' has unsupported dtype {ds.dtype}")
+    return ds[()]
+
+
+def _decode_attr(path: Path, key: str, value: Any) -> Any:
+    if isinstance(value, bytes | np.bytes_):
+        value = value.decode("utf-8", "replace")
+    if not isinstance(value, str):
+        raise WmhriError(f"{path}: attribute '{key}' is not JSON text; not a wmhri artefact")
+    try:
+        return json.loads(value)
+    except json.JSONDecodeError:
+        raise WmhriError(
+            f"{path}: attribute '{key}' is not valid JSON; not a wmhri artefact"
+        ) from None
+
+
+def _coerce(d: Dataset, data: Mapping[str, np.ndarray], path: str | Path) -> np.ndarray:
+    if d.name not in data:
+        raise ValueError(f"{path}: dataset '{d.name}' missing from data to write")
+    a = np.asarray(data[d.name])
+    return a.astype(str) if d.dtype == "str" else a.astype(d.dtype, copy=False)
+
+
+def _check_dims(spec: Kind, arrays: Mapping[str, np.ndarray], path: str | Path) -> None:
+    named: dict[str, int] = {}
+    for d in spec.datasets:
+        a = arrays[d.name]
+        if a.ndim != len(d.shape):
+            raise WmhriError(
+                f"{path}: dataset '{d.name}' has shape {a.shape}, "
+                f"expected {len(d.shape)} dimensions"
+            )
+        for axis, (want, got) in enumerate(zip(d.shape, a.shape, strict=True)):
+            if isinstance(want, int) and want != got:
+                raise WmhriError(
+                    f"{path}: dataset '{d.name}' axis {axis} is {got}, expected {want}"
+                )
+            if isinstance(want, str) and named.setdefault(want, got) != got:
+                raise WmhriError(
+                    f"{path}: dataset '{d.name}' axis {axis} is {got}, but "
+                    f"other datasets give {want}={named[want]}"
+                )
+
+
+def _kind(kind: str, path: str | Path) -> Kind:
+    if kind not in KINDS:
+        raise ValueError(f"{path}: unknown artefact kind {kind!r}")
+    return KINDS[kind]
+
+
+def _short(exc: BaseException) -> str:
+    return str(exc).split("\n")[0][:120] or type(exc).__name__
+
+
+def describe(path: str | Path) -> tuple[dict[str, Any], list[tuple[str, str, str]]]:
+    """Root attributes and (name, shape, dtype) of every dataset, for `wmhri inspect`."""
+    art = read(path)
+    rows = [(k, str(v.shape), str(v.dtype)) for k, v in art.data.items()]
+    rows += [(f"{WEIGHTS}/{k}", str(v.shape), str(v.dtype)) for k, v in art.weights.items()]
+    return art.attrs, rows

@@ -1,0 +1,99 @@
+"""The `wmhri` command: one Typer app; each pipeline stage lives in `stages/`."""
+
+from __future__ import annotations
+
+import importlib
+import os
+import sys
+import traceback
+from typing import Annotated, Any
+
+import typer
+from typer.core import TyperGroup
+
+from wmhri.errors import WmhriError
+
+VERBOSE_ENV = "WMHRI_VERBOSE"
+
+
+def _click_modules() -> list[Any]:
+    """Click's exception modules: Typer >= 0.25 vendors its own copy of click."""
+    found = []
+    for name in ("typer._click.exceptions", "click.exceptions"):
+        try:
+            found.append(importlib.import_module(name))
+        except ImportError:
+            pass
+    return found
+
+
+_CLICK = _click_modules()
+USAGE_ERRORS = tuple(m.UsageError for m in _CLICK)
+CLICK_ERRORS = tuple(m.ClickException for m in _CLICK)
+ABORTS = (typer.Abort, *(m.Abort for m in _CLICK if hasattr(m, "Abort")))
+
+
+class WmhriGroup(TyperGroup):
+    """Turns every expected failure into one `error: ...` line and an exit code."""
+
+    def main(
+        self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra: Any
+    ) -> Any:
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except USAGE_ERRORS as exc:
+            return _fail(exc, f"{exc.format_message()} (see --help)", 2)
+        except CLICK_ERRORS as exc:
+            return _fail(exc, exc.format_message(), exc.exit_code)
+        except ABORTS as exc:
+            return _fail(exc, "aborted", 130)
+        except WmhriError as exc:
+            return _fail(exc, str(exc), exc.exit_code)
+        except KeyboardInterrupt as exc:
+            return _fail(exc, "interrupted; the previous outputs are unchanged", 130)
+        code = code if isinstance(code, int) else 0
+        if standalone_mode:
+            sys.exit(code)
+        return code
+
+
+def _fail(exc: BaseException, message: str, code: int):
+    if os.environ.get(VERBOSE_ENV):
+        traceback.print_exception(exc, file=sys.stderr)
+    print(f"error: {message}", file=sys.stderr)
+    sys.exit(code)
+
+
+app = typer.Typer(
+    cls=WmhriGroup,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    rich_markup_mode=None,
+    help="World models for a stochastic human-robot task: V, M and C stages.",
+)
+
+
+@app.callback()
+def _root(
+    verbose: Annotated[
+        bool, typer.Option("--verbose", "-v", help="Show full tracebacks on errors.")
+    ] = False,
+) -> None:
+    if verbose:
+        os.environ[VERBOSE_ENV] = "1"
+
+
+def _register() -> None:
+    from stages import generate_images, inspect
+
+    app.command("generate-images")(generate_images.command)
+    app.command("inspect")(inspect.command)
+
+
+_register()
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app()
