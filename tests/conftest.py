@@ -48,3 +48,68 @@ def tiny_bank(tmp_path_factory) -> Path:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(0)
+
+
+@pytest.fixture(scope="session")
+def chain(tmp_path_factory, tiny_bank) -> dict[str, Path]:
+    """A tiny generate-images -> train-vae -> collect -> train-mdn chain, through the CLI."""
+    d = tmp_path_factory.mktemp("chain")
+    paths = {
+        "images": tiny_bank,
+        "vae": d / "vae.h5",
+        "transitions": d / "transitions.h5",
+        "mdn": d / "mdn.h5",
+        "dir": d,
+    }
+    run = Cli()
+    steps = [
+        (
+            "train-vae",
+            "--images",
+            tiny_bank,
+            "--epochs",
+            "3",
+            "--out",
+            paths["vae"],
+            "--metrics",
+            d / "vae.json",
+            "--plots",
+            d / "plots",
+        ),
+        (
+            "collect",
+            "--images",
+            tiny_bank,
+            "--vae",
+            paths["vae"],
+            "--episodes",
+            "40",
+            "--out",
+            paths["transitions"],
+        ),
+        (
+            "train-mdn",
+            "--transitions",
+            paths["transitions"],
+            "--vae",
+            paths["vae"],
+            "--images",
+            tiny_bank,
+            "--components",
+            "4",
+            "--hidden",
+            "16",
+            "--epochs",
+            "3",
+            "--out",
+            paths["mdn"],
+            "--metrics",
+            d / "mdn.json",
+            "--plots",
+            d / "plots",
+        ),
+    ]
+    for args in steps:
+        result = run(*args)
+        assert result.exit_code == 0, (args[0], result.output)
+    return paths

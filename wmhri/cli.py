@@ -85,9 +85,12 @@ def _root(
 
 
 def _register() -> None:
-    from stages import generate_images, inspect
+    from stages import collect, generate_images, inspect, train_mdn, train_vae
 
     app.command("generate-images")(generate_images.command)
+    app.command("train-vae")(train_vae.command)
+    app.command("collect")(collect.command)
+    app.command("train-mdn")(train_mdn.command)
     app.command("inspect")(inspect.command)
 
 

@@ -65,7 +65,8 @@ class HRIPickPlaceEnv(gym.Env):
     | Truncation | after `max_steps` steps |
     | Start | the human points at one of the three objects, uniformly; robot empty-handed |
 
-    `info` holds `state` (index) and `state_name`; at episode end also `success`.
+    `info` holds `state` (index) and `state_name`, `image_index` (into the bank) when the
+    image came from a bank, and at episode end `success`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -96,6 +97,7 @@ class HRIPickPlaceEnv(gym.Env):
         self._state = INITIAL_STATES[0]
         self._steps = 0
         self._image: np.ndarray | None = None
+        self._image_index = -1  # index into the bank of the last image drawn
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -113,10 +115,11 @@ class HRIPickPlaceEnv(gym.Env):
         if not out.terminated:
             self._state = sample_next(out.next_distribution, self.np_random)
         truncated = not out.terminated and self._steps >= self.task.max_steps
+        obs = self._observe()
         info = self._info()
         if out.terminated or truncated:
             info["success"] = out.success
-        return self._observe(), out.reward, out.terminated, truncated, info
+        return obs, out.reward, out.terminated, truncated, info
 
     def render(self) -> np.ndarray | None:
         if self.render_mode != "rgb_array":
@@ -125,7 +128,8 @@ class HRIPickPlaceEnv(gym.Env):
 
     def _draw(self) -> np.ndarray:
         if self.bank is not None:
-            return self.bank.draw(self._state, self.np_random)[0]
+            image, self._image_index = self.bank.draw(self._state, self.np_random)
+            return image
         return self.renderer.render(self._state, self.np_random)
 
     def _observe(self) -> Any:
@@ -136,7 +140,10 @@ class HRIPickPlaceEnv(gym.Env):
         return self._image
 
     def _info(self) -> dict[str, Any]:
-        return {"state": self._state, "state_name": STATE_NAMES[self._state]}
+        info = {"state": self._state, "state_name": STATE_NAMES[self._state]}
+        if self.obs_mode == "image" and self.bank is not None:
+            info["image_index"] = self._image_index
+        return info
 
 
 def register_env() -> None:

@@ -51,3 +51,20 @@ def save_png(path: str | Path, rgb: np.ndarray) -> Path:
             raise OSError(f"could not encode {path} as PNG")
         tmp.write_bytes(buf.tobytes())
     return Path(path)
+
+
+def save_json(path: str | Path, obj: object) -> Path:
+    """Write JSON (metrics, DVC plot data), atomically."""
+    import json
+
+    with atomic_path(path) as tmp:
+        tmp.write_text(json.dumps(obj, indent=2) + "\n")
+    return Path(path)
+
+
+def save_csv(path: str | Path, header: list[str], rows: np.ndarray) -> Path:
+    """Write a numeric table as CSV (for `dvc plots`), atomically."""
+    lines = [",".join(header)] + [",".join(f"{v:.6g}" for v in row) for row in rows]
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    return Path(path)

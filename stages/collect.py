@@ -1,0 +1,97 @@
+"""`wmhri collect`: run the real env, encode what it shows with V, record transitions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from wmhri import artefacts, checkpoints
+from wmhri.console import err, out, progress
+from wmhri.controller import DQN, ControllerConfig
+from wmhri.env import HRIPickPlaceEnv, ImageBank
+from wmhri.errors import UsageError, WmhriError, check_range
+from wmhri.modelio import seed_everything, set_threads
+from wmhri.rollout import Observer, oracle_chooser, random_chooser, run_episodes
+from wmhri.task import ACTION_NAMES, STATE_NAMES
+
+POLICIES = ("random", "epsilon-greedy", "oracle-epsilon")
+
+
+def command(
+    images: Annotated[Path, typer.Option(help="Image bank (generate-images).")] = Path(
+        "data/images.h5"
+    ),
+    vae: Annotated[Path, typer.Option(help="Trained V (train-vae).")] = Path("data/vae.h5"),
+    episodes: Annotated[int, typer.Option(help="Episodes to run.")] = 500,
+    policy: Annotated[str, typer.Option(help=f"One of: {', '.join(POLICIES)}.")] = "oracle-epsilon",
+    epsilon: Annotated[
+        float, typer.Option(help="Random-action probability of oracle-epsilon.")
+    ] = 0.25,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    out_path: Annotated[Path, typer.Option("--out", help="Output transitions.")] = Path(
+        "data/transitions.h5"
+    ),
+) -> None:
+    """Record real transitions, each observation encoded by V, for M to learn from."""
+    check_range("--episodes", episodes, 1)
+    check_range("--epsilon", epsilon, 0.0, 1.0)
+    if policy not in POLICIES:
+        raise UsageError(f"--policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    model, _ = checkpoints.load(vae, "vae")
+    bank = ImageBank.load(images)
+    if bank.size != model.cfg.size:
+        raise WmhriError(
+            f"{images}: images are {bank.size}x{bank.size} but {vae} was trained "
+            f"on {model.cfg.size}x{model.cfg.size}; retrain V on this bank"
+        )
+    set_threads()
+    seed_everything(seed)
+    rng = np.random.default_rng(seed)
+    env = HRIPickPlaceEnv(image_bank=bank)
+    observer = Observer(model, bank.images)
+    on_step = on_episode = None
+    if policy == "random":
+        choose = random_chooser(rng)
+    elif policy == "oracle-epsilon":
+        choose = oracle_chooser(rng, epsilon)
+    else:
+        agent = DQN(ControllerConfig(obs_dim=observer.dim), rng)
+        choose = lambda x, s, ep: int(agent.act(x, agent.epsilon(ep))[0])  # noqa: E731
+        on_step = lambda *t: agent.observe(*t)  # noqa: E731
+    rec = run_episodes(
+        env,
+        observer,
+        choose,
+        episodes,
+        seed,
+        on_step,
+        on_episode,
+        bar=lambda it, n: progress(it, n, "collect"),
+    )
+    data = {**rec.arrays(), "coverage": rec.coverage()}
+    params = {"episodes": episodes, "policy": policy, "epsilon": epsilon, "seed": seed}
+    artefacts.write(
+        out_path,
+        "transitions",
+        data,
+        params=params,
+        inputs=artefacts.provenance({"images": images, "vae": vae}),
+        attrs={"success_rate": float(np.mean(rec.successes))},
+    )
+    _print_coverage(data["coverage"])
+    err.print(
+        f"wrote {out_path}: {len(data['action'])} transitions, "
+        f"{int((data['coverage'] > 0).sum())}/48 (state, action) pairs seen"
+    )
+
+
+def _print_coverage(coverage: np.ndarray) -> None:
+    from rich.table import Table
+
+    table = Table("state", *ACTION_NAMES, title="(state, action) pairs seen")
+    for name, row in zip(STATE_NAMES, coverage, strict=True):
+        table.add_row(name, *[str(v) if v else "[red]0" for v in row])
+    out.print(table)

@@ -1,0 +1,89 @@
+"""`wmhri train-vae`: fit V on the image bank."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+
+from wmhri import artefacts, checkpoints
+from wmhri.console import err
+from wmhri.errors import WmhriError, check_range
+from wmhri.modelio import seed_everything, set_threads
+from wmhri.plots import grid, save_csv, save_json, save_png
+from wmhri.task import N_STATES
+from wmhri.training import FitConfig
+from wmhri.vision import VAEConfig, decode, encode, train_vae, validation_metrics
+
+D = VAEConfig()
+
+
+def command(
+    images: Annotated[Path, typer.Option(help="Image bank (generate-images).")] = Path(
+        "data/images.h5"
+    ),
+    latent: Annotated[int, typer.Option(help="Latent dimensions.")] = D.latent,
+    beta: Annotated[float, typer.Option(help="Weight of the KL term.")] = D.beta,
+    epochs: Annotated[int, typer.Option(help="Training epochs.")] = 60,
+    batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 32,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    out: Annotated[Path, typer.Option(help="Output VAE artefact.")] = Path("data/vae.h5"),
+    metrics: Annotated[Path, typer.Option(help="Metrics JSON.")] = Path("data/metrics/vae.json"),
+    plots: Annotated[Path, typer.Option(help="Folder for the loss curve and recon PNG.")] = Path(
+        "data/plots"
+    ),
+) -> None:
+    """Train the convolutional VAE (V) that maps scenes to a small latent."""
+    check_range("--latent", latent, 1, 64)
+    check_range("--beta", beta, 0.0)
+    check_range("--epochs", epochs, 1)
+    check_range("--batch-size", batch_size, 1)
+    check_range("--lr", lr, 0.0, low_open=True)
+    bank = artefacts.read(images, "images")
+    size = bank["images"].shape[1]
+    if size % 16 or bank["images"].shape[2] != size:
+        raise WmhriError(
+            f"{images}: images are {bank['images'].shape[1:3]}, V needs square "
+            "images with a side divisible by 16 (e.g. --size 64)"
+        )
+    train, val = bank["split"] == 0, bank["split"] == 1
+    if not val.any() or not train.any():
+        raise WmhriError(
+            f"{images}: needs both training and validation images; "
+            "regenerate with --val-fraction between 0 and 1"
+        )
+    set_threads()
+    gen = seed_everything(seed)
+    cfg = VAEConfig(latent=latent, size=size, beta=beta)
+    x, s = bank["images"], bank["state"]
+    vae, curve = train_vae(cfg, FitConfig(epochs, batch_size, lr), x[train], x[val], gen)
+    report = validation_metrics(vae, x[val], s[val], x[train], s[train])
+    params = {
+        "latent": latent,
+        "beta": beta,
+        "epochs": epochs,
+        "batch_size": batch_size,
+        "lr": lr,
+        "seed": seed,
+    }
+    checkpoints.save(
+        out, "vae", vae, {"loss_curve": curve}, params=params, inputs={"images": images}
+    )
+    save_json(metrics, report)
+    save_csv(plots / "vae_loss.csv", ["epoch", "train_loss", "val_loss"], curve)
+    save_png(plots / "vae_recon.png", _recon_sheet(vae, x[val], s[val]))
+    err.print(
+        f"wrote {out}: val recon MSE {report['recon_mse']:.4f}, "
+        f"state probe {report['probe_accuracy']:.1%}"
+    )
+
+
+def _recon_sheet(vae, images: np.ndarray, states: np.ndarray) -> np.ndarray:
+    """One column per state: a validation image over its reconstruction."""
+    first = np.array([np.flatnonzero(states == k)[0] for k in range(N_STATES)])
+    originals = images[first]
+    recon = decode(vae, encode(vae, originals)[0])
+    return grid([originals, recon], ["original", "reconstruction"], scale=2, label_width=110)

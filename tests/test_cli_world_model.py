@@ -1,0 +1,156 @@
+import json
+
+import numpy as np
+
+from wmhri import artefacts, checkpoints
+from wmhri.vision import VAE, VAEConfig
+
+
+def test_chain_writes_every_artefact(chain):
+    d = chain["dir"]
+    vae = json.loads((d / "vae.json").read_text())
+    assert {"recon_mse", "kl", "probe_accuracy"} <= vae.keys()
+    tr = artefacts.read(chain["transitions"], "transitions")
+    assert tr["mu"].shape[1] == 4 and tr["coverage"].sum() == len(tr["action"])
+    assert tr.inputs[1]["role"] == "vae"
+    assert (tr["episode"][1:] >= tr["episode"][:-1]).all()
+    assert not tr["terminated"][tr["truncated"]].any()
+    m, art = checkpoints.load(chain["mdn"], "mdn")
+    assert m.cfg.components == 4 and art["centroids"].shape == (12, 4)
+    metrics = json.loads((d / "mdn.json").read_text())
+    assert 0 <= metrics["fidelity"]["tv_mean"] <= 1 and "worst_pair" in metrics["fidelity"]
+    assert 0 <= metrics["reward_accuracy"] <= 1
+    assert (d / "plots" / "vae_recon.png").stat().st_size > 0
+    assert (d / "plots" / "mdn_loss.csv").read_text().startswith("epoch,train_loss,val_loss")
+
+
+def test_collect_observations_are_the_latents_of_the_shown_images(chain):
+    """next_mu of step t is mu of step t+1 within an episode: the same image, encoded once."""
+    tr = artefacts.read(chain["transitions"], "transitions")
+    same = tr["episode"][1:] == tr["episode"][:-1]
+    assert np.array_equal(tr["next_mu"][:-1][same], tr["mu"][1:][same])
+    assert np.array_equal(tr["next_state"][:-1][same], tr["state"][1:][same])
+
+
+def test_latent_mismatch_is_refused(cli, chain, tmp_path):
+    other = tmp_path / "vae3.h5"
+    checkpoints.save(
+        other,
+        "vae",
+        VAE(VAEConfig(latent=3)),
+        {"loss_curve": np.zeros((1, 3), np.float32)},
+        params={},
+        inputs={},
+    )
+    out = tmp_path / "mdn.h5"
+    r = cli(
+        "train-mdn",
+        "--transitions",
+        chain["transitions"],
+        "--vae",
+        other,
+        "--images",
+        chain["images"],
+        "--out",
+        out,
+    )
+    assert r.exit_code == 1 and "4 dimensions" in r.stderr and "3" in r.stderr
+    assert not out.exists()
+
+
+def test_transitions_from_another_vae_are_refused(cli, chain, tmp_path):
+    other = tmp_path / "vae.h5"
+    checkpoints.save(
+        other,
+        "vae",
+        VAE(VAEConfig(latent=4, size=64)),
+        {"loss_curve": np.zeros((1, 3), np.float32)},
+        params={},
+        inputs={},
+    )
+    r = cli(
+        "train-mdn",
+        "--transitions",
+        chain["transitions"],
+        "--vae",
+        other,
+        "--images",
+        chain["images"],
+        "--out",
+        tmp_path / "mdn.h5",
+    )
+    assert r.exit_code == 1 and "provenance" in r.stderr
+
+
+def test_no_live_transitions_is_refused(cli, chain, tmp_path):
+    tr = artefacts.read(chain["transitions"], "transitions")
+    data = dict(tr.data)
+    data["terminated"] = np.ones_like(data["terminated"])
+    path = artefacts.write(tmp_path / "t.h5", "transitions", data, inputs=tr.inputs)
+    r = cli(
+        "train-mdn",
+        "--transitions",
+        path,
+        "--vae",
+        chain["vae"],
+        "--images",
+        chain["images"],
+        "--out",
+        tmp_path / "mdn.h5",
+    )
+    assert r.exit_code == 1 and "no non-terminal" in r.stderr
+
+
+def test_images_of_another_size_are_refused(cli, chain, tmp_path):
+    small = tmp_path / "small.h5"
+    assert (
+        cli(
+            "generate-images",
+            "--per-state",
+            "2",
+            "--size",
+            "32",
+            "--out",
+            small,
+            "--plot",
+            tmp_path / "s.png",
+        ).exit_code
+        == 0
+    )
+    r = cli("collect", "--images", small, "--vae", chain["vae"], "--out", tmp_path / "t.h5")
+    assert r.exit_code == 1 and "32x32" in r.stderr and not (tmp_path / "t.h5").exists()
+
+
+def test_options_out_of_range(cli, chain, tmp_path):
+    for args, needle in [
+        (("train-mdn", "--components", "0"), "--components"),
+        (("train-vae", "--latent", "-1"), "--latent"),
+        (("collect", "--policy", "greedy"), "--policy"),
+        (("collect", "--episodes", "-1"), "--episodes"),
+    ]:
+        r = cli(*args, "--out", tmp_path / "x.h5")
+        assert r.exit_code == 2 and r.stderr.startswith(f"error: {needle}"), r.stderr
+        assert not (tmp_path / "x.h5").exists()
+
+
+def test_collect_policies(cli, chain, tmp_path):
+    for policy in ("random", "epsilon-greedy"):
+        out = tmp_path / f"{policy}.h5"
+        r = cli(
+            "collect",
+            "--images",
+            chain["images"],
+            "--vae",
+            chain["vae"],
+            "--policy",
+            policy,
+            "--episodes",
+            "30",
+            "--out",
+            out,
+        )
+        assert r.exit_code == 0, r.output
+        tr = artefacts.read(out)
+        assert tr.params["policy"] == policy
+        counts = np.bincount(tr["action"], minlength=4)
+        assert (counts > 0).all()

@@ -1,0 +1,95 @@
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from wmhri.model import MDNConfig, Mixture, WorldModel, mixture_nll, train_world_model
+from wmhri.training import FitConfig
+
+
+def _mixture():
+    logits = torch.tensor([[0.3, -0.2]])
+    mu = torch.tensor([[[1.0, -1.0], [-2.0, 0.5]]])
+    log_sigma = torch.tensor([[[0.1, -0.3], [-0.5, 0.2]]])
+    return Mixture(logits, mu, log_sigma)
+
+
+def test_nll_matches_analytic_mixture():
+    mix, x = _mixture(), np.array([0.4, -0.1])
+    pi = np.exp(mix.logits.numpy()[0]) / np.exp(mix.logits.numpy()[0]).sum()
+    density = 0.0
+    for k in range(2):
+        mu, sigma = mix.mu.numpy()[0, k], np.exp(mix.log_sigma.numpy()[0, k])
+        density += pi[k] * np.prod(
+            np.exp(-0.5 * ((x - mu) / sigma) ** 2) / (sigma * math.sqrt(2 * math.pi))
+        )
+    got = mixture_nll(mix, torch.tensor(x[None], dtype=torch.float32)).item()
+    assert got == pytest.approx(-math.log(density), rel=1e-5)
+
+
+def _fixed(model: WorldModel, mix: Mixture):
+    model.mixture = lambda z, a: Mixture(*(t.expand(len(z), *t.shape[1:]) for t in mix))
+
+
+def test_sampling_at_unit_temperature_reproduces_moments():
+    model = WorldModel(MDNConfig(latent=2, components=2, hidden=8))
+    mix = _mixture()
+    _fixed(model, mix)
+    n = 40_000
+    gen = torch.Generator().manual_seed(0)
+    z = model.step(torch.zeros(n, 2), torch.zeros(n, dtype=torch.long), 1.0, gen).z.numpy()
+    pi = torch.softmax(mix.logits[0], 0).numpy()[:, None]
+    mu, var = mix.mu[0].numpy(), np.exp(2 * mix.log_sigma[0].numpy())
+    mean = (pi * mu).sum(0)
+    second = (pi * (var + mu**2)).sum(0)
+    assert np.allclose(z.mean(0), mean, atol=0.03)
+    assert np.allclose(z.var(0), second - mean**2, rtol=0.03)
+
+
+def test_low_temperature_sharpens_the_choice_of_component():
+    model = WorldModel(MDNConfig(latent=2, components=2, hidden=8))
+    _fixed(model, _mixture())
+    gen = torch.Generator().manual_seed(0)
+    n = 20_000
+    z = model.step(torch.zeros(n, 2), torch.zeros(n, dtype=torch.long), 0.1, gen).z.numpy()
+    assert (z[:, 0] > -0.5).mean() > 0.99  # component 0 has the larger logit
+
+
+def test_learns_both_modes_of_a_bimodal_transition():
+    gen = torch.Generator().manual_seed(0)
+    n = 3000
+    z = torch.randn(n, 2, generator=gen) * 0.1
+    upper = torch.rand(n, generator=gen) < 0.7
+    z_next = torch.where(upper[:, None], torch.tensor([2.0, 0.0]), torch.tensor([-2.0, 0.0]))
+    z_next = z_next + 0.05 * torch.randn(n, 2, generator=gen)
+    data = {
+        "z": z,
+        "a": torch.zeros(n, dtype=torch.long),
+        "reward": torch.ones(n),
+        "z_next": z_next,
+        "terminated": torch.zeros(n, dtype=torch.bool),
+    }
+    val = {k: v[:300] for k, v in data.items()}
+    model, curve = train_world_model(
+        MDNConfig(latent=2, components=5, hidden=32),
+        FitConfig(40, 128, 3e-3),
+        data,
+        val,
+        gen,
+        show_progress=False,
+    )
+    s = model.step(z, torch.zeros(n, dtype=torch.long), 1.0, gen)
+    frac_upper = (s.z[:, 0] > 0).float().mean().item()
+    assert frac_upper == pytest.approx(0.7, abs=0.05)
+    assert s.reward.eq(1.0).all() and not s.done.any()
+    assert curve[-1, 1] < curve[0, 1]
+
+
+def test_nll_is_bounded_below_by_the_scale_floor():
+    model = WorldModel(MDNConfig(latent=2, components=3, hidden=8))
+    z = torch.zeros(4, 2)
+    # Even when the target sits on a component mean, sigma >= exp(min_log_sigma).
+    nll = model.nll(z, torch.zeros(4, dtype=torch.long), model.mixture(z, torch.zeros(4)).mu[:, 0])
+    floor = 2 * (model.cfg.min_log_sigma + 0.5 * math.log(2 * math.pi))
+    assert torch.isfinite(nll).all() and (nll >= floor - 1e-4).all()

@@ -1,0 +1,41 @@
+import numpy as np
+import torch
+
+from wmhri import checkpoints
+from wmhri.vision import VAE, VAEConfig, decode, encode, nearest, state_centroids
+
+
+def test_weights_round_trip_bit_for_bit(tmp_path):
+    torch.manual_seed(0)
+    vae = VAE(VAEConfig(latent=3, size=32))
+    path = checkpoints.save(
+        tmp_path / "vae.h5",
+        "vae",
+        vae,
+        {"loss_curve": np.zeros((1, 3), np.float32)},
+        params={},
+        inputs={},
+    )
+    loaded, art = checkpoints.load(path, "vae")
+    assert loaded.cfg == vae.cfg
+    for (k, a), (_, b) in zip(vae.state_dict().items(), loaded.state_dict().items(), strict=True):
+        assert torch.equal(a, b), k
+    images = np.random.default_rng(0).integers(0, 255, (5, 32, 32, 3), dtype=np.uint8)
+    assert np.array_equal(encode(vae, images)[0], encode(loaded, images)[0])
+
+
+def test_encode_decode_shapes_and_batching():
+    vae = VAE(VAEConfig(latent=4, size=32))
+    images = np.random.default_rng(1).integers(0, 255, (7, 32, 32, 3), dtype=np.uint8)
+    mu, logvar = encode(vae, images, batch_size=3)
+    assert mu.shape == logvar.shape == (7, 4) and mu.dtype == np.float32
+    assert np.allclose(mu, encode(vae, images, batch_size=100)[0], atol=1e-5)
+    out = decode(vae, np.zeros((2, 3, 4), np.float32))
+    assert out.shape == (2, 3, 32, 32, 3) and out.dtype == np.uint8
+
+
+def test_nearest_centroid():
+    latents = np.array([[0, 0], [0.1, 0], [5, 5], [5.2, 4.9]], np.float32)
+    c = state_centroids(latents, np.array([0, 0, 1, 1]), n_states=2)
+    assert np.allclose(c[1], [5.1, 4.95])
+    assert nearest(np.array([[4.0, 4.0], [1.0, 0.0]]), c).tolist() == [1, 0]

@@ -1,0 +1,155 @@
+"""C: a Q-network on the latent, trained by DQN (replay buffer, target network, Huber loss)."""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from wmhri.task import N_ACTIONS
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """The Q-network and its DQN training."""
+
+    obs_dim: int = 4  # input size: V's latent (or 12 for one-hot states)
+    hidden: int = 64  # hidden units of the Q-network's two layers
+    gamma: float = 0.9  # discount
+    lr: float = 1e-3  # Adam learning rate
+    batch_size: int = 64  # minibatch of each update
+    buffer_size: int = 50_000  # replay capacity, in transitions
+    learning_starts: int = 64  # transitions stored before the first update
+    replay_ratio: float = 1.0  # gradient updates per stored transition
+    target_every: int = 100  # gradient updates between target-network syncs
+    epsilon_start: float = 1.0  # exploration at the first episode
+    epsilon_end: float = 0.0  # exploration after the decay
+    epsilon_decay: int = 150  # episodes over which epsilon decays linearly
+
+
+class Transitions(NamedTuple):
+    """A typed minibatch of transitions."""
+
+    obs: torch.Tensor  # (B, obs_dim)
+    action: torch.Tensor  # (B,) int64
+    reward: torch.Tensor  # (B,)
+    next_obs: torch.Tensor  # (B, obs_dim)
+    done: torch.Tensor  # (B,) float: 1 where the episode terminated (not truncated)
+
+
+class ReplayBuffer:
+    """A ring buffer over preallocated arrays."""
+
+    def __init__(self, capacity: int, obs_dim: int) -> None:
+        self.obs = np.zeros((capacity, obs_dim), np.float32)
+        self.next_obs = np.zeros((capacity, obs_dim), np.float32)
+        self.action = np.zeros(capacity, np.int64)
+        self.reward = np.zeros(capacity, np.float32)
+        self.done = np.zeros(capacity, np.float32)
+        self.capacity, self.size, self._next = capacity, 0, 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def add(
+        self,
+        obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        next_obs: np.ndarray,
+        done: np.ndarray,
+    ) -> None:
+        """Store a batch of transitions (leading axis B; a single one is B = 1)."""
+        obs = np.atleast_2d(obs)
+        idx = (self._next + np.arange(len(obs))) % self.capacity
+        self.obs[idx], self.next_obs[idx] = obs, np.atleast_2d(next_obs)
+        self.action[idx], self.reward[idx], self.done[idx] = action, reward, done
+        self._next = int((self._next + len(obs)) % self.capacity)
+        self.size = min(self.capacity, self.size + len(obs))
+
+    def sample(self, n: int, rng: np.random.Generator) -> Transitions:
+        idx = rng.integers(0, self.size, n)
+        return Transitions(
+            *(
+                torch.from_numpy(a[idx])
+                for a in (self.obs, self.action, self.reward, self.next_obs, self.done)
+            )
+        )
+
+
+class QNet(nn.Module):
+    def __init__(self, cfg: ControllerConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        self.net = nn.Sequential(
+            nn.Linear(cfg.obs_dim, cfg.hidden),
+            nn.ReLU(),
+            nn.Linear(cfg.hidden, cfg.hidden),
+            nn.ReLU(),
+            nn.Linear(cfg.hidden, N_ACTIONS),
+        )
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs)  # (B, A)
+
+
+class DQN:
+    """Q-learning with a target network; acting, learning and the epsilon schedule."""
+
+    def __init__(
+        self, cfg: ControllerConfig, rng: np.random.Generator, q: QNet | None = None
+    ) -> None:
+        self.cfg, self.rng = cfg, rng
+        self.q = q or QNet(cfg)
+        self.target = copy.deepcopy(self.q)
+        self.opt = torch.optim.Adam(self.q.parameters(), lr=cfg.lr)
+        self.buffer = ReplayBuffer(cfg.buffer_size, cfg.obs_dim)
+        self.updates = 0
+        self._owed = 0.0  # fractional updates carried between calls
+
+    def epsilon(self, episode: int) -> float:
+        c = self.cfg
+        frac = min(1.0, episode / max(1, c.epsilon_decay))
+        return c.epsilon_start + frac * (c.epsilon_end - c.epsilon_start)
+
+    @torch.inference_mode()
+    def greedy(self, obs: np.ndarray) -> np.ndarray:
+        """Greedy actions for observations (B, obs_dim)."""
+        return self.q(torch.from_numpy(np.atleast_2d(obs).astype(np.float32))).argmax(-1).numpy()
+
+    def act(self, obs: np.ndarray, epsilon: float) -> np.ndarray:
+        """Epsilon-greedy actions (B,)."""
+        actions = self.greedy(obs)
+        explore = self.rng.random(len(actions)) < epsilon
+        actions[explore] = self.rng.integers(0, N_ACTIONS, int(explore.sum()))
+        return actions
+
+    def observe(self, obs, action, reward, next_obs, done) -> None:
+        """Store transitions, then take the updates the replay ratio owes."""
+        self.buffer.add(obs, action, reward, next_obs, done)
+        if len(self.buffer) < self.cfg.learning_starts:
+            return
+        self._owed += self.cfg.replay_ratio * len(np.atleast_1d(action))
+        while self._owed >= 1:
+            self._owed -= 1
+            self.update(self.buffer.sample(self.cfg.batch_size, self.rng))
+
+    def update(self, batch: Transitions) -> float:
+        """One gradient step of the Huber TD loss."""
+        with torch.no_grad():
+            best = self.target(batch.next_obs).max(-1).values
+            target = batch.reward + self.cfg.gamma * (1 - batch.done) * best
+        q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
+        loss = F.smooth_l1_loss(q, target)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        self.updates += 1
+        if self.updates % self.cfg.target_every == 0:
+            self.target.load_state_dict(self.q.state_dict())
+        return float(loss)

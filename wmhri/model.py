@@ -1,0 +1,249 @@
+"""M: a mixture density network for P(z' | z, a), with reward and termination heads."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from wmhri.task import N_ACTIONS, REWARD_VALUES
+from wmhri.training import Batch, FitConfig, fit
+
+REWARDS = torch.tensor(REWARD_VALUES)
+LOG_2PI = math.log(2 * math.pi)
+
+
+@dataclass(frozen=True)
+class MDNConfig:
+    """Architecture of M."""
+
+    latent: int = 4  # latent dimensions, as V's
+    components: int = 48  # Gaussian mixture components (the paper's 48)
+    hidden: int = 128  # hidden units of each MLP
+    min_log_sigma: float = -4.0  # bounds on each component's log scale, so the NLL stays
+    max_log_sigma: float = 1.0  # finite and cannot run off to -inf on repeated latents
+
+
+def mlp(inp: int, hidden: int, out: int) -> nn.Sequential:
+    return nn.Sequential(
+        nn.Linear(inp, hidden),
+        nn.ReLU(),
+        nn.Linear(hidden, hidden),
+        nn.ReLU(),
+        nn.Linear(hidden, out),
+    )
+
+
+class Mixture(NamedTuple):
+    logits: torch.Tensor  # (B, K) mixing logits
+    mu: torch.Tensor  # (B, K, D)
+    log_sigma: torch.Tensor  # (B, K, D)
+
+
+class Step(NamedTuple):
+    z: torch.Tensor  # (B, D) next latent
+    reward: torch.Tensor  # (B,) float
+    done: torch.Tensor  # (B,) bool
+
+
+class WorldModel(nn.Module):
+    """The MDN over next latents, the r-model (reward classes) and the termination model."""
+
+    def __init__(self, cfg: MDNConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        inp, k, d = cfg.latent + N_ACTIONS, cfg.components, cfg.latent
+        self.mdn = mlp(inp, cfg.hidden, k * (1 + 2 * d))
+        self.reward = mlp(inp, cfg.hidden, len(REWARD_VALUES))
+        self.done = mlp(inp, cfg.hidden, 1)
+
+    @staticmethod
+    def _input(z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        return torch.cat([z, F.one_hot(a.long(), N_ACTIONS).to(z.dtype)], dim=-1)
+
+    def mixture(self, z: torch.Tensor, a: torch.Tensor) -> Mixture:
+        """The next-latent mixture for latents z (B, D) and actions a (B,)."""
+        k, d = self.cfg.components, self.cfg.latent
+        out = self.mdn(self._input(z, a))
+        logits, mu, raw = out.split([k, k * d, k * d], dim=-1)
+        lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
+        log_sigma = lo + (hi - lo) * torch.sigmoid(raw)
+        return Mixture(logits, mu.view(-1, k, d), log_sigma.view(-1, k, d))
+
+    def nll(self, z: torch.Tensor, a: torch.Tensor, z_next: torch.Tensor) -> torch.Tensor:
+        """-log p(z_next | z, a) per sample (B,)."""
+        return mixture_nll(self.mixture(z, a), z_next)
+
+    def heads(self, z: torch.Tensor, a: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Reward-class logits (B, 4) and termination logit (B,)."""
+        x = self._input(z, a)
+        return self.reward(x), self.done(x).squeeze(-1)
+
+    @torch.inference_mode()
+    def step(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> Step:
+        """One imagined transition for a batch: z (B, D), a (B,) -> z', reward, done.
+
+        Temperature as in World Models: mixing logits divided by tau, scales times sqrt(tau).
+        """
+        mix = self.mixture(z, a)
+        probs = torch.softmax(mix.logits / temperature, dim=-1)
+        k = torch.multinomial(probs, 1, generator=generator).squeeze(-1)  # (B,)
+        rows = torch.arange(len(z))
+        mu, sigma = mix.mu[rows, k], mix.log_sigma[rows, k].exp() * math.sqrt(temperature)
+        noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)
+        reward_logits, done_logit = self.heads(z, a)
+        return Step(
+            mu + sigma * noise, REWARDS.to(z.dtype)[reward_logits.argmax(-1)], done_logit > 0
+        )
+
+
+def mixture_nll(mix: Mixture, x: torch.Tensor) -> torch.Tensor:
+    """-log sum_k pi_k N(x; mu_k, sigma_k^2 I) per sample, via logsumexp (B,)."""
+    z = (x.unsqueeze(1) - mix.mu) / mix.log_sigma.exp()  # (B, K, D)
+    log_n = -0.5 * (z**2 + LOG_2PI).sum(-1) - mix.log_sigma.sum(-1)  # (B, K)
+    return -torch.logsumexp(torch.log_softmax(mix.logits, -1) + log_n, dim=-1)
+
+
+def reward_class(reward: torch.Tensor) -> torch.Tensor:
+    """Index into REWARD_VALUES of each reward (B,)."""
+    return (reward.unsqueeze(-1) - REWARDS.to(reward.dtype)).abs().argmin(-1)
+
+
+def world_model_loss(model: WorldModel, batch: Batch) -> torch.Tensor:
+    """NLL of non-terminal next latents + reward cross-entropy + termination BCE."""
+    z, a, live = batch["z"], batch["a"], ~batch["terminated"]
+    if model.training and "z_logvar" in batch:  # inputs drawn from V's posterior: regularises
+        z = z + torch.randn_like(z) * (0.5 * batch["z_logvar"]).exp()
+    nll = model.nll(z[live], a[live], batch["z_next"][live])
+    reward_logits, done_logit = model.heads(z, a)
+    loss = F.cross_entropy(reward_logits, reward_class(batch["reward"]))
+    loss = loss + F.binary_cross_entropy_with_logits(done_logit, batch["terminated"].float())
+    return loss + nll.sum() / max(1, int(live.sum())) / model.cfg.latent
+
+
+def transition_batch(
+    mu: np.ndarray,
+    action: np.ndarray,
+    reward: np.ndarray,
+    next_mu: np.ndarray,
+    terminated: np.ndarray,
+    logvar: np.ndarray | None = None,
+) -> Batch:
+    extra = {} if logvar is None else {"z_logvar": torch.from_numpy(logvar)}
+    return {
+        **extra,
+        "z": torch.from_numpy(mu),
+        "a": torch.from_numpy(action),
+        "reward": torch.from_numpy(reward),
+        "z_next": torch.from_numpy(next_mu),
+        "terminated": torch.from_numpy(terminated),
+    }
+
+
+def train_world_model(
+    cfg: MDNConfig,
+    fit_cfg: FitConfig,
+    train: Batch,
+    val: Batch,
+    gen: torch.Generator,
+    model: WorldModel | None = None,
+    show_progress: bool = True,
+) -> tuple[WorldModel, np.ndarray]:
+    """Fit M (new, or `model` further) on transitions; returns it and its loss curve."""
+    model = model or WorldModel(cfg)
+    curve = fit(
+        model,
+        lambda b: world_model_loss(model, b),
+        train,
+        val,
+        fit_cfg,
+        gen,
+        "train-mdn",
+        show_progress=show_progress,
+        keep_best=True,
+    )
+    return model, curve
+
+
+@torch.no_grad()
+def heldout_metrics(model: WorldModel, val: Batch) -> dict[str, float]:
+    """Held-out NLL per latent dimension and reward / termination accuracy."""
+    model.eval()
+    live = ~val["terminated"]
+    nll = model.nll(val["z"][live], val["a"][live], val["z_next"][live])
+    reward_logits, done_logit = model.heads(val["z"], val["a"])
+    return {
+        "nll_per_dim": float(nll.mean()) / model.cfg.latent if live.any() else float("nan"),
+        "reward_accuracy": float(
+            (reward_logits.argmax(-1) == reward_class(val["reward"])).float().mean()
+        ),
+        "termination_accuracy": float(((done_logit > 0) == val["terminated"]).float().mean()),
+    }
+
+
+def transition_fidelity(
+    model: WorldModel,
+    mu: np.ndarray,
+    state: np.ndarray,
+    action: np.ndarray,
+    centroids: np.ndarray,
+    table: np.ndarray,
+    gen: torch.Generator,
+    samples: int = 2000,
+    data_next: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+) -> dict[str, object]:
+    """Total-variation distance between M's and the true next-state distribution.
+
+    For each non-terminal (state, action) pair present in the data, M is stepped `samples`
+    times from that pair's real latents; each sampled latent is mapped to its nearest
+    state centroid. Returns per-pair TV, the mean, and the worst pair. Given `data_next`
+    (state, action, next state of M's training data), also `tv_data_mean`: how far the
+    data's own empirical distribution is from the truth, the floor M can reach from it.
+    """
+    from wmhri.task import ACTION_NAMES, STATE_NAMES
+    from wmhri.vision import nearest
+
+    per_pair = {}
+    for s, a in sorted({(int(s), int(a)) for s, a in zip(state, action, strict=True)}):
+        if table[s, a].sum() == 0:
+            continue
+        z = torch.from_numpy(mu[(state == s) & (action == a)])
+        z = z[torch.randint(len(z), (samples,), generator=gen)]
+        nxt = model.step(z, torch.full((samples,), a), 1.0, gen).z.numpy()
+        q = np.bincount(nearest(nxt, centroids), minlength=len(table)) / samples
+        per_pair[f"{STATE_NAMES[s]}/{ACTION_NAMES[a]}"] = 0.5 * float(np.abs(q - table[s, a]).sum())
+    if not per_pair:
+        return {
+            "tv_mean": float("nan"),
+            "tv_worst": float("nan"),
+            "worst_pair": None,
+            "tv_per_pair": {},
+        }
+    worst = max(per_pair, key=per_pair.get)
+    report = {
+        "tv_mean": float(np.mean(list(per_pair.values()))),
+        "tv_worst": per_pair[worst],
+        "worst_pair": worst,
+        "tv_per_pair": per_pair,
+    }
+    if data_next is not None:
+        ds, da, dn = data_next
+        floors = []
+        for s, a in {(int(s), int(a)) for s, a in zip(state, action, strict=True)}:
+            seen = dn[(ds == s) & (da == a)]
+            if table[s, a].sum() > 0 and len(seen):
+                q = np.bincount(seen, minlength=len(table)) / len(seen)
+                floors.append(0.5 * float(np.abs(q - table[s, a]).sum()))
+        report["tv_data_mean"] = float(np.mean(floors)) if floors else float("nan")
+    return report

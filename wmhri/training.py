@@ -1,0 +1,97 @@
+"""The one training loop, for the VAE and the world model alike.
+
+It knows nothing of the model: it shuffles a dict of tensors into minibatches, calls
+`loss_fn(batch) -> loss`, steps Adam, and records per-epoch train and validation loss.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from wmhri.console import progress
+from wmhri.errors import WmhriError
+
+Batch = dict[str, torch.Tensor]
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Optimisation settings shared by every trained module."""
+
+    epochs: int
+    batch_size: int
+    lr: float
+
+
+def batches(data: Batch, batch_size: int, gen: torch.Generator | None):
+    """Minibatches of `data` (all tensors share their first axis); shuffled if `gen` given."""
+    n = len(next(iter(data.values())))
+    order = torch.randperm(n, generator=gen) if gen is not None else torch.arange(n)
+    for start in range(0, n, batch_size):
+        idx = order[start : start + batch_size]
+        yield {k: v[idx] for k, v in data.items()}
+
+
+def fit(
+    module: nn.Module,
+    loss_fn: Callable[[Batch], torch.Tensor],
+    train: Batch,
+    val: Batch | None,
+    cfg: FitConfig,
+    gen: torch.Generator,
+    description: str,
+    show_progress: bool = True,
+    keep_best: bool = False,
+) -> np.ndarray:
+    """Train `module` in place; returns the (epochs, 3) curve: epoch, train loss, val loss.
+
+    Losses are per-sample means. With `keep_best` the module ends with the weights of its
+    best validation epoch (early stopping without cutting the curve short). A non-finite loss stops training with an error naming the
+    epoch, so no broken model is ever written.
+    """
+    opt = torch.optim.Adam(module.parameters(), lr=cfg.lr)
+    n_train = len(next(iter(train.values())))
+    curve = np.zeros((cfg.epochs, 3), np.float32)
+    epochs = range(cfg.epochs)
+    for epoch in progress(epochs, cfg.epochs, description) if show_progress else epochs:
+        module.train()
+        total = 0.0
+        for batch in batches(train, cfg.batch_size, gen):
+            loss = loss_fn(batch)
+            if not torch.isfinite(loss):
+                raise WmhriError(
+                    f"{description}: loss became {loss.item()} at epoch "
+                    f"{epoch + 1}; lower --lr or check the input data"
+                )
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            total += loss.item() * len(next(iter(batch.values())))
+        curve[epoch] = (epoch + 1, total / n_train, evaluate(module, loss_fn, val, cfg))
+        if keep_best and curve[epoch, 2] <= curve[: epoch + 1, 2].min():
+            best = copy.deepcopy(module.state_dict())
+    if keep_best:
+        module.load_state_dict(best)
+    module.eval()
+    return curve
+
+
+@torch.no_grad()
+def evaluate(
+    module: nn.Module, loss_fn: Callable[[Batch], torch.Tensor], data: Batch | None, cfg: FitConfig
+) -> float:
+    """Mean per-sample loss over `data` in eval mode."""
+    if data is None or len(next(iter(data.values()))) == 0:
+        raise WmhriError("no validation data: hold some out (e.g. --val-fraction)")
+    module.eval()
+    total, n = 0.0, 0
+    for batch in batches(data, max(cfg.batch_size, 256), None):
+        m = len(next(iter(batch.values())))
+        total, n = total + loss_fn(batch).item() * m, n + m
+    return total / n

@@ -1,0 +1,156 @@
+"""V: a convolutional VAE that compresses 64x64 RGB scenes into a few latent numbers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from wmhri.training import Batch, FitConfig, fit
+
+
+@dataclass(frozen=True)
+class VAEConfig:
+    """Architecture and loss of V."""
+
+    latent: int = 4  # latent dimensions (the paper's 4)
+    size: int = 64  # input height and width; must be divisible by 16
+    channels: tuple[int, ...] = (16, 32, 64, 128)  # conv channels, each layer halving the size
+    beta: float = 1.0  # weight of the KL term against the summed reconstruction error
+
+
+def _conv_block(cin: int, cout: int) -> nn.Module:
+    return nn.Sequential(nn.Conv2d(cin, cout, 4, 2, 1), nn.ReLU())
+
+
+def _deconv_block(cin: int, cout: int, last: bool) -> nn.Module:
+    layer = nn.ConvTranspose2d(cin, cout, 4, 2, 1)
+    return layer if last else nn.Sequential(layer, nn.ReLU())
+
+
+class VAE(nn.Module):
+    """Encoder q(z|x) = N(mu, exp(logvar)) and decoder p(x|z) with Gaussian pixels."""
+
+    def __init__(self, cfg: VAEConfig) -> None:
+        super().__init__()
+        self.cfg = cfg
+        ch = (3, *cfg.channels)
+        self.bottom = cfg.size // 2 ** len(cfg.channels)
+        flat = ch[-1] * self.bottom**2
+        self.encoder = nn.Sequential(*[_conv_block(a, b) for a, b in zip(ch, ch[1:])], nn.Flatten())
+        self.to_stats = nn.Linear(flat, 2 * cfg.latent)
+        self.from_latent = nn.Linear(cfg.latent, flat)
+        rev = ch[::-1]
+        self.decoder = nn.Sequential(
+            *[_deconv_block(a, b, i == len(rev) - 2) for i, (a, b) in enumerate(zip(rev, rev[1:]))]
+        )
+
+    def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """x (B, 3, H, W) in [0, 1] -> mu, logvar (B, D)."""
+        mu, logvar = self.to_stats(self.encoder(x)).chunk(2, dim=-1)
+        return mu, logvar.clamp(-12.0, 6.0)
+
+    def decode(self, z: torch.Tensor) -> torch.Tensor:
+        """z (B, D) -> reconstruction (B, 3, H, W) in [0, 1]."""
+        h = self.from_latent(z).view(len(z), self.cfg.channels[-1], self.bottom, self.bottom)
+        return torch.sigmoid(self.decoder(F.relu(h)))
+
+    def loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-sample (reconstruction summed over pixels, KL), each (B,)."""
+        mu, logvar = self.encode(x)
+        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
+        recon = ((self.decode(z) - x) ** 2).flatten(1).sum(1)
+        kl = 0.5 * (mu**2 + logvar.exp() - 1 - logvar).sum(1)
+        return recon, kl
+
+
+def to_tensor(images: np.ndarray) -> torch.Tensor:
+    """uint8 (N, H, W, 3) -> float (N, 3, H, W) in [0, 1]."""
+    return torch.from_numpy(np.ascontiguousarray(images)).permute(0, 3, 1, 2).float() / 255.0
+
+
+def to_images(x: torch.Tensor) -> np.ndarray:
+    """float (N, 3, H, W) in [0, 1] -> uint8 (N, H, W, 3)."""
+    return (x.clamp(0, 1) * 255).round().byte().permute(0, 2, 3, 1).cpu().numpy()
+
+
+@torch.inference_mode()
+def encode(vae: VAE, images: np.ndarray, batch_size: int = 512) -> tuple[np.ndarray, np.ndarray]:
+    """Batched, no-grad encoding: uint8 images (N, H, W, 3) -> mu, logvar (N, D) float32."""
+    vae.eval()
+    mus, logvars = [], []
+    for start in range(0, len(images), batch_size):
+        mu, logvar = vae.encode(to_tensor(images[start : start + batch_size]))
+        mus.append(mu)
+        logvars.append(logvar)
+    if not mus:
+        empty = np.zeros((0, vae.cfg.latent), np.float32)
+        return empty, empty.copy()
+    return torch.cat(mus).numpy(), torch.cat(logvars).numpy()
+
+
+@torch.inference_mode()
+def decode(vae: VAE, z: np.ndarray, batch_size: int = 512) -> np.ndarray:
+    """Batched, no-grad decoding: latents (..., D) -> uint8 images (..., H, W, 3)."""
+    vae.eval()
+    flat = torch.from_numpy(np.ascontiguousarray(z, np.float32)).reshape(-1, vae.cfg.latent)
+    out = [to_images(vae.decode(flat[s : s + batch_size])) for s in range(0, len(flat), batch_size)]
+    images = np.concatenate(out) if out else np.zeros((0, vae.cfg.size, vae.cfg.size, 3), np.uint8)
+    return images.reshape(*z.shape[:-1], *images.shape[1:])
+
+
+def train_vae(
+    cfg: VAEConfig,
+    fit_cfg: FitConfig,
+    train_images: np.ndarray,
+    val_images: np.ndarray,
+    gen: torch.Generator,
+) -> tuple[VAE, np.ndarray]:
+    """Train V on uint8 images; returns the model and its (epochs, 3) loss curve."""
+    vae = VAE(cfg)
+
+    def loss_fn(batch: Batch) -> torch.Tensor:
+        recon, kl = vae.loss(batch["x"])
+        return (recon + cfg.beta * kl).mean()
+
+    curve = fit(
+        vae,
+        loss_fn,
+        {"x": to_tensor(train_images)},
+        {"x": to_tensor(val_images)},
+        fit_cfg,
+        gen,
+        "train-vae",
+    )
+    return vae, curve
+
+
+@torch.no_grad()
+def validation_metrics(
+    vae: VAE,
+    images: np.ndarray,
+    states: np.ndarray,
+    train_images: np.ndarray,
+    train_states: np.ndarray,
+) -> dict[str, float]:
+    """Reconstruction MSE per pixel, KL per image, and the nearest-centroid state probe."""
+    mu, logvar = encode(vae, images)
+    recon = decode(vae, mu).astype(np.float32) / 255.0
+    mse = float(((recon - images.astype(np.float32) / 255.0) ** 2).mean())
+    kl = float((0.5 * (mu**2 + np.exp(logvar) - 1 - logvar).sum(1)).mean())
+    centroids = state_centroids(encode(vae, train_images)[0], train_states)
+    probe = float((nearest(mu, centroids) == states).mean())
+    return {"recon_mse": mse, "kl": kl, "probe_accuracy": probe}
+
+
+def state_centroids(latents: np.ndarray, states: np.ndarray, n_states: int = 12) -> np.ndarray:
+    """(S, D) mean latent of each state."""
+    return np.stack([latents[states == s].mean(0) for s in range(n_states)]).astype(np.float32)
+
+
+def nearest(latents: np.ndarray, centroids: np.ndarray) -> np.ndarray:
+    """Index of the nearest centroid of each latent (N,)."""
+    return ((latents[:, None, :] - centroids[None]) ** 2).sum(-1).argmin(1)
