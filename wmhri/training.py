@@ -52,8 +52,8 @@ def fit(
     """Train `module` in place; returns the (epochs, 3) curve: epoch, train loss, val loss.
 
     Losses are per-sample means. With `keep_best` the module ends with the weights of its
-    best validation epoch (early stopping without cutting the curve short). A non-finite loss stops training with an error naming the
-    epoch, so no broken model is ever written.
+    best validation epoch (early stopping without cutting the curve short). A non-finite
+    loss stops training with an error naming the epoch, so no broken model is written.
     """
     opt = torch.optim.Adam(module.parameters(), lr=cfg.lr)
     n_train = len(next(iter(train.values())))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import pairwise
 
 import numpy as np
 import torch
@@ -40,12 +41,12 @@ class VAE(nn.Module):
         ch = (3, *cfg.channels)
         self.bottom = cfg.size // 2 ** len(cfg.channels)
         flat = ch[-1] * self.bottom**2
-        self.encoder = nn.Sequential(*[_conv_block(a, b) for a, b in zip(ch, ch[1:])], nn.Flatten())
+        self.encoder = nn.Sequential(*[_conv_block(a, b) for a, b in pairwise(ch)], nn.Flatten())
         self.to_stats = nn.Linear(flat, 2 * cfg.latent)
         self.from_latent = nn.Linear(cfg.latent, flat)
         rev = ch[::-1]
         self.decoder = nn.Sequential(
-            *[_deconv_block(a, b, i == len(rev) - 2) for i, (a, b) in enumerate(zip(rev, rev[1:]))]
+            *[_deconv_block(a, b, i == len(rev) - 2) for i, (a, b) in enumerate(pairwise(rev))]
         )
 
     def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
