@@ -8,11 +8,12 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from wmhri import artefacts, checkpoints
+from stages._shared import load_vae_and_bank
+from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import DQN, ControllerConfig
-from wmhri.env import HRIPickPlaceEnv, ImageBank
-from wmhri.errors import UsageError, WmhriError, check_range
+from wmhri.env import HRIPickPlaceEnv
+from wmhri.errors import UsageError, check_range
 from wmhri.modelio import seed_everything, set_threads
 from wmhri.rollout import Observer, oracle_chooser, random_chooser, run_episodes
 from wmhri.task import ACTION_NAMES, STATE_NAMES
@@ -40,13 +41,7 @@ def command(
     check_range("--epsilon", epsilon, 0.0, 1.0)
     if policy not in POLICIES:
         raise UsageError(f"--policy must be one of {', '.join(POLICIES)}, got {policy!r}")
-    model, _ = checkpoints.load(vae, "vae")
-    bank = ImageBank.load(images)
-    if bank.size != model.cfg.size:
-        raise WmhriError(
-            f"{images}: images are {bank.size}x{bank.size} but {vae} was trained "
-            f"on {model.cfg.size}x{model.cfg.size}; retrain V on this bank"
-        )
+    model, bank = load_vae_and_bank(vae, images)
     set_threads()
     seed_everything(seed)
     rng = np.random.default_rng(seed)
@@ -60,7 +55,7 @@ def command(
     else:
         agent = DQN(ControllerConfig(obs_dim=observer.dim), rng)
         choose = lambda x, s, ep: int(agent.act(x, agent.epsilon(ep))[0])  # noqa: E731
-        on_step = lambda *t: agent.observe(*t)  # noqa: E731
+        on_step = lambda x, lv, a, r, x2, term: agent.observe(x, a, r, x2, term)  # noqa: E731
     rec = run_episodes(
         env,
         observer,

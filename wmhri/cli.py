@@ -85,12 +85,24 @@ def _root(
 
 
 def _register() -> None:
-    from stages import collect, generate_images, inspect, train_mdn, train_vae
+    from stages import (
+        collect,
+        dream,
+        evaluate,
+        generate_images,
+        inspect,
+        train_controller,
+        train_mdn,
+        train_vae,
+    )
 
     app.command("generate-images")(generate_images.command)
     app.command("train-vae")(train_vae.command)
     app.command("collect")(collect.command)
     app.command("train-mdn")(train_mdn.command)
+    app.command("train-controller")(train_controller.command)
+    app.command("dream")(dream.command)
+    app.command("evaluate")(evaluate.command)
     app.command("inspect")(inspect.command)
 
 

@@ -21,15 +21,17 @@ class ControllerConfig:
     obs_dim: int = 4  # input size: V's latent (or 12 for one-hot states)
     hidden: int = 64  # hidden units of the Q-network's two layers
     gamma: float = 0.9  # discount
-    lr: float = 1e-3  # Adam learning rate
-    batch_size: int = 64  # minibatch of each update
+    lr: float = 3e-3  # Adam learning rate
+    batch_size: int = 256  # minibatch of each update
     buffer_size: int = 50_000  # replay capacity, in transitions
     learning_starts: int = 64  # transitions stored before the first update
     replay_ratio: float = 1.0  # gradient updates per stored transition
     target_every: int = 100  # gradient updates between target-network syncs
+    double: bool = True  # Double DQN: the online net picks the next action, the target rates it
+    max_grad_norm: float = 10.0  # gradient-norm clipping
     epsilon_start: float = 1.0  # exploration at the first episode
     epsilon_end: float = 0.0  # exploration after the decay
-    epsilon_decay: int = 150  # episodes over which epsilon decays linearly
+    epsilon_decay: int = 200  # episodes over which epsilon decays linearly
 
 
 class Transitions(NamedTuple):
@@ -142,14 +144,20 @@ class DQN:
     def update(self, batch: Transitions) -> float:
         """One gradient step of the Huber TD loss."""
         with torch.no_grad():
-            best = self.target(batch.next_obs).max(-1).values
+            next_q = self.target(batch.next_obs)
+            if self.cfg.double:
+                pick = self.q(batch.next_obs).argmax(-1, keepdim=True)
+                best = next_q.gather(1, pick).squeeze(1)
+            else:
+                best = next_q.max(-1).values
             target = batch.reward + self.cfg.gamma * (1 - batch.done) * best
         q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
+        nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
         self.opt.step()
         self.updates += 1
         if self.updates % self.cfg.target_every == 0:
             self.target.load_state_dict(self.q.state_dict())
-        return float(loss)
+        return float(loss.detach())

@@ -99,7 +99,7 @@ def run_episodes(
     on_episode: Callable[[int], None] | None = None,
     bar: Callable | None = None,
 ) -> Record:
-    """Run `episodes` episodes; `on_step(x, a, r, x2, terminated)` lets a learner learn."""
+    """Run `episodes` episodes; `on_step(x, logvar, a, r, x2, terminated)` lets a learner learn."""
     rec, total_steps = Record(), 0
     env.reset(seed=seed)
     episode_iter = range(episodes) if bar is None else bar(range(episodes), episodes)
@@ -118,7 +118,7 @@ def run_episodes(
             ):
                 rec.columns[key].append(v)
             if on_step is not None:
-                on_step(x, a, r, x2, term)
+                on_step(x, lv, a, r, x2, term)
             ret, t, total_steps = ret + r, t + 1, total_steps + 1
             x, lv, info = x2, lv2, info2
             if term or trunc:

@@ -48,14 +48,18 @@ def fit(
     description: str,
     show_progress: bool = True,
     keep_best: bool = False,
+    opt: torch.optim.Optimizer | None = None,
 ) -> np.ndarray:
     """Train `module` in place; returns the (epochs, 3) curve: epoch, train loss, val loss.
 
     Losses are per-sample means. With `keep_best` the module ends with the weights of its
-    best validation epoch (early stopping without cutting the curve short). A non-finite
-    loss stops training with an error naming the epoch, so no broken model is written.
+    best validation epoch (early stopping without cutting the curve short). Without `val`
+    the validation column is NaN; pass `opt` to keep Adam's state across calls (online
+    training). A non-finite loss stops training with an error naming the epoch, so no
+    broken model is written.
     """
-    opt = torch.optim.Adam(module.parameters(), lr=cfg.lr)
+    opt = opt or torch.optim.Adam(module.parameters(), lr=cfg.lr)
+    keep_best = keep_best and val is not None
     n_train = len(next(iter(train.values())))
     curve = np.zeros((cfg.epochs, 3), np.float32)
     epochs = range(cfg.epochs)
@@ -86,9 +90,9 @@ def fit(
 def evaluate(
     module: nn.Module, loss_fn: Callable[[Batch], torch.Tensor], data: Batch | None, cfg: FitConfig
 ) -> float:
-    """Mean per-sample loss over `data` in eval mode."""
+    """Mean per-sample loss over `data` in eval mode (NaN without data)."""
     if data is None or len(next(iter(data.values()))) == 0:
-        raise WmhriError("no validation data: hold some out (e.g. --val-fraction)")
+        return float("nan")
     module.eval()
     total, n = 0.0, 0
     for batch in batches(data, max(cfg.batch_size, 256), None):

@@ -1,0 +1,34 @@
+"""Loading checks that several stages share: V with its bank, M made from that V."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from wmhri import checkpoints
+from wmhri.env import ImageBank
+from wmhri.errors import WmhriError
+from wmhri.vision import VAE
+
+
+def load_vae_and_bank(vae: Path, images: Path) -> tuple[VAE, ImageBank]:
+    """V and the image bank, refusing a bank of another image size than V was trained on."""
+    model, _ = checkpoints.load(vae, "vae")
+    bank = ImageBank.load(images)
+    if bank.size != model.cfg.size:
+        raise WmhriError(
+            f"{images}: images are {bank.size}x{bank.size} but {vae} was trained "
+            f"on {model.cfg.size}x{model.cfg.size}; retrain V on this bank"
+        )
+    return model, bank
+
+
+def load_mdn_for(mdn: Path, vae: Path, v: VAE):
+    """M and its artefact, refusing an M whose latent or provenance disagrees with V."""
+    model, art = checkpoints.load(mdn, "mdn")
+    if model.cfg.latent != v.cfg.latent:
+        raise WmhriError(
+            f"{mdn}: M works on {model.cfg.latent}-dimensional latents but {vae} "
+            f"has {v.cfg.latent}; retrain M on transitions encoded by this V"
+        )
+    checkpoints.check_made_from(art, "vae", vae, "retrain M (collect, train-mdn) with this V")
+    return model, art

@@ -1,0 +1,135 @@
+"""`wmhri dream`: imaginary rollouts seeded by a real image, decoded by V (the paper's Fig. 2)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import cv2
+import numpy as np
+import torch
+import typer
+
+from stages._shared import load_mdn_for, load_vae_and_bank
+from wmhri import artefacts, checkpoints
+from wmhri.console import err
+from wmhri.errors import WmhriError, check_range
+from wmhri.modelio import seed_everything
+from wmhri.plots import grid, save_png
+from wmhri.task import INITIAL_STATES, N_ACTIONS
+from wmhri.vision import decode, encode
+
+SHORT = ("obj1", "obj2", "obj3", "hand")
+
+
+def command(
+    rollouts: Annotated[int, typer.Option(help="Imagined rollouts, one row each.")] = 6,
+    steps: Annotated[int, typer.Option(help="Imagined steps per rollout.")] = 8,
+    temperature: Annotated[float, typer.Option(help="M's sampling temperature.")] = 1.0,
+    random_actions: Annotated[
+        bool, typer.Option("--random-actions", help="Act at random instead of with the controller.")
+    ] = False,
+    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    controller: Annotated[Path, typer.Option(help="Controller that picks the actions.")] = Path(
+        "data/controller-dream.h5"
+    ),
+    mdn: Annotated[Path, typer.Option(help="Trained M.")] = Path("data/mdn.h5"),
+    vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
+    images: Annotated[Path, typer.Option(help="Image bank (seed images).")] = Path(
+        "data/images.h5"
+    ),
+    out: Annotated[Path, typer.Option(help="Output dreams.")] = Path("data/dreams.h5"),
+    plot: Annotated[Path, typer.Option(help="Dreams PNG.")] = Path("data/plots/dreams.png"),
+) -> None:
+    """Roll M forward from real images and decode every imagined latent with V."""
+    check_range("--rollouts", rollouts, 1)
+    check_range("--steps", steps, 1)
+    check_range("--temperature", temperature, 0.0, low_open=True)
+    v, bank = load_vae_and_bank(vae, images)
+    model, _ = load_mdn_for(mdn, vae, v)
+    inputs = {"images": images, "vae": vae, "mdn": mdn}
+    policy = None
+    if not random_actions:
+        q, _ = checkpoints.load(controller, "controller")
+        if q.cfg.obs_dim != v.cfg.latent:
+            raise WmhriError(
+                f"{controller}: C takes {q.cfg.obs_dim} inputs but {vae} has "
+                f"{v.cfg.latent}; train the controller on this V"
+            )
+        policy, inputs["controller"] = q, controller
+    gen = seed_everything(seed)
+    rng = np.random.default_rng(seed)
+    pool = np.flatnonzero(
+        np.isin(
+            np.concatenate([np.full(len(i), s) for s, i in enumerate(bank.by_state)]),
+            INITIAL_STATES,
+        )
+    )
+    order = np.concatenate(bank.by_state)
+    seeds = bank.images[order[rng.choice(pool, rollouts)]]
+    z0 = encode(v, seeds)[0]
+    latents, actions, rewards, dones = _roll(model, policy, z0, steps, temperature, gen, rng)
+    decoded = decode(v, latents)
+    data = {
+        "seed_images": seeds,
+        "latents": latents,
+        "actions": actions,
+        "rewards": rewards,
+        "dones": dones,
+        "images": decoded,
+    }
+    params = {
+        "rollouts": rollouts,
+        "steps": steps,
+        "temperature": temperature,
+        "random_actions": random_actions,
+        "seed": seed,
+    }
+    artefacts.write(out, "dreams", data, params=params, inputs=artefacts.provenance(inputs))
+    save_png(plot, _sheet(seeds, decoded, actions, rewards, dones))
+    err.print(
+        f"wrote {out} and {plot}: {rollouts} rollouts, mean imagined return "
+        f"{float(rewards.sum(1).mean()):.2f}"
+    )
+
+
+@torch.inference_mode()
+def _roll(model, policy, z0: np.ndarray, steps: int, temperature: float, gen, rng):
+    """Latents (R, steps+1, D) from the seed on; the action, reward and done taken at each."""
+    r = len(z0)
+    z = torch.from_numpy(z0)
+    latents = [z]
+    actions = np.full((r, steps + 1), -1, np.int64)
+    rewards = np.zeros((r, steps + 1), np.float32)
+    dones = np.zeros((r, steps + 1), bool)
+    alive = np.ones(r, bool)
+    for t in range(steps):
+        a = policy(z).argmax(-1).numpy() if policy is not None else rng.integers(0, N_ACTIONS, r)
+        out = model.step(z, torch.from_numpy(a), temperature, gen)
+        actions[alive, t] = a[alive]
+        rewards[alive, t] = out.reward.numpy()[alive]
+        dones[:, t] = ~alive | out.done.numpy()
+        alive &= ~out.done.numpy()
+        z = out.z
+        latents.append(z)
+    dones[:, steps] = True
+    return torch.stack(latents, 1).numpy(), actions, rewards, dones
+
+
+def _sheet(seeds, decoded, actions, rewards, dones) -> np.ndarray:
+    """One rollout a row: the real seed (marked REAL in green), then imagined frames."""
+    rows, labels = [], []
+    for i in range(len(seeds)):
+        seed_img = seeds[i].copy()
+        cv2.rectangle(
+            seed_img, (0, 0), (seed_img.shape[1] - 1, seed_img.shape[0] - 1), (0, 200, 0), 2
+        )
+        cv2.putText(seed_img, "REAL", (2, 10), cv2.FONT_HERSHEY_PLAIN, 0.7, (0, 160, 0), 1)
+        frames = [seed_img]
+        end = int(np.argmax(dones[i]))  # the step whose action ended the rollout
+        for t in range(1, decoded.shape[1]):
+            frames.append(decoded[i, t] if t <= end else np.full_like(seed_img, 255))
+        taken = [f"{SHORT[a]}({rewards[i, t]:+.0f})" for t, a in enumerate(actions[i]) if a >= 0]
+        rows.append(np.stack(frames))
+        labels.append(" ".join(taken[:4]) + (" ..." if len(taken) > 4 else ""))
+    return grid(rows, labels, scale=2, label_width=230)

@@ -1,0 +1,211 @@
+"""Training C in imagination: batched dreams inside M, and Dyna-style mixed learning."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from wmhri.controller import DQN
+from wmhri.env import HRIPickPlaceEnv
+from wmhri.model import MDNConfig, Step, WorldModel, world_model_loss
+from wmhri.rollout import Observer, Record, run_episodes
+from wmhri.task import N_ACTIONS, REWARD_HANDOVER
+from wmhri.training import FitConfig, fit
+
+SOURCES = ("real", "dream", "mixed")
+
+
+@dataclass(frozen=True)
+class SourceDefaults:
+    """Defaults that differ by source: imagined exploration is free, real is not."""
+
+    episodes: int  # training episodes (real ones for real and mixed, imagined for dream)
+    epsilon_decay: int  # episodes over which epsilon decays from 1 to its floor
+
+
+SOURCE_DEFAULTS = {
+    "real": SourceDefaults(episodes=1000, epsilon_decay=200),
+    "dream": SourceDefaults(episodes=1000, epsilon_decay=300),
+    "mixed": SourceDefaults(episodes=200, epsilon_decay=30),
+}
+
+
+def episodes_to_solve(successes: list[bool], window: int = 20) -> int | None:
+    """First episode (1-based) closing a run of `window` successes in a row, or None."""
+    run = 0
+    for i, ok in enumerate(successes):
+        run = run + 1 if ok else 0
+        if run >= window:
+            return i + 1
+    return None
+
+
+class Dynamics(Protocol):
+    """Anything with M's batched `step`: the learned MDN, or an exact model in tests."""
+
+    def step(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> Step: ...
+
+
+@dataclass
+class Curve:
+    """Per-episode learning curve: return, success, and real env steps used so far."""
+
+    returns: list[float] = field(default_factory=list)
+    successes: list[bool] = field(default_factory=list)
+    real_steps: list[int] = field(default_factory=list)
+
+    @classmethod
+    def of(cls, rec: Record) -> Curve:
+        return cls(rec.returns, rec.successes, rec.real_steps)
+
+
+@dataclass(frozen=True)
+class DreamConfig:
+    """How imagined episodes are run."""
+
+    parallel: int = 32  # imagined episodes stepped together in one batch
+    max_steps: int = 30  # an imagined episode is cut after this many steps
+    temperature: float = 1.0  # M's sampling temperature
+
+
+def train_in_dream(
+    agent: DQN,
+    model: Dynamics,
+    initial: np.ndarray,
+    episodes: int,
+    cfg: DreamConfig,
+    gen: torch.Generator,
+    bar: Callable | None = None,
+) -> tuple[Curve, int]:
+    """DQN entirely inside M: no real interaction. Returns the curve and imagined steps.
+
+    `parallel` imagined episodes advance together; each finished one is replaced by a new
+    episode seeded from a real initial-state latent, until `episodes` have finished.
+    """
+    rng, b = agent.rng, cfg.parallel
+    z = initial[rng.integers(0, len(initial), b)]  # (B, D)
+    ret, t = np.zeros(b), np.zeros(b, np.int64)
+    curve, imagined = Curve(), 0
+    ticker = bar(range(episodes), episodes) if bar else None
+    while len(curve.returns) < episodes:
+        a = agent.act(z, agent.epsilon(len(curve.returns)))
+        out = model.step(torch.from_numpy(z), torch.from_numpy(a), cfg.temperature, gen)
+        z_next, r, done = out.z.numpy(), out.reward.numpy(), out.done.numpy()
+        agent.observe(z, a, r, z_next, done.astype(np.float32))
+        imagined += b
+        ret, t = ret + r, t + 1
+        finished = done | (t >= cfg.max_steps)
+        for i in np.flatnonzero(finished)[: episodes - len(curve.returns)]:
+            curve.returns.append(float(ret[i]))
+            curve.successes.append(bool(done[i] and r[i] == REWARD_HANDOVER))
+            curve.real_steps.append(0)
+            if ticker is not None:
+                next(ticker, None)
+        z = np.where(finished[:, None], initial[rng.integers(0, len(initial), b)], z_next)
+        ret[finished], t[finished] = 0.0, 0
+    return curve, imagined
+
+
+class OnlineModel:
+    """M trained online on the real transitions collected so far (Adam state kept)."""
+
+    def __init__(self, cfg: MDNConfig, fit_cfg: FitConfig, gen: torch.Generator) -> None:
+        self.model = WorldModel(cfg)
+        self.fit_cfg, self.gen = fit_cfg, gen
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=fit_cfg.lr)
+        self.data: dict[str, list] = {
+            k: [] for k in ("z", "z_logvar", "a", "reward", "z_next", "terminated")
+        }
+
+    def add(self, x, lv, a, r, x2, term) -> None:
+        for key, v in zip(self.data, (x, lv, a, r, x2, term), strict=True):
+            self.data[key].append(v)
+
+    def train(self) -> None:
+        dtypes = {"a": torch.int64, "terminated": torch.bool}
+        batch = {
+            k: torch.as_tensor(np.asarray(v), dtype=dtypes.get(k, torch.float32))
+            for k, v in self.data.items()
+        }
+        fit(
+            self.model,
+            lambda b: world_model_loss(self.model, b),
+            batch,
+            None,
+            self.fit_cfg,
+            self.gen,
+            "online M",
+            show_progress=False,
+            opt=self.opt,
+        )
+
+
+@dataclass(frozen=True)
+class DynaConfig:
+    """Mixed learning: real steps, M trained online, imagined updates after each real step."""
+
+    imagined_per_real: int = 10  # imagined DQN updates after each real step
+    model_epochs: int = 4  # epochs of M's training after each real episode (the paper's 4)
+    warmup_episodes: int = 5  # real episodes before imagination starts
+    temperature: float = 1.0
+
+
+def train_real(
+    agent: DQN,
+    env: HRIPickPlaceEnv,
+    observer: Observer,
+    episodes: int,
+    seed: int,
+    online: OnlineModel | None = None,
+    dyna: DynaConfig | None = None,
+    bar: Callable | None = None,
+) -> tuple[Curve, int]:
+    """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M.
+
+    Returns the curve and the number of imagined transitions used.
+    """
+    imagined, trained = [0], [False]
+
+    def on_step(x, lv, a, r, x2, term):
+        agent.observe(x, a, r, x2, float(term))
+        if online is not None:
+            online.add(x, lv, a, r, x2, term)
+        if dyna is not None and trained[0]:
+            imagined[0] += _imagine(agent, online.model, dyna)
+
+    def on_episode(ep: int) -> None:
+        if online is not None and (dyna is None or ep + 1 >= dyna.warmup_episodes):
+            online.train()
+            trained[0] = True
+
+    def choose(x, state, ep):
+        return int(agent.act(x, agent.epsilon(ep))[0])
+
+    rec = run_episodes(env, observer, choose, episodes, seed, on_step, on_episode, bar)
+    return Curve.of(rec), imagined[0]
+
+
+def _imagine(agent: DQN, model: WorldModel, dyna: DynaConfig) -> int:
+    """Dyna planning: from real latents in the replay buffer, random actions, M's outcome."""
+    n = agent.cfg.batch_size
+    for _ in range(dyna.imagined_per_real):
+        batch = agent.buffer.sample(n, agent.rng)
+        a = torch.from_numpy(agent.rng.integers(0, N_ACTIONS, n))
+        out = model.step(batch.obs, a, dyna.temperature)
+        # clone: tensors made under inference mode cannot enter autograd
+        agent.update(
+            batch._replace(
+                action=a, reward=out.reward.clone(), next_obs=out.z.clone(), done=out.done.float()
+            )
+        )
+    return n * dyna.imagined_per_real
