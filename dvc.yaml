@@ -9,8 +9,23 @@ plots:
       x: epoch
       y:
         data/plots/mdn_loss.csv: [train_loss, val_loss]
+  - Controller success (20-episode rate) against real env steps:
+      template: linear
+      x: real_steps
+      y:
+        data/plots/controller-real.csv: success_rate20
+        data/plots/controller-mixed.csv: success_rate20
+        data/plots/controller-dream.csv: success_rate20
+  - Controller return per training episode:
+      template: linear
+      x: episode
+      y:
+        data/plots/controller-real.csv: return
+        data/plots/controller-mixed.csv: return
+        data/plots/controller-dream.csv: return
   - data/plots/images.png
   - data/plots/vae_recon.png
+  - data/plots/dreams.png
 
 stages:
   generate-images:
@@ -106,3 +121,89 @@ stages:
           x: pair
           y: tv
           template: bar_horizontal
+
+  train-controller:
+    foreach: ${controller.sources}
+    do:
+      cmd: >-
+        wmhri train-controller --source ${key} --episodes ${item.episodes}
+        --epsilon-decay ${item.epsilon_decay} --hidden ${controller.hidden}
+        --gamma ${controller.gamma} --lr ${controller.lr} --batch-size ${controller.batch_size}
+        --replay-ratio ${controller.replay_ratio} --target-every ${controller.target_every}
+        --temperature ${controller.temperature} --parallel ${controller.parallel}
+        --imagined-per-real ${controller.imagined_per_real}
+        --model-epochs ${controller.model_epochs} --seed ${seed}
+      deps:
+        - data/images.h5
+        - data/vae.h5
+        - ${item.needs}
+        - stages/train_controller.py
+        - stages/_shared.py
+        - wmhri/controller.py
+        - wmhri/imagination.py
+        - wmhri/rollout.py
+        - wmhri/model.py
+        - wmhri/env.py
+        - wmhri/task.py
+      params:
+        - seed
+        - controller.hidden
+        - controller.gamma
+        - controller.lr
+        - controller.batch_size
+        - controller.replay_ratio
+        - controller.target_every
+        - controller.temperature
+        - controller.parallel
+        - controller.imagined_per_real
+        - controller.model_epochs
+        - controller.sources.${key}
+      outs:
+        - data/controller-${key}.h5
+      metrics:
+        - data/metrics/controller-${key}.json:
+            cache: false
+      plots:
+        - data/plots/controller-${key}.csv:
+            cache: false
+
+  evaluate:
+    foreach: [real, dream, mixed]
+    do:
+      cmd: >-
+        wmhri evaluate --source ${item} --runs ${evaluate.runs}
+        --episodes ${evaluate.episodes} --split ${evaluate.split} --seed ${evaluate.seed}
+      deps:
+        - data/controller-${item}.h5
+        - data/images.h5
+        - data/vae.h5
+        - stages/evaluate.py
+        - wmhri/evaluation.py
+        - wmhri/rollout.py
+        - wmhri/env.py
+      params:
+        - evaluate
+      metrics:
+        - data/metrics/evaluate-${item}.json:
+            cache: false
+
+  dream:
+    cmd: >-
+      wmhri dream --rollouts ${dream.rollouts} --steps ${dream.steps}
+      --temperature ${dream.temperature} --seed ${seed}
+    deps:
+      - data/controller-dream.h5
+      - data/mdn.h5
+      - data/vae.h5
+      - data/images.h5
+      - stages/dream.py
+      - wmhri/model.py
+      - wmhri/vision.py
+    params:
+      - seed
+      - dream
+    outs:
+      - data/dreams.h5
+    plots:
+      - data/plots/dreams.png:
+          cache: false

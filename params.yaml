@@ -26,3 +26,39 @@ mdn:  # train-mdn
   batch_size: 64
   lr: 0.002
   val_fraction: 0.2
+
+controller:  # train-controller (C), shared by the three sources
+  hidden: 64
+  gamma: 0.9
+  lr: 0.003
+  batch_size: 256
+  replay_ratio: 1.0
+  target_every: 100
+  temperature: 1.0
+  parallel: 32
+  imagined_per_real: 10
+  model_epochs: 10
+  sources:  # what differs by source; `needs` is the stage's extra dependency
+    real:
+      episodes: 1000
+      epsilon_decay: 200
+      needs: stages/train_controller.py  # learns from the env alone
+    dream:
+      episodes: 1000
+      epsilon_decay: 300
+      needs: data/mdn.h5  # learns inside M alone
+    mixed:
+      episodes: 150
+      epsilon_decay: 30
+      needs: stages/train_controller.py  # learns its own M online
+
+dream:  # dream (the Fig. 2 rollouts)
+  rollouts: 6
+  steps: 8
+  temperature: 1.0
+
+evaluate:  # evaluate (the paper's 10 x 100 protocol)
+  runs: 10
+  episodes: 100
+  split: all
+  seed: 1000

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from wmhri import checkpoints
 from wmhri.env import ImageBank
 from wmhri.errors import WmhriError
-from wmhri.vision import VAE
+from wmhri.task import INITIAL_STATES
+from wmhri.vision import VAE, encode, state_centroids
 
 
 def load_vae_and_bank(vae: Path, images: Path) -> tuple[VAE, ImageBank]:
@@ -32,3 +35,9 @@ def load_mdn_for(mdn: Path, vae: Path, v: VAE):
         )
     checkpoints.check_made_from(art, "vae", vae, "retrain M (collect, train-mdn) with this V")
     return model, art
+
+
+def latent_landmarks(v: VAE, images: np.ndarray, states: np.ndarray):
+    """The 12 state centroids of V's latents of the bank, and the initial-state latents."""
+    mu = encode(v, images)[0]
+    return state_centroids(mu, states), mu[np.isin(states, INITIAL_STATES)]

@@ -9,7 +9,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._shared import load_mdn_for, load_vae_and_bank
+from stages._shared import latent_landmarks, load_mdn_for, load_vae_and_bank
 from wmhri import checkpoints
 from wmhri.console import err, progress
 from wmhri.controller import DQN, ControllerConfig
@@ -40,7 +40,7 @@ def command(
     ] = "real",
     episodes: Annotated[
         int | None,
-        typer.Option(help="Training episodes [default: 1000 real, 1000 dream, 200 mixed]."),
+        typer.Option(help="Training episodes [default: 1000 real, 1000 dream, 150 mixed]."),
     ] = None,
     epsilon_decay: Annotated[
         int | None,
@@ -65,6 +65,12 @@ def command(
     imagined_per_real: Annotated[
         int, typer.Option(help="Mixed: imagined DQN updates after each real step.")
     ] = DY.imagined_per_real,
+    model_epochs: Annotated[
+        int, typer.Option(help="Mixed: epochs of M on all real data after each real episode.")
+    ] = DY.model_epochs,
+    model_out: Annotated[
+        Path, typer.Option(help="Real with --train-model: where M is written.")
+    ] = Path("data/mdn-online.h5"),
     train_model: Annotated[
         bool,
         typer.Option(help="Real: also train M online, 4 epochs per episode, as the paper did."),
@@ -98,6 +104,7 @@ def command(
         ("--target-every", target_every, 1),
         ("--parallel", parallel, 1),
         ("--imagined-per-real", imagined_per_real, 0),
+        ("--model-epochs", model_epochs, 1),
     ]:
         check_range(name, value, low)
     check_range("--gamma", gamma, 0.0, 1.0)
@@ -135,7 +142,8 @@ def command(
         env = HRIPickPlaceEnv(image_bank=bank)
         online = None
         if source == "mixed" or train_model:
-            online = OnlineModel(MDNConfig(latent=v.cfg.latent), FitConfig(4, 64, 2e-3), gen)
+            epochs = model_epochs if source == "mixed" else 4  # the paper's 4 per episode
+            online = OnlineModel(MDNConfig(latent=v.cfg.latent), FitConfig(epochs, 64, 2e-3), gen)
         dyna = DynaConfig(imagined_per_real=imagined_per_real, temperature=temperature)
         curve, imagined = train_real(
             agent,
@@ -148,6 +156,8 @@ def command(
             bar,
         )
 
+    if source == "real" and train_model:
+        _save_online_model(online, v, bank, model_out, {"images": images, "vae": vae}, seed)
     solved = episodes_to_solve(curve.successes)
     summary = {
         "episodes": episodes,
@@ -165,6 +175,7 @@ def command(
         "imagined_per_real": imagined_per_real,
         "parallel": parallel,
         "train_model": train_model,
+        "model_epochs": model_epochs,
         "seed": seed,
     }
     checkpoints.save(
@@ -197,3 +208,23 @@ def _curve_rows(curve) -> np.ndarray:
     s = np.array(curve.successes, np.float64)
     rate = np.convolve(s, np.ones(20), "full")[: len(s)] / np.minimum(np.arange(1, len(s) + 1), 20)
     return np.column_stack([np.arange(1, len(s) + 1), curve.returns, s, rate, curve.real_steps])
+
+
+def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> None:
+    """The M that real training grew online, as an `mdn` artefact like train-mdn's."""
+    states = np.concatenate([np.full(len(i), s) for s, i in enumerate(bank.by_state)])
+    images = bank.images[np.concatenate(bank.by_state)]
+    centroids, initial = latent_landmarks(v, images, states)
+    checkpoints.save(
+        path,
+        "mdn",
+        online.model,
+        {
+            "centroids": centroids,
+            "initial_latents": initial,
+            "loss_curve": np.zeros((0, 3), np.float32),
+        },
+        params={"online": True, "epochs_per_episode": 4, "seed": seed},
+        inputs=inputs,
+    )
+    err.print(f"wrote {path} (M trained online on the real transitions)")

@@ -9,6 +9,7 @@ import numpy as np
 import torch
 import typer
 
+from stages._shared import latent_landmarks
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError, check_range
@@ -21,9 +22,8 @@ from wmhri.model import (
 )
 from wmhri.modelio import seed_everything, set_threads
 from wmhri.plots import save_csv, save_json
-from wmhri.task import INITIAL_STATES, TaskConfig, transition_table
+from wmhri.task import TaskConfig, transition_table
 from wmhri.training import FitConfig
-from wmhri.vision import encode, state_centroids
 
 D = MDNConfig()
 
@@ -94,9 +94,7 @@ def command(
     cfg = MDNConfig(latent=latent, components=components, hidden=hidden)
     model, curve = train_world_model(cfg, FitConfig(epochs, batch_size, lr), train, val, gen)
 
-    bank_mu = encode(v, bank["images"])[0]
-    centroids = state_centroids(bank_mu, bank["state"])
-    initial = bank_mu[np.isin(bank["state"], INITIAL_STATES)]
+    centroids, initial = latent_landmarks(v, bank["images"], bank["state"])
     report = heldout_metrics(model, val)
     report["fidelity"] = transition_fidelity(
         model,

@@ -113,3 +113,38 @@ def chain(tmp_path_factory, tiny_bank) -> dict[str, Path]:
         result = run(*args)
         assert result.exit_code == 0, (args[0], result.output)
     return paths
+
+
+@pytest.fixture(scope="session")
+def controllers(chain) -> dict[str, Path]:
+    """Tiny controllers of every source, trained through the CLI on the tiny chain."""
+    d, run = chain["dir"], Cli()
+    paths = dict(chain)
+    for source, episodes in (("real", "30"), ("dream", "40"), ("mixed", "8")):
+        out = d / f"controller-{source}.h5"
+        result = run(
+            "train-controller",
+            "--source",
+            source,
+            "--episodes",
+            episodes,
+            "--images",
+            chain["images"],
+            "--vae",
+            chain["vae"],
+            "--mdn",
+            chain["mdn"],
+            "--out",
+            out,
+            "--metrics",
+            d / f"controller-{source}.json",
+            "--plots",
+            d / "plots",
+            "--imagined-per-real",
+            "2",
+            "--model-epochs",
+            "1",
+        )
+        assert result.exit_code == 0, (source, result.output)
+        paths[source] = out
+    return paths

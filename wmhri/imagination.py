@@ -9,7 +9,7 @@ from typing import Protocol
 import numpy as np
 import torch
 
-from wmhri.controller import DQN
+from wmhri.controller import DQN, Transitions
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.model import MDNConfig, Step, WorldModel, world_model_loss
 from wmhri.rollout import Observer, Record, run_episodes
@@ -30,7 +30,7 @@ class SourceDefaults:
 SOURCE_DEFAULTS = {
     "real": SourceDefaults(episodes=1000, epsilon_decay=200),
     "dream": SourceDefaults(episodes=1000, epsilon_decay=300),
-    "mixed": SourceDefaults(episodes=200, epsilon_decay=30),
+    "mixed": SourceDefaults(episodes=150, epsilon_decay=30),
 }
 
 
@@ -155,7 +155,8 @@ class DynaConfig:
     """Mixed learning: real steps, M trained online, imagined updates after each real step."""
 
     imagined_per_real: int = 10  # imagined DQN updates after each real step
-    model_epochs: int = 4  # epochs of M's training after each real episode (the paper's 4)
+    horizon: int = 3  # imagined steps rolled from each real latent before restarting
+    model_epochs: int = 10  # epochs of M on all real data after each real episode (paper: 4)
     warmup_episodes: int = 5  # real episodes before imagination starts
     temperature: float = 1.0
 
@@ -196,16 +197,19 @@ def train_real(
 
 
 def _imagine(agent: DQN, model: WorldModel, dyna: DynaConfig) -> int:
-    """Dyna planning: from real latents in the replay buffer, random actions, M's outcome."""
+    """Dyna planning: imagined rollouts of `horizon` steps from real latents in the replay
+    buffer, with random actions, each step one DQN update. Rolling on past the first step
+    reaches states that real experience rarely shows (those after rarer gestures).
+    """
     n = agent.cfg.batch_size
-    for _ in range(dyna.imagined_per_real):
-        batch = agent.buffer.sample(n, agent.rng)
+    for i in range(dyna.imagined_per_real):
+        if i % dyna.horizon == 0:
+            z = agent.buffer.sample(n, agent.rng).obs
         a = torch.from_numpy(agent.rng.integers(0, N_ACTIONS, n))
-        out = model.step(batch.obs, a, dyna.temperature)
+        out = model.step(z, a, dyna.temperature)
         # clone: tensors made under inference mode cannot enter autograd
-        agent.update(
-            batch._replace(
-                action=a, reward=out.reward.clone(), next_obs=out.z.clone(), done=out.done.float()
-            )
-        )
+        z_next, done = out.z.clone(), out.done.float()
+        agent.update(Transitions(z, a, out.reward.clone(), z_next, done))
+        restart = torch.from_numpy(agent.buffer.sample(n, agent.rng).obs.numpy())
+        z = torch.where(out.done[:, None], restart, z_next)
     return n * dyna.imagined_per_real

@@ -1,0 +1,180 @@
+import json
+
+import numpy as np
+import pytest
+
+from wmhri import artefacts, checkpoints
+from wmhri.controller import ControllerConfig, QNet
+
+
+def _evaluate(cli, c, controller, out, *extra):
+    return cli(
+        "evaluate",
+        "--controller",
+        controller,
+        "--vae",
+        c["vae"],
+        "--images",
+        c["images"],
+        "--out",
+        out,
+        *extra,
+    )
+
+
+@pytest.mark.parametrize("source", ["real", "dream", "mixed"])
+def test_each_source_writes_controller_curve_and_metrics(controllers, source):
+    d = controllers["dir"]
+    q, art = checkpoints.load(controllers[source], "controller")
+    assert art.attrs["source"] == source and q.cfg.obs_dim == 4
+    n = len(art["curve_return"])
+    assert n == art.params["episodes"]
+    steps = art["curve_real_steps"]
+    if source == "dream":
+        assert (steps == 0).all() and art.attrs["summary"]["imagined_transitions"] > 0
+    else:
+        assert (np.diff(steps) >= 1).all()
+    if source == "mixed":
+        assert art.attrs["summary"]["imagined_transitions"] > 0
+    metrics = json.loads((d / f"controller-{source}.json").read_text())
+    assert 0 <= metrics["final_success_rate"] <= 1
+    csv = (d / "plots" / f"controller-{source}.csv").read_text().splitlines()
+    assert csv[0] == "episode,return,success,success_rate20,real_steps" and len(csv) == n + 1
+
+
+def test_evaluate_json_and_min_success_gate(cli, controllers, tmp_path):
+    out = tmp_path / "eval.json"
+    r = _evaluate(
+        cli, controllers, controllers["dream"], out, "--runs", "3", "--episodes", "20", "--json"
+    )
+    assert r.exit_code == 0, r.output
+    result = json.loads(r.stdout)
+    assert result == json.loads(out.read_text())
+    assert len(result["per_run"]) == 3
+    assert result["success_rate"] == pytest.approx(np.mean(result["per_run"]))
+    gate = _evaluate(
+        cli,
+        controllers,
+        controllers["dream"],
+        out,
+        "--runs",
+        "2",
+        "--episodes",
+        "10",
+        "--min-success",
+        "1.0",
+    )
+    if result["success_rate"] < 1.0:
+        assert gate.exit_code == 1 and "below --min-success" in gate.stderr
+
+
+def test_min_success_gate_fails_a_bad_controller(cli, controllers, tmp_path):
+    bad = tmp_path / "bad.h5"
+    checkpoints.save(
+        bad,
+        "controller",
+        QNet(ControllerConfig()),
+        {
+            "curve_return": np.zeros(1, np.float32),
+            "curve_success": np.zeros(1, bool),
+            "curve_real_steps": np.zeros(1, np.int64),
+        },
+        params={},
+        inputs={"vae": controllers["vae"]},
+    )
+    r = _evaluate(
+        cli,
+        controllers,
+        bad,
+        tmp_path / "e.json",
+        "--runs",
+        "2",
+        "--episodes",
+        "10",
+        "--min-success",
+        "0.95",
+    )
+    assert r.exit_code == 1
+    assert r.stderr.strip().splitlines()[-1].startswith("error: ")
+
+
+def test_dream_writes_decoded_rollouts(cli, controllers, tmp_path):
+    out, png = tmp_path / "dreams.h5", tmp_path / "dreams.png"
+    r = cli(
+        "dream",
+        "--controller",
+        controllers["dream"],
+        "--mdn",
+        controllers["mdn"],
+        "--vae",
+        controllers["vae"],
+        "--images",
+        controllers["images"],
+        "--rollouts",
+        "3",
+        "--steps",
+        "4",
+        "--out",
+        out,
+        "--plot",
+        png,
+    )
+    assert r.exit_code == 0, r.output
+    art = artefacts.read(out, "dreams")
+    assert art["images"].shape == (3, 5, 64, 64, 3) and art["latents"].shape == (3, 5, 4)
+    assert art["dones"][:, -1].all()
+    assert png.stat().st_size > 0
+
+
+def test_unknown_source_and_zero_runs(cli, controllers, tmp_path):
+    r = cli("train-controller", "--source", "imagined", "--out", tmp_path / "c.h5")
+    assert r.exit_code == 2 and "--source must be one of real, dream, mixed" in r.stderr
+    r = _evaluate(cli, controllers, controllers["real"], tmp_path / "e.json", "--runs", "0")
+    assert r.exit_code == 2 and r.stderr.startswith("error: --runs")
+    assert not (tmp_path / "c.h5").exists() and not (tmp_path / "e.json").exists()
+
+
+def test_controller_of_another_latent_size_is_refused(cli, controllers, tmp_path):
+    other = tmp_path / "c12.h5"
+    checkpoints.save(
+        other,
+        "controller",
+        QNet(ControllerConfig(obs_dim=12)),
+        {
+            "curve_return": np.zeros(1, np.float32),
+            "curve_success": np.zeros(1, bool),
+            "curve_real_steps": np.zeros(1, np.int64),
+        },
+        params={},
+        inputs={},
+    )
+    r = _evaluate(cli, controllers, other, tmp_path / "e.json")
+    assert r.exit_code == 1 and "12-dimensional" in r.stderr
+
+
+def test_mdn_from_another_vae_is_refused(cli, controllers, tmp_path):
+    from wmhri.vision import VAE, VAEConfig
+
+    other = tmp_path / "vae.h5"
+    checkpoints.save(
+        other,
+        "vae",
+        VAE(VAEConfig()),
+        {"loss_curve": np.zeros((1, 3), np.float32)},
+        params={},
+        inputs={},
+    )
+    r = cli(
+        "train-controller",
+        "--source",
+        "dream",
+        "--vae",
+        other,
+        "--mdn",
+        controllers["mdn"],
+        "--images",
+        controllers["images"],
+        "--out",
+        tmp_path / "c.h5",
+    )
+    assert r.exit_code == 1 and "provenance" in r.stderr and not (tmp_path / "c.h5").exists()

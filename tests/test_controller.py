@@ -1,0 +1,149 @@
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from wmhri.controller import DQN, ControllerConfig, ReplayBuffer, Transitions
+from wmhri.env import HRIPickPlaceEnv
+from wmhri.evaluation import evaluate_policy
+from wmhri.imagination import DreamConfig, episodes_to_solve, train_in_dream, train_real
+from wmhri.model import Step
+from wmhri.rollout import Observer
+from wmhri.task import (
+    HANDOVER,
+    INITIAL_STATES,
+    N_STATES,
+    STATE_NAMES,
+    TaskConfig,
+    optimal_action,
+    outcome,
+    transition_table,
+)
+
+STATE_CFG = ControllerConfig(obs_dim=N_STATES, epsilon_decay=300)
+
+
+def test_replay_buffer_wraps_and_samples_typed_batches():
+    buf = ReplayBuffer(capacity=5, obs_dim=2)
+    for i in range(7):
+        buf.add(
+            np.full(2, i),
+            np.array([i % 4]),
+            np.array([float(i)]),
+            np.full(2, i + 1),
+            np.array([0.0]),
+        )
+    assert len(buf) == 5
+    assert sorted(buf.reward.tolist()) == [2.0, 3.0, 4.0, 5.0, 6.0]  # 0 and 1 overwritten
+    batch = buf.sample(64, np.random.default_rng(0))
+    assert isinstance(batch, Transitions) and batch.obs.shape == (64, 2)
+    assert batch.action.dtype == torch.int64
+    assert torch.equal(batch.next_obs[:, 0], batch.obs[:, 0] + 1)  # rows stay aligned
+
+
+def test_replay_buffer_adds_batches():
+    buf = ReplayBuffer(capacity=10, obs_dim=3)
+    buf.add(np.zeros((4, 3)), np.arange(4), np.ones(4), np.ones((4, 3)), np.zeros(4))
+    assert len(buf) == 4 and buf.action[:4].tolist() == [0, 1, 2, 3]
+
+
+def test_epsilon_schedule():
+    agent = DQN(
+        dataclasses.replace(STATE_CFG, epsilon_decay=10, epsilon_end=0.1), np.random.default_rng(0)
+    )
+    assert agent.epsilon(0) == 1.0
+    assert agent.epsilon(5) == pytest.approx(0.55)
+    assert agent.epsilon(10) == agent.epsilon(500) == pytest.approx(0.1)
+
+
+def _success(agent, seed=123, episodes=200):
+    env = HRIPickPlaceEnv(obs_mode="state")
+    return evaluate_policy(lambda x: int(agent.greedy(x)[0]), env, Observer(), 1, episodes, seed)[
+        "success_rate"
+    ]
+
+
+def test_dqn_solves_the_state_env():
+    torch.manual_seed(0)
+    agent = DQN(STATE_CFG, np.random.default_rng(0))
+    curve, imagined = train_real(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 450, seed=0)
+    assert imagined == 0 and curve.real_steps[-1] > 450
+    assert _success(agent) == 1.0
+    assert episodes_to_solve(curve.successes) is not None
+
+
+class ExactModel:
+    """The true dynamics over one-hot state codes, behind M's `step` interface."""
+
+    def __init__(self) -> None:
+        self.table = torch.from_numpy(transition_table(TaskConfig()))
+        out = [[outcome(s, a, TaskConfig()) for a in range(4)] for s in range(N_STATES)]
+        self.reward = torch.tensor([[o.reward for o in row] for row in out])
+        self.done = torch.tensor([[o.terminated for o in row] for row in out])
+
+    def step(self, z, a, temperature=1.0, generator=None) -> Step:
+        s = z.argmax(-1)
+        probs = self.table[s, a].clone()
+        probs[probs.sum(-1) == 0] = 1.0  # terminal: any next state, ignored
+        nxt = torch.multinomial(probs, 1, generator=generator).squeeze(-1)
+        return Step(
+            torch.nn.functional.one_hot(nxt, N_STATES).float(), self.reward[s, a], self.done[s, a]
+        )
+
+
+def test_dream_training_against_exact_dynamics_solves_the_real_env():
+    initial = np.eye(N_STATES, dtype=np.float32)[list(INITIAL_STATES)]
+    torch.manual_seed(1)
+    agent = DQN(STATE_CFG, np.random.default_rng(1))
+    curve, imagined = train_in_dream(
+        agent, ExactModel(), initial, 600, DreamConfig(), torch.Generator().manual_seed(1)
+    )
+    assert len(curve.returns) == 600 and set(curve.real_steps) == {0}
+    assert imagined >= 600
+    assert _success(agent) == 1.0
+
+
+def test_dream_success_means_an_imagined_handover():
+    class AlwaysHandover:
+        def step(self, z, a, temperature=1.0, generator=None):
+            n = len(z)
+            return Step(z, torch.full((n,), 5.0), torch.ones(n, dtype=torch.bool))
+
+    agent = DQN(STATE_CFG, np.random.default_rng(0))
+    curve, _ = train_in_dream(
+        agent,
+        AlwaysHandover(),
+        np.eye(12, dtype=np.float32)[:3],
+        50,
+        DreamConfig(parallel=8),
+        torch.Generator(),
+    )
+    assert all(curve.successes) and curve.returns == [5.0] * 50
+
+
+def test_evaluate_counts_successes_of_scripted_controllers():
+    env, obs = HRIPickPlaceEnv(obs_mode="state"), Observer()
+    perfect = evaluate_policy(lambda x: optimal_action(int(x.argmax())), env, obs, 3, 50, 0)
+    assert perfect["success_rate"] == 1.0 and perfect["per_run"] == [1.0] * 3
+    assert perfect["mean_return"] == pytest.approx(8.0, abs=0.6)
+    never = evaluate_policy(lambda x: HANDOVER, env, obs, 2, 50, 0)
+    assert never["success_rate"] == 0.0 and never["mean_length"] == 1.0
+    assert never["mean_return"] == -5.0
+
+    def wrong_on_point1(x):  # fails exactly the episodes that start at point1-empty
+        s = int(x.argmax())
+        return HANDOVER if STATE_NAMES[s] == "point1-empty" else optimal_action(s)
+
+    env.reset(seed=7)
+    starts = [env.reset()[1]["state"] for _ in range(400)]
+    r = evaluate_policy(wrong_on_point1, env, obs, 1, 400, 7)
+    # point1-empty is also revisited after a swap, so the rate is below the start share.
+    assert r["success_rate"] <= 1 - starts.count(0) / 400 + 1e-9
+    assert 0.3 < r["success_rate"] < 0.7
+
+
+def test_episodes_to_solve():
+    assert episodes_to_solve([True] * 19) is None
+    assert episodes_to_solve([False, *([True] * 20)]) == 21
+    assert episodes_to_solve([True] * 10 + [False] + [True] * 20, window=20) == 31
