@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: setup repro test lint bench clean
+.PHONY: setup repro smoke test lint bench clean
 
 setup: $(STAMP)
 
@@ -19,7 +19,12 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 repro: $(STAMP)
+	$(BIN)/wmhri check-params params.yaml
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/dvc repro
+
+# The whole pipeline on tiny parameters, in a scratch copy of the repo (what CI checks).
+smoke: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/pytest tests/test_pipeline.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check wmhri stages tests

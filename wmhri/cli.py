@@ -86,6 +86,7 @@ def _root(
 
 def _register() -> None:
     from stages import (
+        check_params,
         collect,
         dream,
         evaluate,
@@ -104,6 +105,7 @@ def _register() -> None:
     app.command("dream")(dream.command)
     app.command("evaluate")(evaluate.command)
     app.command("inspect")(inspect.command)
+    app.command("check-params")(check_params.command)
 
 
 _register()

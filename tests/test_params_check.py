@@ -1,0 +1,56 @@
+from pathlib import Path
+
+import pytest
+import yaml
+
+from wmhri.errors import WmhriError
+from wmhri.params import load_params
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("name", ["params.yaml", "params-smoke.yaml"])
+def test_shipped_params_are_valid(name):
+    assert load_params(ROOT / name)["mdn"]["components"] > 0
+
+
+def _write(tmp_path, mutate):
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    mutate(params)
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(params))
+    return path
+
+
+@pytest.mark.parametrize(
+    "mutate, message",
+    [
+        (lambda p: p["mdn"].pop("components"), "key 'mdn.components' is missing"),
+        (lambda p: p["vae"].update(epochs="ten"), "'vae.epochs' must be int"),
+        (lambda p: p["mdn"].update(components=0), "'mdn.components' must be >= 1"),
+        (lambda p: p["collect"].update(policy="greedy"), "'collect.policy' must be one of"),
+        (
+            lambda p: p["controller"]["sources"]["dream"].update(episodes=-1),
+            "'controller.sources.dream.episodes' must be >= 1",
+        ),
+        (lambda p: p["images"].update(colour=3), "unknown key 'images.colour'"),
+        (lambda p: p.update(seed=True), "'seed' must be int"),
+    ],
+)
+def test_bad_params_name_the_key(tmp_path, mutate, message):
+    with pytest.raises(WmhriError, match=message.replace("(", r"\(")):
+        load_params(_write(tmp_path, mutate))
+
+
+def test_not_yaml(tmp_path):
+    path = tmp_path / "params.yaml"
+    path.write_text("mdn: [unclosed\n")
+    with pytest.raises(WmhriError, match="not valid YAML"):
+        load_params(path)
+
+
+def test_cli_reports_one_line(cli, tmp_path):
+    path = _write(tmp_path, lambda p: p["dream"].update(steps=0))
+    r = cli("check-params", path)
+    assert r.exit_code == 1
+    assert r.stderr.strip() == f"error: {path}: 'dream.steps' must be >= 1, got 0"

@@ -1,0 +1,119 @@
+"""Validation of `params.yaml` before any stage runs: every key, its type and its range."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from wmhri.errors import WmhriError
+
+# (type, low, high); None: unbounded. Strings list their allowed values instead.
+Rule = tuple[type, float | None, float | None] | tuple[type, tuple[str, ...]]
+_SOURCE: dict[str, Rule] = {
+    "episodes": (int, 1, None),
+    "epsilon_decay": (int, 0, None),
+    "needs": (str, ()),
+}
+SCHEMA: dict[str, Any] = {
+    "seed": (int, 0, None),
+    "images": {
+        "per_state": (int, 1, None),
+        "size": (int, 16, 512),
+        "val_fraction": (float, 0.0, 0.9),
+    },
+    "vae": {
+        "latent": (int, 1, 64),
+        "beta": (float, 0.0, None),
+        "epochs": (int, 1, None),
+        "batch_size": (int, 1, None),
+        "lr": (float, 1e-12, None),
+    },
+    "collect": {
+        "episodes": (int, 1, None),
+        "policy": (str, ("random", "epsilon-greedy", "oracle-epsilon")),
+        "epsilon": (float, 0.0, 1.0),
+    },
+    "mdn": {
+        "components": (int, 1, None),
+        "hidden": (int, 1, None),
+        "epochs": (int, 1, None),
+        "batch_size": (int, 1, None),
+        "lr": (float, 1e-12, None),
+        "val_fraction": (float, 1e-9, 0.9),
+    },
+    "controller": {
+        "hidden": (int, 1, None),
+        "gamma": (float, 0.0, 1.0),
+        "lr": (float, 1e-12, None),
+        "batch_size": (int, 1, None),
+        "replay_ratio": (float, 1e-12, None),
+        "target_every": (int, 1, None),
+        "temperature": (float, 1e-12, None),
+        "parallel": (int, 1, None),
+        "imagined_per_real": (int, 0, None),
+        "model_epochs": (int, 1, None),
+        "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE},
+    },
+    "dream": {
+        "rollouts": (int, 1, None),
+        "steps": (int, 1, None),
+        "temperature": (float, 1e-12, None),
+    },
+    "evaluate": {
+        "runs": (int, 1, None),
+        "episodes": (int, 1, None),
+        "split": (str, ("all", "train", "val")),
+        "seed": (int, 0, None),
+    },
+}
+
+
+def load_params(path: str | Path) -> dict[str, Any]:
+    """Read and validate a params file; raise `WmhriError` naming the first bad key."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise WmhriError(f"{path}: no such file") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark else ""
+        raise WmhriError(f"{path}: not valid YAML{where}; fix the syntax") from None
+    _check(path, data, SCHEMA, "")
+    return data
+
+
+def _check(path: Path, data: Any, schema: dict[str, Any], prefix: str) -> None:
+    if not isinstance(data, dict):
+        raise WmhriError(f"{path}: '{prefix.rstrip('.') or 'top level'}' must be a mapping")
+    for key, rule in schema.items():
+        name = prefix + key
+        if key not in data:
+            raise WmhriError(f"{path}: key '{name}' is missing; add it (see params.yaml)")
+        if isinstance(rule, dict):
+            _check(path, data[key], rule, name + ".")
+        else:
+            _check_value(path, name, data[key], rule)
+    unknown = sorted(set(data) - set(schema))
+    if unknown:
+        raise WmhriError(f"{path}: unknown key '{prefix}{unknown[0]}'; remove or rename it")
+
+
+def _check_value(path: Path, name: str, value: Any, rule: Rule) -> None:
+    kind = rule[0]
+    ok = isinstance(value, kind) and not (kind is int and isinstance(value, bool))
+    if kind is float and isinstance(value, int) and not isinstance(value, bool):
+        ok = True
+    if not ok:
+        raise WmhriError(f"{path}: '{name}' must be {kind.__name__}, got {value!r}")
+    if kind is str:
+        allowed = rule[1]
+        if allowed and value not in allowed:
+            raise WmhriError(f"{path}: '{name}' must be one of {', '.join(allowed)}, got {value!r}")
+        return
+    low, high = rule[1], rule[2]
+    if (low is not None and value < low) or (high is not None and value > high):
+        bounds = [f">= {low}"] * (low is not None) + [f"<= {high}"] * (high is not None)
+        raise WmhriError(f"{path}: '{name}' must be {' and '.join(bounds)}, got {value!r}")
