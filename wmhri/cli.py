@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib
 import os
+import signal
 import sys
 import traceback
 from typing import Annotated, Any
@@ -39,6 +40,7 @@ class WmhriGroup(TyperGroup):
     def main(
         self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra: Any
     ) -> Any:
+        _sigterm_interrupts()
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except USAGE_ERRORS as exc:
@@ -52,9 +54,23 @@ class WmhriGroup(TyperGroup):
         except KeyboardInterrupt as exc:
             return _fail(exc, "interrupted; the previous outputs are unchanged", 130)
         code = code if isinstance(code, int) else 0
+        if code == 130:  # Typer turns Ctrl-C / SIGTERM into exit code 130
+            print("error: interrupted; the previous outputs are unchanged", file=sys.stderr)
         if standalone_mode:
             sys.exit(code)
         return code
+
+
+def _sigterm_interrupts() -> None:
+    """SIGTERM (a job killed by CI or a scheduler) unwinds like Ctrl-C: temp files go."""
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt("terminated")
+
+    try:
+        signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread (e.g. inside a test runner thread)
+        pass
 
 
 def _fail(exc: BaseException, message: str, code: int):

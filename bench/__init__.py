@@ -1,0 +1,1 @@
+"""Benchmarks of wmhri (not part of the test suite): `python -m bench`."""

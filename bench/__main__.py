@@ -1,0 +1,215 @@
+"""Benchmarks: imagination throughput against the machine's matmul limit and a naive loop,
+dream training, the VAE, HDF5 reads, and every pipeline stage's wall time and peak memory.
+
+Run `make bench` (or `.venv/bin/python -m bench`) from the project root after `make repro`;
+it prints a table and writes bench-results.json. Figures are ratios measured side by side
+in one run, since absolute times on shared machines are noisy.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from rich.console import Console
+from rich.table import Table
+
+from wmhri import artefacts, checkpoints
+from wmhri.vision import encode, to_tensor
+
+BIN = Path(sys.executable).parent
+console = Console()
+
+
+def best_of(fn, repeat: int = 5) -> float:
+    """Fastest of `repeat` timings of fn(), in seconds."""
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def matmul_flops() -> float:
+    a, b = torch.randn(2048, 2048), torch.randn(2048, 2048)
+    torch.matmul(a, b)
+    return 2 * 2048**3 / best_of(lambda: torch.matmul(a, b))
+
+
+def step_flops(model) -> int:
+    """Multiply-adds x 2 of every linear layer one imagined step runs (MDN, reward, done)."""
+    return sum(
+        2 * m.in_features * m.out_features
+        for m in model.modules()
+        if isinstance(m, torch.nn.Linear)
+    )
+
+
+def imagination(mdn_path: Path) -> dict:
+    model, art = checkpoints.load(mdn_path, "mdn")
+    peak = matmul_flops()
+    limit = peak / step_flops(model)
+    gen = torch.Generator().manual_seed(0)
+    rows = {}
+    for b in (1, 256, 4096, 65536):
+        z = torch.from_numpy(art["initial_latents"][np.arange(b) % len(art["initial_latents"])])
+        a = torch.randint(0, 4, (b,), generator=gen)
+        rows[b] = b / best_of(lambda z=z, a=a: model.step(z, a, 1.0, gen), 3 if b > 4096 else 10)
+    z1 = torch.from_numpy(art["initial_latents"][:1])
+    n = 300
+
+    def naive():
+        for i in range(n):
+            model.step(z1, torch.tensor([i % 4]), 1.0, gen)
+
+    naive_rate = n / best_of(naive, 3)
+    return {
+        "matmul_gflops": peak / 1e9,
+        "flops_per_step": step_flops(model),
+        "limit_per_s": limit,
+        "batched_per_s": rows,
+        "naive_per_s": naive_rate,
+        "fraction_of_limit": rows[65536] / limit,
+        "batched_vs_naive": rows[65536] / naive_rate,
+    }
+
+
+def dream_training() -> dict:
+    out = Path("data/bench")
+    cmd = [
+        str(BIN / "wmhri"),
+        "train-controller",
+        "--source",
+        "dream",
+        "--out",
+        str(out / "c.h5"),
+        "--metrics",
+        str(out / "c.json"),
+        "--plots",
+        str(out),
+    ]
+    t = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    wall = time.perf_counter() - t
+    summary = json.loads((out / "c.json").read_text())
+    return {
+        "wall_s": wall,
+        "imagined": summary["imagined_transitions"],
+        "imagined_per_s_incl_startup": summary["imagined_transitions"] / wall,
+    }
+
+
+def vae(vae_path: Path, images_path: Path) -> dict:
+    v, _ = checkpoints.load(vae_path, "vae")
+    images = artefacts.read(images_path, "images")["images"]
+    x = to_tensor(images[:256])
+    opt = torch.optim.Adam(v.parameters(), 1e-4)
+
+    def train_step():
+        for i in range(0, 256, 32):
+            recon, kl = v.loss(x[i : i + 32])
+            loss = (recon + kl).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+    train = 256 / best_of(train_step, 3)
+    enc = len(images) / best_of(lambda: encode(v, images), 3)
+    return {"train_images_per_s": train, "encode_images_per_s": enc}
+
+
+def hdf5(images_path: Path) -> dict:
+    import h5py
+
+    with h5py.File(images_path) as f:
+        nbytes = f["images"].size
+        read = best_of(lambda: f["images"][()], 3)
+        mem = f["images"][()]
+    copy = best_of(lambda: mem.copy(), 5)
+    return {
+        "mb": nbytes / 1e6,
+        "hdf5_mb_per_s": nbytes / 1e6 / read,
+        "memory_mb_per_s": nbytes / 1e6 / copy,
+        "hdf5_vs_memory": copy / read,
+    }
+
+
+def pipeline() -> dict:
+    """Each stage of dvc.yaml run as DVC would, with its wall time and peak RSS."""
+    import yaml
+
+    lock = yaml.safe_load(Path("dvc.lock").read_text())["stages"]
+    rows = {}
+    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}"}
+    for name, stage in lock.items():
+        args = shlex.split(stage["cmd"])
+        args = [str(BIN / args[0]), *args[1:]]
+        t = time.perf_counter()
+        proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _, status, usage = os.wait4(proc.pid, 0)
+        rows[name] = {
+            "wall_s": time.perf_counter() - t,
+            "peak_rss_mb": usage.ru_maxrss / 1024,
+            "ok": status == 0,
+        }
+    rows["total"] = {
+        "wall_s": sum(r["wall_s"] for r in rows.values()),
+        "peak_rss_mb": max(r["peak_rss_mb"] for r in rows.values()),
+        "ok": True,
+    }
+    return rows
+
+
+def main() -> None:
+    torch.set_num_threads(os.cpu_count() or 1)
+    results = {
+        "machine": f"{platform.processor() or platform.machine()}, "
+        f"{os.cpu_count()} cores, torch {torch.__version__}",
+        "imagination": imagination(Path("data/mdn.h5")),
+        "dream_training": dream_training(),
+        "vae": vae(Path("data/vae.h5"), Path("data/images.h5")),
+        "hdf5": hdf5(Path("data/images.h5")),
+    }
+    if "--pipeline" in sys.argv:
+        results["pipeline"] = pipeline()
+    Path("bench-results.json").write_text(json.dumps(results, indent=2))
+    table = Table("figure", "value", title=f"wmhri benchmarks ({results['machine']})")
+    im = results["imagination"]
+    table.add_row("matmul rate (float32, 2048²)", f"{im['matmul_gflops']:.1f} GFLOP/s")
+    table.add_row("FLOPs per imagined step", f"{im['flops_per_step']:,}")
+    table.add_row("matmul-bound limit", f"{im['limit_per_s']:,.0f} steps/s")
+    for b, rate in im["batched_per_s"].items():
+        table.add_row(f"imagined steps/s, batch {b:,}", f"{rate:,.0f}")
+    table.add_row("naive per-transition loop", f"{im['naive_per_s']:,.0f} steps/s")
+    table.add_row("batch 65,536 / limit", f"{im['fraction_of_limit']:.0%}")
+    table.add_row("batch 65,536 / naive loop", f"{im['batched_vs_naive']:,.0f}x")
+    dt = results["dream_training"]
+    table.add_row("1,000-episode dream training, whole command", f"{dt['wall_s']:.1f} s")
+    table.add_row(
+        "  imagined transitions/s incl. start-up", f"{dt['imagined_per_s_incl_startup']:,.0f}"
+    )
+    v = results["vae"]
+    table.add_row("VAE training", f"{v['train_images_per_s']:,.0f} images/s")
+    table.add_row("VAE encoding", f"{v['encode_images_per_s']:,.0f} images/s")
+    h = results["hdf5"]
+    table.add_row(
+        "HDF5 image bank read / memory copy",
+        f"{h['hdf5_mb_per_s']:,.0f} / {h['memory_mb_per_s']:,.0f} MB/s "
+        f"({h['hdf5_vs_memory']:.2f}x)",
+    )
+    for name, r in results.get("pipeline", {}).items():
+        table.add_row(f"stage {name}", f"{r['wall_s']:.1f} s, peak {r['peak_rss_mb']:.0f} MB")
+    console.print(table)
+
+
+if __name__ == "__main__":
+    main()

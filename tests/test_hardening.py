@@ -1,0 +1,275 @@
+"""Interrupted stages, run-twice determinism, pickle safety, and a corruption fuzz."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from wmhri import artefacts
+from wmhri.errors import WmhriError
+
+WMHRI = str(Path(sys.executable).parent / "wmhri")
+
+
+def _datasets(path: Path) -> dict[str, np.ndarray]:
+    out = {}
+    with h5py.File(path) as f:
+        f.visititems(
+            lambda name, obj: (
+                out.__setitem__(name, obj[()]) if isinstance(obj, h5py.Dataset) else None
+            )
+        )
+    return out
+
+
+def test_sigterm_mid_stage_keeps_the_previous_output(tmp_path, tiny_bank):
+    out = tmp_path / "vae.h5"
+    out.write_bytes(b"previous output")
+    proc = subprocess.Popen(
+        [
+            WMHRI,
+            "train-vae",
+            "--images",
+            str(tiny_bank),
+            "--epochs",
+            "500",
+            "--out",
+            str(out),
+            "--metrics",
+            str(tmp_path / "m.json"),
+            "--plots",
+            str(tmp_path / "plots"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    time.sleep(6)  # well into training
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert any(line.startswith("error: interrupted") for line in stderr.splitlines())
+    assert out.read_bytes() == b"previous output"
+    assert not list(tmp_path.glob(".wmhri-tmp-*")) and not (tmp_path / "m.json").exists()
+
+
+KILL_MID_WRITE = """
+import os, signal, sys
+import numpy as np
+from wmhri import artefacts
+from wmhri.task import STATE_NAMES
+n = 48
+data = {"images": np.ones((n, 8, 8, 3), np.uint8), "state": np.arange(n) % 12,
+        "split": np.zeros(n, np.uint8), "state_names": np.array(STATE_NAMES)}
+with artefacts.atomic_path(sys.argv[1]) as tmp:
+    tmp.write_bytes(b"half")
+    os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_sigkill_mid_write_leaves_old_file_and_a_harmless_temp(tmp_path):
+    final = tmp_path / "images.h5"
+    final.write_bytes(b"old good file")
+    done = subprocess.run([sys.executable, "-c", KILL_MID_WRITE, str(final)])
+    assert done.returncode == -signal.SIGKILL
+    assert final.read_bytes() == b"old good file"
+    temps = list(tmp_path.glob(".wmhri-tmp-*"))
+    assert len(temps) == 1
+    old = time.time() - 3600
+    os.utime(temps[0], (old, old))
+    artefacts.clean_stale_temps(tmp_path)  # what the next write does first
+    assert not list(tmp_path.glob(".wmhri-tmp-*"))
+
+
+def test_stages_are_bit_identical_run_to_run(cli, tmp_path, chain):
+    d = tmp_path
+    steps = [
+        (
+            "generate-images",
+            "--per-state",
+            "6",
+            "--seed",
+            "3",
+            "--out",
+            d / "images.h5",
+            "--plot",
+            d / "images.png",
+        ),
+        (
+            "train-vae",
+            "--images",
+            d / "images.h5",
+            "--epochs",
+            "3",
+            "--out",
+            d / "vae.h5",
+            "--metrics",
+            d / "vae.json",
+            "--plots",
+            d / "plots",
+        ),
+        (
+            "collect",
+            "--images",
+            d / "images.h5",
+            "--vae",
+            d / "vae.h5",
+            "--episodes",
+            "40",
+            "--out",
+            d / "transitions.h5",
+        ),
+        (
+            "train-mdn",
+            "--transitions",
+            d / "transitions.h5",
+            "--vae",
+            d / "vae.h5",
+            "--images",
+            d / "images.h5",
+            "--components",
+            "4",
+            "--hidden",
+            "16",
+            "--epochs",
+            "3",
+            "--out",
+            d / "mdn.h5",
+            "--metrics",
+            d / "mdn.json",
+            "--plots",
+            d / "plots",
+        ),
+        (
+            "train-controller",
+            "--source",
+            "dream",
+            "--episodes",
+            "40",
+            "--images",
+            d / "images.h5",
+            "--vae",
+            d / "vae.h5",
+            "--mdn",
+            d / "mdn.h5",
+            "--out",
+            d / "c.h5",
+            "--metrics",
+            d / "c.json",
+            "--plots",
+            d / "plots",
+        ),
+    ]
+    for step in steps:
+        assert cli(*step).exit_code == 0, step
+    for name in ("images", "vae", "transitions", "mdn"):
+        a, b = _datasets(d / f"{name}.h5"), _datasets(chain[name])
+        assert a.keys() == b.keys()
+        for key in a:
+            assert np.array_equal(a[key], b[key]), (name, key)
+    rerun = [str(x) for x in steps[-1]]
+    rerun[rerun.index(str(d / "c.h5"))] = str(d / "c2.h5")
+    assert cli(*rerun).exit_code == 0
+    a, b = _datasets(d / "c.h5"), _datasets(d / "c2.h5")
+    assert a.keys() == b.keys() and len(a) > 3
+    assert all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_pickle_payloads_are_refused_not_executed(tmp_path):
+    import pickle
+
+    marker = tmp_path / "executed"
+
+    class Evil:
+        def __reduce__(self):
+            return (open, (str(marker), "w"))
+
+    path = tmp_path / "evil.h5"
+    with h5py.File(path, "w") as f:
+        f.attrs["kind"] = np.void(pickle.dumps(Evil()))
+        f["images"] = np.frombuffer(pickle.dumps(Evil()), np.uint8)
+    with pytest.raises(WmhriError, match="not JSON"):
+        artefacts.read(path)
+    opaque = tmp_path / "opaque.h5"
+    artefacts.write(opaque, "vae", {"loss_curve": np.zeros((1, 3), np.float32)}, weights={})
+    with h5py.File(opaque, "a") as f:
+        f["weights"]["w"] = np.void(pickle.dumps(Evil()))
+    with pytest.raises(WmhriError, match="unsupported dtype"):
+        artefacts.read(opaque)
+    assert not marker.exists()
+
+
+def _valid_file(tmp_path: Path) -> Path:
+    from wmhri.task import STATE_NAMES
+
+    n = 24
+    return artefacts.write(
+        tmp_path / "a.h5",
+        "images",
+        {
+            "images": np.arange(n * 8 * 8 * 3, dtype=np.uint8).reshape(n, 8, 8, 3),
+            "state": np.arange(n) % 12,
+            "split": np.zeros(n, np.uint8),
+            "state_names": np.array(STATE_NAMES),
+        },
+    )
+
+
+CORRUPTIONS = st.one_of(
+    st.tuples(st.just("truncate"), st.floats(0.0, 0.99)),
+    st.tuples(
+        st.just("flip"),
+        st.lists(st.tuples(st.floats(0, 0.999), st.integers(1, 255)), min_size=1, max_size=20),
+    ),
+    st.tuples(st.just("drop"), st.sampled_from(["images", "state", "split", "state_names"])),
+    st.tuples(st.just("dtype"), st.sampled_from(["images", "state", "split"])),
+    st.tuples(st.just("shape"), st.sampled_from(["images", "state", "split"])),
+    st.tuples(st.just("attr"), st.sampled_from(["kind", "schema_version", "params"])),
+)
+
+
+@settings(
+    max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(corruption=CORRUPTIONS)
+def test_fuzz_reader_loads_valid_or_raises_the_clear_error(tmp_path, corruption):
+    path = _valid_file(tmp_path)
+    how, arg = corruption
+    raw = bytearray(path.read_bytes())
+    if how == "truncate":
+        path.write_bytes(bytes(raw[: int(arg * len(raw))]))
+    elif how == "flip":
+        for pos, xor in arg:
+            raw[int(pos * len(raw))] ^= xor
+        path.write_bytes(bytes(raw))
+    else:
+        with h5py.File(path, "a") as f:
+            if how == "drop":
+                del f[arg]
+            elif how == "dtype":
+                data = f[arg][()]
+                del f[arg]
+                f[arg] = data.astype(np.float64)
+            elif how == "shape":
+                data = f[arg][()]
+                del f[arg]
+                f[arg] = data.reshape(-1)[: max(1, data.size // 2)]
+            else:
+                f.attrs[arg] = "{not json"
+    try:
+        art = artefacts.read(path)
+    except WmhriError as exc:
+        assert str(path) in str(exc)
+    else:
+        assert art.kind == "images" and art["images"].shape[1:] == (8, 8, 3)
+        assert len(art["state"]) == len(art["images"])
