@@ -36,7 +36,7 @@ controller:  # train-controller (C), shared by the three sources
   target_every: 100
   temperature: 1.0
   parallel: 32
-  imagined_per_real: 10
+  imagined_per_real: 6
   model_epochs: 10
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:

@@ -47,12 +47,17 @@ def fmt(values: list, pct: bool = True) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--only", nargs="*", help="rerun only these rows, keep the others")
     args = parser.parse_args()
     seeds = range(args.seeds)
-    results = {src: [run(src, s) for s in seeds] for src in ("real", "dream", "mixed")}
-    for t in (0.5, 1.5):
-        results[f"dream-t{t}"] = [run("dream", s, t) for s in seeds]
-    (OUT / "results.json").write_text(json.dumps(results, indent=2))
+    rows = {"real": ("real", 1.0), "dream": ("dream", 1.0), "mixed": ("mixed", 1.0),
+            "dream-t0.5": ("dream", 0.5), "dream-t1.5": ("dream", 1.5)}
+    saved = OUT / "results.json"
+    results = json.loads(saved.read_text()) if args.only and saved.exists() else {}
+    for name, (source, t) in rows.items():
+        if not args.only or name in args.only:
+            results[name] = [run(source, s, t) for s in seeds]
+    saved.write_text(json.dumps(results, indent=2))
     print("| source | success (10 x 100) | episodes until 20 successes in a row | "
           "real env steps used |")
     print("| --- | --- | --- | --- |")

@@ -154,7 +154,7 @@ class OnlineModel:
 class DynaConfig:
     """Mixed learning: real steps, M trained online, imagined updates after each real step."""
 
-    imagined_per_real: int = 10  # imagined DQN updates after each real step
+    imagined_per_real: int = 6  # imagined DQN updates after each real step
     horizon: int = 3  # imagined steps rolled from each real latent before restarting
     model_epochs: int = 10  # epochs of M on all real data after each real episode (paper: 4)
     warmup_episodes: int = 5  # real episodes before imagination starts
