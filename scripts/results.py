@@ -25,11 +25,26 @@ def wmhri(*args: str) -> None:
 
 def run(source: str, seed: int, temperature: float = 1.0) -> dict:
     tag = f"{source}-t{temperature}-s{seed}"
-    ctrl, train_m, eval_m = (OUT / f"controller-{tag}.h5", OUT / f"train-{tag}.json",
-                             OUT / f"evaluate-{tag}.json")
-    wmhri("train-controller", "--source", source, "--seed", str(seed), "--temperature",
-          str(temperature), "--out", str(ctrl), "--metrics", str(train_m), "--plots",
-          str(OUT / "plots" / tag))
+    ctrl, train_m, eval_m = (
+        OUT / f"controller-{tag}.h5",
+        OUT / f"train-{tag}.json",
+        OUT / f"evaluate-{tag}.json",
+    )
+    wmhri(
+        "train-controller",
+        "--source",
+        source,
+        "--seed",
+        str(seed),
+        "--temperature",
+        str(temperature),
+        "--out",
+        str(ctrl),
+        "--metrics",
+        str(train_m),
+        "--plots",
+        str(OUT / "plots" / tag),
+    )
     wmhri("evaluate", "--controller", str(ctrl), "--out", str(eval_m))
     return {**json.loads(train_m.read_text()), **json.loads(eval_m.read_text())}
 
@@ -40,8 +55,9 @@ def fmt(values: list, pct: bool = True) -> str:
         return "never"
     scale = 100 if pct else 1
     text = f"{np.mean(v) * scale:.1f} ± {np.std(v) * scale:.1f}" + ("%" if pct else "")
-    return text + (f" ({len(values) - len(v)} of {len(values)} never)" if len(v) < len(values)
-                   else "")
+    return text + (
+        f" ({len(values) - len(v)} of {len(values)} never)" if len(v) < len(values) else ""
+    )
 
 
 def main() -> None:
@@ -50,23 +66,39 @@ def main() -> None:
     parser.add_argument("--only", nargs="*", help="rerun only these rows, keep the others")
     args = parser.parse_args()
     seeds = range(args.seeds)
-    rows = {"real": ("real", 1.0), "dream": ("dream", 1.0), "mixed": ("mixed", 1.0),
-            "dream-t0.5": ("dream", 0.5), "dream-t1.5": ("dream", 1.5)}
+    rows = {
+        "real": ("real", 1.0),
+        "dream": ("dream", 1.0),
+        "mixed": ("mixed", 1.0),
+        "dream-t0.5": ("dream", 0.5),
+        "dream-t1.5": ("dream", 1.5),
+    }
     saved = OUT / "results.json"
     results = json.loads(saved.read_text()) if args.only and saved.exists() else {}
     for name, (source, t) in rows.items():
         if not args.only or name in args.only:
             results[name] = [run(source, s, t) for s in seeds]
     saved.write_text(json.dumps(results, indent=2))
-    print("| source | success (10 x 100) | episodes until 20 successes in a row | "
-          "real env steps used |")
+    print(
+        "| source | success (10 x 100) | episodes until 20 successes in a row | "
+        "real env steps used |"
+    )
     print("| --- | --- | --- | --- |")
     for name, rows in results.items():
-        print(f"| {name} | {fmt([r['success_rate'] for r in rows])} | "
-              f"{fmt([r['episodes_to_solve'] for r in rows], pct=False)} | "
-              f"{fmt([r['real_steps'] for r in rows], pct=False)} |")
-    print("per seed:", json.dumps({k: [(r["success_rate"], r["episodes_to_solve"]) for r in v]
-                                   for k, v in results.items()}))
+        print(
+            f"| {name} | {fmt([r['success_rate'] for r in rows])} | "
+            f"{fmt([r['episodes_to_solve'] for r in rows], pct=False)} | "
+            f"{fmt([r['real_steps'] for r in rows], pct=False)} |"
+        )
+    print(
+        "per seed:",
+        json.dumps(
+            {
+                k: [(r["success_rate"], r["episodes_to_solve"]) for r in v]
+                for k, v in results.items()
+            }
+        ),
+    )
 
 
 if __name__ == "__main__":
