@@ -27,11 +27,15 @@ smoke: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/pytest tests/test_pipeline.py
 
 lint: $(STAMP)
-	$(BIN)/ruff check wmhri stages tests
-	$(BIN)/ruff format --check wmhri stages tests
+	$(BIN)/ruff check wmhri stages tests bench scripts
+	$(BIN)/ruff format --check wmhri stages tests bench scripts
 
 test: $(STAMP) lint
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/pytest
+
+# Benchmarks (not tests): run after `make repro`; writes bench-results.json.
+bench: $(STAMP)
+	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m bench --pipeline
 
 clean:
 	rm -rf $(VENV) data/*.h5 data/metrics data/plots

@@ -129,7 +129,7 @@ stages:
         wmhri train-controller --source ${key} --episodes ${item.episodes}
         --epsilon-decay ${item.epsilon_decay} --hidden ${controller.hidden}
         --gamma ${controller.gamma} --lr ${controller.lr} --batch-size ${controller.batch_size}
-        --replay-ratio ${controller.replay_ratio} --target-every ${controller.target_every}
+        --replay-ratio ${item.replay_ratio} --target-every ${controller.target_every}
         --temperature ${controller.temperature} --parallel ${controller.parallel}
         --imagined-per-real ${controller.imagined_per_real}
         --model-epochs ${controller.model_epochs} --seed ${seed}
@@ -151,7 +151,6 @@ stages:
         - controller.gamma
         - controller.lr
         - controller.batch_size
-        - controller.replay_ratio
         - controller.target_every
         - controller.temperature
         - controller.parallel

@@ -32,7 +32,6 @@ controller:
   gamma: 0.9
   lr: 0.003
   batch_size: 64
-  replay_ratio: 1.0
   target_every: 100
   temperature: 1.0
   parallel: 8
@@ -42,14 +41,17 @@ controller:
     real:
       episodes: 30
       epsilon_decay: 20
+      replay_ratio: 1.0
       needs: stages/train_controller.py
     dream:
       episodes: 40
       epsilon_decay: 20
+      replay_ratio: 0.5
       needs: data/mdn.h5
     mixed:
       episodes: 8
       epsilon_decay: 4
+      replay_ratio: 1.0
       needs: stages/train_controller.py
 
 dream:

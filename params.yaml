@@ -32,7 +32,6 @@ controller:  # train-controller (C), shared by the three sources
   gamma: 0.9
   lr: 0.003
   batch_size: 256
-  replay_ratio: 1.0
   target_every: 100
   temperature: 1.0
   parallel: 32
@@ -42,14 +41,17 @@ controller:  # train-controller (C), shared by the three sources
     real:
       episodes: 1000
       epsilon_decay: 200
+      replay_ratio: 1.0
       needs: stages/train_controller.py  # learns from the env alone
     dream:
       episodes: 1000
       epsilon_decay: 300
+      replay_ratio: 0.5
       needs: data/mdn.h5  # learns inside M alone
     mixed:
       episodes: 150
       epsilon_decay: 30
+      replay_ratio: 1.0
       needs: stages/train_controller.py  # learns its own M online
 
 dream:  # dream (the Fig. 2 rollouts)

@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import os
 import platform
-import shlex
 import subprocess
 import sys
 import time
@@ -144,29 +143,10 @@ def hdf5(images_path: Path) -> dict:
 
 
 def pipeline() -> dict:
-    """Each stage of dvc.yaml run as DVC would, with its wall time and peak RSS."""
-    import yaml
-
-    lock = yaml.safe_load(Path("dvc.lock").read_text())["stages"]
-    rows = {}
-    env = {**os.environ, "PATH": f"{BIN}{os.pathsep}{os.environ['PATH']}"}
-    for name, stage in lock.items():
-        args = shlex.split(stage["cmd"])
-        args = [str(BIN / args[0]), *args[1:]]
-        t = time.perf_counter()
-        proc = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        _, status, usage = os.wait4(proc.pid, 0)
-        rows[name] = {
-            "wall_s": time.perf_counter() - t,
-            "peak_rss_mb": usage.ru_maxrss / 1024,
-            "ok": status == 0,
-        }
-    rows["total"] = {
-        "wall_s": sum(r["wall_s"] for r in rows.values()),
-        "peak_rss_mb": max(r["peak_rss_mb"] for r in rows.values()),
-        "ok": True,
-    }
-    return rows
+    """Every stage's wall time and peak RSS, measured from a parent without torch loaded."""
+    out = Path("data/bench/pipeline.json")
+    subprocess.run([sys.executable, "-m", "bench.pipeline", str(out)], check=True)
+    return json.loads(out.read_text())
 
 
 def main() -> None:

@@ -53,8 +53,11 @@ def command(
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = C.lr,
     batch_size: Annotated[int, typer.Option(help="DQN minibatch.")] = C.batch_size,
     replay_ratio: Annotated[
-        float, typer.Option(help="Gradient updates per stored transition.")
-    ] = C.replay_ratio,
+        float | None,
+        typer.Option(
+            help="Gradient updates per stored transition [default: 1 real, 0.5 dream, 1 mixed]."
+        ),
+    ] = None,
     target_every: Annotated[
         int, typer.Option(help="Updates between target-network syncs.")
     ] = C.target_every,
@@ -96,6 +99,7 @@ def command(
     d = SOURCE_DEFAULTS[source]
     episodes = d.episodes if episodes is None else episodes
     epsilon_decay = d.epsilon_decay if epsilon_decay is None else epsilon_decay
+    replay_ratio = d.replay_ratio if replay_ratio is None else replay_ratio
     for name, value, low in [
         ("--episodes", episodes, 1),
         ("--epsilon-decay", epsilon_decay, 0),
@@ -171,6 +175,7 @@ def command(
         "source": source,
         "episodes": episodes,
         "epsilon_decay": epsilon_decay,
+        "replay_ratio": replay_ratio,
         "temperature": temperature,
         "imagined_per_real": imagined_per_real,
         "parallel": parallel,

@@ -109,7 +109,9 @@ class DQN:
         self.cfg, self.rng = cfg, rng
         self.q = q or QNet(cfg)
         self.target = copy.deepcopy(self.q)
-        self.opt = torch.optim.Adam(self.q.parameters(), lr=cfg.lr)
+        # foreach: one fused kernel per step instead of one per tensor (updates are tiny)
+        self.opt = torch.optim.Adam(self.q.parameters(), lr=cfg.lr, foreach=True)
+        self._params = list(self.q.parameters())
         self.buffer = ReplayBuffer(cfg.buffer_size, cfg.obs_dim)
         self.updates = 0
         self._owed = 0.0  # fractional updates carried between calls
@@ -143,19 +145,23 @@ class DQN:
 
     def update(self, batch: Transitions) -> float:
         """One gradient step of the Huber TD loss."""
+        n = len(batch.obs)
+        # One forward of the online net over obs and next_obs: the next half only picks
+        # the Double-DQN action, so it is detached.
+        q_both = self.q(torch.cat([batch.obs, batch.next_obs]))  # (2B, A)
         with torch.no_grad():
             next_q = self.target(batch.next_obs)
             if self.cfg.double:
-                pick = self.q(batch.next_obs).argmax(-1, keepdim=True)
+                pick = q_both[n:].argmax(-1, keepdim=True)
                 best = next_q.gather(1, pick).squeeze(1)
             else:
                 best = next_q.max(-1).values
             target = batch.reward + self.cfg.gamma * (1 - batch.done) * best
-        q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
+        q = q_both[:n].gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
-        nn.utils.clip_grad_norm_(self.q.parameters(), self.cfg.max_grad_norm)
+        nn.utils.clip_grad_norm_(self._params, self.cfg.max_grad_norm, foreach=True)
         self.opt.step()
         self.updates += 1
         if self.updates % self.cfg.target_every == 0:

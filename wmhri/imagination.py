@@ -25,12 +25,13 @@ class SourceDefaults:
 
     episodes: int  # training episodes (real ones for real and mixed, imagined for dream)
     epsilon_decay: int  # episodes over which epsilon decays from 1 to its floor
+    replay_ratio: float  # gradient updates per stored transition
 
 
 SOURCE_DEFAULTS = {
-    "real": SourceDefaults(episodes=1000, epsilon_decay=200),
-    "dream": SourceDefaults(episodes=1000, epsilon_decay=300),
-    "mixed": SourceDefaults(episodes=150, epsilon_decay=30),
+    "real": SourceDefaults(episodes=1000, epsilon_decay=200, replay_ratio=1.0),
+    "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.5),
+    "mixed": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=1.0),
 }
 
 

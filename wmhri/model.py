@@ -16,6 +16,7 @@ from wmhri.training import Batch, FitConfig, fit
 
 REWARDS = torch.tensor(REWARD_VALUES)
 LOG_2PI = math.log(2 * math.pi)
+STEP_BLOCK = 4096  # rows per block of a batched imagined step
 
 
 @dataclass(frozen=True)
@@ -95,10 +96,20 @@ class WorldModel(nn.Module):
         """One imagined transition for a batch: z (B, D), a (B,) -> z', reward, done.
 
         Temperature as in World Models: mixing logits divided by tau, scales times sqrt(tau).
+        Large batches run in blocks of `STEP_BLOCK` rows, which stay in the CPU's cache.
         """
+        if len(z) > STEP_BLOCK:
+            parts = [
+                self.step(z[i : i + STEP_BLOCK], a[i : i + STEP_BLOCK], temperature, generator)
+                for i in range(0, len(z), STEP_BLOCK)
+            ]
+            return Step(*(torch.cat(t) for t in zip(*parts, strict=True)))
         mix = self.mixture(z, a)
-        probs = torch.softmax(mix.logits / temperature, dim=-1)
-        k = torch.multinomial(probs, 1, generator=generator).squeeze(-1)  # (B,)
+        # Inverse-CDF draw of each row's component: one uniform per row, B*K compares;
+        # several times cheaper than torch.multinomial's B*K exponentials at large B.
+        cdf = torch.softmax(mix.logits / temperature, dim=-1).cumsum(-1)  # (B, K)
+        u = torch.rand((len(z), 1), generator=generator, dtype=cdf.dtype) * cdf[:, -1:]
+        k = (cdf < u).sum(-1).clamp_max(self.cfg.components - 1)  # (B,)
         rows = torch.arange(len(z))
         mu, sigma = mix.mu[rows, k], mix.log_sigma[rows, k].exp() * math.sqrt(temperature)
         noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype)

@@ -14,6 +14,7 @@ Rule = tuple[type, float | None, float | None] | tuple[type, tuple[str, ...]]
 _SOURCE: dict[str, Rule] = {
     "episodes": (int, 1, None),
     "epsilon_decay": (int, 0, None),
+    "replay_ratio": (float, 1e-12, None),
     "needs": (str, ()),
 }
 SCHEMA: dict[str, Any] = {
@@ -48,7 +49,6 @@ SCHEMA: dict[str, Any] = {
         "gamma": (float, 0.0, 1.0),
         "lr": (float, 1e-12, None),
         "batch_size": (int, 1, None),
-        "replay_ratio": (float, 1e-12, None),
         "target_every": (int, 1, None),
         "temperature": (float, 1e-12, None),
         "parallel": (int, 1, None),
