@@ -13,10 +13,10 @@ from wmhri.task import INITIAL_STATES
 from wmhri.vision import VAE, encode, state_centroids
 
 
-def load_vae_and_bank(vae: Path, images: Path) -> tuple[VAE, ImageBank]:
-    """V and the image bank, refusing a bank of another image size than V was trained on."""
+def load_vae_and_bank(vae: Path, images: Path, split: int | None = None) -> tuple[VAE, ImageBank]:
+    """V and the image bank (optionally one split), refusing a bank of another image size."""
     model, _ = checkpoints.load(vae, "vae")
-    bank = ImageBank.load(images)
+    bank = ImageBank.load(images, split)
     if bank.size != model.cfg.size:
         raise WmhriError(
             f"{images}: images are {bank.size}x{bank.size} but {vae} was trained "
@@ -35,6 +35,18 @@ def load_mdn_for(mdn: Path, vae: Path, v: VAE):
         )
     checkpoints.check_made_from(art, "vae", vae, "retrain M (collect, train-mdn) with this V")
     return model, art
+
+
+def load_controller_for(controller: Path, vae: Path, v: VAE):
+    """C and its artefact, refusing a C whose input size or provenance disagrees with V."""
+    q, art = checkpoints.load(controller, "controller")
+    if q.cfg.obs_dim != v.cfg.latent:
+        raise WmhriError(
+            f"{controller}: C takes {q.cfg.obs_dim}-dimensional inputs but {vae} "
+            f"has {v.cfg.latent}; train the controller on this V"
+        )
+    checkpoints.check_made_from(art, "vae", vae, "train the controller on this V")
+    return q, art
 
 
 def latent_landmarks(v: VAE, images: np.ndarray, states: np.ndarray):

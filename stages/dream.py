@@ -10,10 +10,10 @@ import numpy as np
 import torch
 import typer
 
-from stages._shared import load_mdn_for, load_vae_and_bank
-from wmhri import artefacts, checkpoints
+from stages._shared import load_controller_for, load_mdn_for, load_vae_and_bank
+from wmhri import artefacts
 from wmhri.console import err
-from wmhri.errors import WmhriError, check_range
+from wmhri.errors import check_range
 from wmhri.modelio import seed_everything
 from wmhri.plots import grid, save_png
 from wmhri.task import INITIAL_STATES, N_ACTIONS
@@ -50,13 +50,8 @@ def command(
     inputs = {"images": images, "vae": vae, "mdn": mdn}
     policy = None
     if not random_actions:
-        q, _ = checkpoints.load(controller, "controller")
-        if q.cfg.obs_dim != v.cfg.latent:
-            raise WmhriError(
-                f"{controller}: C takes {q.cfg.obs_dim} inputs but {vae} has "
-                f"{v.cfg.latent}; train the controller on this V"
-            )
-        policy, inputs["controller"] = q, controller
+        policy, _ = load_controller_for(controller, vae, v)
+        inputs["controller"] = controller
     gen = seed_everything(seed)
     rng = np.random.default_rng(seed)
     pool = np.flatnonzero(

@@ -9,11 +9,10 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from stages._shared import load_vae_and_bank
-from wmhri import checkpoints
+from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri.console import err, out, progress
-from wmhri.controller import DQN
-from wmhri.env import HRIPickPlaceEnv, ImageBank
+from wmhri.controller import greedy_policy
+from wmhri.env import HRIPickPlaceEnv
 from wmhri.errors import UsageError, WmhriError, check_range
 from wmhri.evaluation import evaluate_policy
 from wmhri.imagination import SOURCES
@@ -62,18 +61,10 @@ def command(
         check_range("--min-success", min_success, 0.0, 1.0)
     controller = controller or Path(f"data/controller-{source}.h5")
     out_path = out_path or Path(f"data/metrics/evaluate-{source}.json")
-    v, _ = load_vae_and_bank(vae, images)
-    q, art = checkpoints.load(controller, "controller")
-    if q.cfg.obs_dim != v.cfg.latent:
-        raise WmhriError(
-            f"{controller}: C takes {q.cfg.obs_dim}-dimensional inputs but {vae} "
-            f"has {v.cfg.latent}; train the controller on this V"
-        )
-    checkpoints.check_made_from(art, "vae", vae, "train the controller on this V")
-    bank = ImageBank.load(images, SPLITS[split])
-    agent = DQN(q.cfg, None, q=q)  # type: ignore[arg-type]  (greedy only: no rng needed)
+    v, bank = load_vae_and_bank(vae, images, SPLITS[split])
+    q, art = load_controller_for(controller, vae, v)
     result = evaluate_policy(
-        lambda x: int(agent.greedy(x)[0]),
+        greedy_policy(q),
         HRIPickPlaceEnv(image_bank=bank),
         Observer(v, bank.images),
         runs,

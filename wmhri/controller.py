@@ -100,6 +100,16 @@ class QNet(nn.Module):
         return self.net(obs)  # (B, A)
 
 
+def greedy_policy(q: QNet):
+    """latent (D,) -> the action with the highest Q, for evaluation."""
+
+    @torch.inference_mode()
+    def act(x: np.ndarray) -> int:
+        return int(q(torch.from_numpy(np.asarray(x, np.float32)[None])).argmax())
+
+    return act
+
+
 class DQN:
     """Q-learning with a target network; acting, learning and the epsilon schedule."""
 
