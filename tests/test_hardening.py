@@ -273,3 +273,112 @@ def test_fuzz_reader_loads_valid_or_raises_the_clear_error(tmp_path, corruption)
     else:
         assert art.kind == "images" and art["images"].shape[1:] == (8, 8, 3)
         assert len(art["state"]) == len(art["images"])
+
+
+def test_evaluate_and_dream_are_bit_identical_run_to_run(cli, controllers, tmp_path):
+    c = controllers
+    for i in (1, 2):
+        assert (
+            cli(
+                "evaluate",
+                "--controller",
+                c["dream"],
+                "--vae",
+                c["vae"],
+                "--images",
+                c["images"],
+                "--runs",
+                "2",
+                "--episodes",
+                "15",
+                "--out",
+                tmp_path / f"e{i}.json",
+            ).exit_code
+            == 0
+        )
+        assert (
+            cli(
+                "dream",
+                "--controller",
+                c["dream"],
+                "--mdn",
+                c["mdn"],
+                "--vae",
+                c["vae"],
+                "--images",
+                c["images"],
+                "--rollouts",
+                "2",
+                "--steps",
+                "3",
+                "--out",
+                tmp_path / f"d{i}.h5",
+                "--plot",
+                tmp_path / f"d{i}.png",
+            ).exit_code
+            == 0
+        )
+    assert (tmp_path / "e1.json").read_text() == (tmp_path / "e2.json").read_text()
+    a, b = _datasets(tmp_path / "d1.h5"), _datasets(tmp_path / "d2.h5")
+    assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+
+
+def test_empty_transitions_and_zero_temperature(cli, chain, tmp_path):
+    tr = artefacts.read(chain["transitions"], "transitions")
+    empty = {k: (v[:0] if k != "coverage" else v) for k, v in tr.data.items()}
+    path = artefacts.write(tmp_path / "t.h5", "transitions", empty, inputs=tr.inputs)
+    r = cli(
+        "train-mdn",
+        "--transitions",
+        path,
+        "--vae",
+        chain["vae"],
+        "--images",
+        chain["images"],
+        "--out",
+        tmp_path / "m.h5",
+    )
+    assert r.exit_code == 1 and "no non-terminal transitions" in r.stderr
+    for args in (
+        ("dream", "--temperature", "0"),
+        ("train-controller", "--source", "dream", "--temperature", "0"),
+    ):
+        r = cli(*args, "--out", tmp_path / "x.h5")
+        assert r.exit_code == 2 and r.stderr.startswith("error: --temperature must be > 0")
+    assert not (tmp_path / "m.h5").exists() and not (tmp_path / "x.h5").exists()
+
+
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    cut=st.floats(0.0, 0.99),
+    flips=st.lists(st.tuples(st.floats(0, 0.999), st.integers(1, 255)), max_size=10),
+)
+def test_fuzz_model_artefacts(tmp_path, cut, flips):
+    """A controller artefact (config + weights group), truncated and/or with flipped bytes."""
+    from wmhri import checkpoints
+    from wmhri.controller import ControllerConfig, QNet
+
+    path = checkpoints.save(
+        tmp_path / "c.h5",
+        "controller",
+        QNet(ControllerConfig()),
+        {
+            "curve_return": np.zeros(3, np.float32),
+            "curve_success": np.zeros(3, bool),
+            "curve_real_steps": np.arange(3),
+        },
+        params={},
+        inputs={},
+    )
+    raw = bytearray(path.read_bytes())
+    for pos, xor in flips:
+        raw[int(pos * len(raw))] ^= xor
+    path.write_bytes(bytes(raw[: max(1, int((1 - cut) * len(raw)))]))
+    try:
+        q, _ = checkpoints.load(path, "controller")
+    except WmhriError as exc:
+        assert str(path) in str(exc)
+    else:
+        assert q.cfg.obs_dim > 0
