@@ -44,8 +44,7 @@ stages:
     outs:
       - data/images.h5
     plots:
-      - data/plots/images.png:
-          cache: false
+      - data/plots/images.png
 
   train-vae:
     cmd: >-
@@ -70,8 +69,7 @@ stages:
     plots:
       - data/plots/vae_loss.csv:
           cache: false
-      - data/plots/vae_recon.png:
-          cache: false
+      - data/plots/vae_recon.png
 
   collect:
     cmd: >-
@@ -204,5 +202,4 @@ stages:
     outs:
       - data/dreams.h5
     plots:
-      - data/plots/dreams.png:
-          cache: false
+      - data/plots/dreams.png

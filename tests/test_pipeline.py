@@ -53,7 +53,7 @@ def repo(tmp_path_factory) -> Path:
     dest = tmp_path_factory.mktemp("repo")
     tracked = _run(["git", "ls-files"], ROOT).split()
     for name in tracked:
-        if name.startswith(".dvc/") or name == "dvc.lock":
+        if name.startswith((".dvc/", "data/")) or name == "dvc.lock":
             continue
         target = dest / name
         target.parent.mkdir(parents=True, exist_ok=True)
