@@ -38,6 +38,7 @@ stages:
       - wmhri/scenes.py
       - wmhri/artefacts.py
       - wmhri/task.py
+      - wmhri/plots.py
     params:
       - seed
       - images
@@ -58,6 +59,7 @@ stages:
       - wmhri/checkpoints.py
       - wmhri/modelio.py
       - wmhri/artefacts.py
+      - wmhri/plots.py
     params:
       - seed
       - vae
@@ -84,6 +86,9 @@ stages:
       - wmhri/task.py
       - wmhri/controller.py
       - wmhri/vision.py
+      - stages/_shared.py
+      - wmhri/artefacts.py
+      - wmhri/checkpoints.py
     params:
       - seed
       - collect
@@ -103,6 +108,10 @@ stages:
       - wmhri/model.py
       - wmhri/training.py
       - wmhri/checkpoints.py
+      - stages/_shared.py
+      - wmhri/plots.py
+      - wmhri/vision.py
+      - wmhri/artefacts.py
     params:
       - seed
       - mdn
@@ -143,6 +152,11 @@ stages:
         - wmhri/model.py
         - wmhri/env.py
         - wmhri/task.py
+        - wmhri/plots.py
+        - wmhri/training.py
+        - wmhri/vision.py
+        - wmhri/checkpoints.py
+        - wmhri/artefacts.py
       params:
         - seed
         - controller.hidden
@@ -178,6 +192,11 @@ stages:
         - wmhri/evaluation.py
         - wmhri/rollout.py
         - wmhri/env.py
+        - stages/_shared.py
+        - wmhri/controller.py
+        - wmhri/checkpoints.py
+        - wmhri/vision.py
+        - wmhri/plots.py
       params:
         - evaluate
       metrics:
@@ -196,6 +215,10 @@ stages:
       - stages/dream.py
       - wmhri/model.py
       - wmhri/vision.py
+      - stages/_shared.py
+      - wmhri/plots.py
+      - wmhri/checkpoints.py
+      - wmhri/artefacts.py
     params:
       - seed
       - dream

@@ -41,10 +41,11 @@ def command(
     check_range("--epsilon", epsilon, 0.0, 1.0)
     if policy not in POLICIES:
         raise UsageError(f"--policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    artefacts.prepare_outputs(out_path)
     model, bank = load_vae_and_bank(vae, images)
     set_threads()
     seed_everything(seed)
-    rng = np.random.default_rng(seed)
+    rng = np.random.default_rng([seed, 1])  # apart from the env's stream (seeded by seed)
     env = HRIPickPlaceEnv(image_bank=bank)
     observer = Observer(model, bank.images)
     on_step = on_episode = None

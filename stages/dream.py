@@ -45,6 +45,7 @@ def command(
     check_range("--rollouts", rollouts, 1)
     check_range("--steps", steps, 1)
     check_range("--temperature", temperature, 0.0, low_open=True)
+    artefacts.prepare_outputs(out, plot)
     v, bank = load_vae_and_bank(vae, images)
     model, _ = load_mdn_for(mdn, vae, v)
     inputs = {"images": images, "vae": vae, "mdn": mdn}

@@ -10,6 +10,7 @@ import typer
 from rich.table import Table
 
 from stages._shared import load_controller_for, load_vae_and_bank
+from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
 from wmhri.env import HRIPickPlaceEnv
@@ -56,11 +57,13 @@ def command(
     if split not in SPLITS:
         raise UsageError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
     check_range("--runs", runs, 1)
+    check_range("--seed", seed, 0, 2**32 - 1 - runs)
     check_range("--episodes", episodes, 1)
     if min_success is not None:
         check_range("--min-success", min_success, 0.0, 1.0)
     controller = controller or Path(f"data/controller-{source}.h5")
     out_path = out_path or Path(f"data/metrics/evaluate-{source}.json")
+    artefacts.prepare_outputs(out_path)
     v, bank = load_vae_and_bank(vae, images, SPLITS[split])
     q, art = load_controller_for(controller, vae, v)
     result = evaluate_policy(

@@ -39,6 +39,8 @@ def command(
     check_range("--per-state", per_state, 1)
     check_range("--size", size, 16, 512)
     check_range("--val-fraction", val_fraction, 0.0, 0.9)
+    check_range("--seed", seed, 0, 2**32 - 1)
+    artefacts.prepare_outputs(out, plot)
     rng = np.random.default_rng(seed)
     if from_dir is not None:
         images, states = import_folder(from_dir, size)

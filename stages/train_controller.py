@@ -10,7 +10,7 @@ import numpy as np
 import typer
 
 from stages._shared import latent_landmarks, load_mdn_for, load_vae_and_bank
-from wmhri import checkpoints
+from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.controller import DQN, ControllerConfig
 from wmhri.env import HRIPickPlaceEnv
@@ -32,6 +32,7 @@ from wmhri.rollout import Observer
 from wmhri.training import FitConfig
 
 C, DR, DY = ControllerConfig(), DreamConfig(), DynaConfig()
+AGENT_STREAM = 1  # the agent's random stream is seeded apart from the env's (seed alone)
 
 
 def command(
@@ -96,6 +97,11 @@ def command(
     """Train the Q-network controller (C) on real, imagined, or mixed experience."""
     if source not in SOURCES:
         raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {source!r}")
+    if train_model and source != "real":
+        raise UsageError(
+            "--train-model applies to --source real only (mixed always trains "
+            "its own M; dream uses --mdn)"
+        )
     d = SOURCE_DEFAULTS[source]
     episodes = d.episodes if episodes is None else episodes
     epsilon_decay = d.epsilon_decay if epsilon_decay is None else epsilon_decay
@@ -118,6 +124,7 @@ def command(
     out = out or Path(f"data/controller-{source}.h5")
     metrics = metrics or Path(f"data/metrics/controller-{source}.json")
 
+    artefacts.prepare_outputs(out, metrics, plots / f"controller-{source}.csv", model_out)
     v, bank = load_vae_and_bank(vae, images)
     inputs = {"images": images, "vae": vae}
     set_threads()
@@ -133,7 +140,7 @@ def command(
         target_every=target_every,
         epsilon_decay=epsilon_decay,
     )
-    agent = DQN(cfg, np.random.default_rng(seed))
+    agent = DQN(cfg, np.random.default_rng([seed, AGENT_STREAM]))
     bar = lambda it, n: progress(it, n, f"train-controller ({source})")  # noqa: E731
     if source == "dream":
         model, art = load_mdn_for(mdn, vae, v)

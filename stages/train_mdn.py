@@ -60,6 +60,7 @@ def command(
     check_range("--batch-size", batch_size, 1)
     check_range("--lr", lr, 0.0, low_open=True)
     check_range("--val-fraction", val_fraction, 0.0, 0.9, low_open=True)
+    artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
     v, _ = checkpoints.load(vae, "vae")
     tr = artefacts.read(transitions, "transitions")
     latent = tr["mu"].shape[1]
@@ -84,7 +85,13 @@ def command(
     gen = seed_everything(seed)
     rng = np.random.default_rng(seed)
     episodes = np.unique(tr["episode"])
-    held = rng.permutation(episodes)[: max(1, int(round(val_fraction * len(episodes))))]
+    if len(episodes) < 2:
+        raise WmhriError(
+            f"{transitions}: has {len(episodes)} episode(s); M needs at least 2 "
+            "(one to train on, one held out): collect more --episodes"
+        )
+    n_held = min(len(episodes) - 1, max(1, int(round(val_fraction * len(episodes)))))
+    held = rng.permutation(episodes)[:n_held]
     is_val = np.isin(tr["episode"], held)
     batch = transition_batch(
         tr["mu"], tr["action"], tr["reward"], tr["next_mu"], tr["terminated"], tr["logvar"]

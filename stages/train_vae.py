@@ -42,6 +42,7 @@ def command(
     check_range("--epochs", epochs, 1)
     check_range("--batch-size", batch_size, 1)
     check_range("--lr", lr, 0.0, low_open=True)
+    artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv")
     bank = artefacts.read(images, "images")
     size = bank["images"].shape[1]
     if size % 16 or bank["images"].shape[2] != size:
@@ -83,7 +84,7 @@ def command(
 
 def _recon_sheet(vae, images: np.ndarray, states: np.ndarray) -> np.ndarray:
     """One column per state: a validation image over its reconstruction."""
-    first = np.array([np.flatnonzero(states == k)[0] for k in range(N_STATES)])
-    originals = images[first]
+    first = [np.flatnonzero(states == k)[:1] for k in range(N_STATES)]
+    originals = images[np.concatenate(first)]  # states without a validation image are skipped
     recon = decode(vae, encode(vae, originals)[0])
     return grid([originals, recon], ["original", "reconstruction"], scale=2, label_width=110)

@@ -178,3 +178,8 @@ def test_mdn_from_another_vae_is_refused(cli, controllers, tmp_path):
         tmp_path / "c.h5",
     )
     assert r.exit_code == 1 and "provenance" in r.stderr and not (tmp_path / "c.h5").exists()
+
+
+def test_train_model_is_for_the_real_source_only(cli, controllers, tmp_path):
+    r = cli("train-controller", "--source", "dream", "--train-model", "--out", tmp_path / "c.h5")
+    assert r.exit_code == 2 and "--train-model applies to --source real" in r.stderr

@@ -91,3 +91,19 @@ def test_inspect(cli, tiny_bank, tmp_path):
 def test_help_lists_only_working_commands(cli):
     r = cli("--help")
     assert r.exit_code == 0 and "generate-images" in r.stdout
+
+
+def test_output_path_problems_are_caught_before_any_write(cli, tmp_path):
+    out = tmp_path / "new" / "images.h5"
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    r = cli("generate-images", "--per-state", "1", "--out", out, "--plot", a_file / "p.png")
+    assert r.exit_code == 1 and "is a file, not a folder" in r.stderr
+    r = cli("generate-images", "--per-state", "1", "--out", out, "--plot", out / "p.png")
+    assert r.exit_code == 1 and "inside another output" in r.stderr
+    assert not (tmp_path / "new").exists()
+
+
+def test_negative_seed_is_a_usage_error(cli, tmp_path):
+    r = cli("generate-images", "--seed", "-1", "--out", tmp_path / "i.h5")
+    assert r.exit_code == 2 and r.stderr.startswith("error: --seed")

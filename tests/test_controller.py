@@ -147,3 +147,10 @@ def test_episodes_to_solve():
     assert episodes_to_solve([True] * 19) is None
     assert episodes_to_solve([False, *([True] * 20)]) == 21
     assert episodes_to_solve([True] * 10 + [False] + [True] * 20, window=20) == 31
+
+
+def test_zero_epsilon_decay_starts_at_the_floor():
+    agent = DQN(
+        dataclasses.replace(STATE_CFG, epsilon_decay=0, epsilon_end=0.05), np.random.default_rng(0)
+    )
+    assert agent.epsilon(0) == agent.epsilon(9) == pytest.approx(0.05)

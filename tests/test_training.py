@@ -55,3 +55,29 @@ def test_keep_best_restores_the_best_epoch():
     with torch.no_grad():
         assert loss_fn(val).item() == pytest.approx(best, rel=1e-5)
     assert curve[-1, 2] > best and np.all(curve[:, 0] == np.arange(1, 31))
+
+
+def test_keep_best_survives_a_nan_validation_epoch():
+    module = nn.Linear(1, 1)
+    data = {"x": torch.ones(8, 1)}
+    calls = {"n": 0}
+
+    def loss_fn(b):
+        out = (module(b["x"]) ** 2).mean()
+        if not module.training:  # validation: NaN at the first epoch only
+            calls["n"] += 1
+            return out * float("nan") if calls["n"] == 1 else out
+        return out
+
+    curve = fit(
+        module,
+        loss_fn,
+        data,
+        data,
+        FitConfig(3, 4, 1e-2),
+        torch.Generator(),
+        "t",
+        show_progress=False,
+        keep_best=True,
+    )
+    assert np.isnan(curve[0, 2]) and np.isfinite(curve[1:, 2]).all()

@@ -285,7 +285,13 @@ def read(path: str | Path, kind: str | None = None) -> Artefact:
             if spec.has_weights:
                 if WEIGHTS not in f or not isinstance(f[WEIGHTS], h5py.Group):
                     raise WmhriError(f"{path}: missing group '{WEIGHTS}'; file is incomplete")
-                weights = {k: _read_array(f[WEIGHTS][k], path) for k in f[WEIGHTS]}
+                group = f[WEIGHTS]
+                if not all(isinstance(group[k], h5py.Dataset) for k in group):
+                    raise WmhriError(
+                        f"{path}: '{WEIGHTS}' holds something other than "
+                        "datasets; not a wmhri model file"
+                    )
+                weights = {k: _read_array(group[k], path) for k in group}
     except WmhriError:
         raise
     except (OSError, KeyError, ValueError, TypeError, RuntimeError) as exc:
@@ -376,3 +382,24 @@ def describe(path: str | Path) -> tuple[dict[str, Any], list[tuple[str, str, str
     rows = [(k, str(v.shape), str(v.dtype)) for k, v in art.data.items()]
     rows += [(f"{WEIGHTS}/{k}", str(v.shape), str(v.dtype)) for k, v in art.weights.items()]
     return art.attrs, rows
+
+
+def prepare_outputs(*paths: str | Path) -> None:
+    """Check, before any work, that every output can be written: its folder exists or can be
+    made, and the path is not a folder. A stage then never fails between two of its writes
+    for a bad path."""
+    outs = [Path(p) for p in paths]
+    for p in outs:
+        clash = [q for q in outs if q in p.parents]
+        if clash:
+            raise WmhriError(f"{p}: lies inside another output, {clash[0]}; choose another path")
+    for p in outs:
+        if p.is_dir():
+            raise WmhriError(f"{p}: is a folder; give a file path for this output")
+        for parent in [p.parent, *p.parent.parents]:
+            if parent.exists() and not parent.is_dir():
+                raise WmhriError(f"{p}: {parent} is a file, not a folder; choose another path")
+    for p in outs:  # only once every path passed: a failed check makes no folder
+        p.parent.mkdir(parents=True, exist_ok=True)
+        if not os.access(p.parent, os.W_OK):
+            raise WmhriError(f"{p}: folder {p.parent} is not writable")

@@ -50,7 +50,7 @@ def load(path: str | Path, kind: str) -> tuple[Any, artefacts.Artefact]:
     cfg = config_from_json(cfg_cls, _tuples(art.attrs.get("config")), path)
     try:
         module = module_cls(cfg)
-    except (ValueError, RuntimeError) as exc:
+    except (ValueError, RuntimeError, TypeError) as exc:
         raise WmhriError(f"{path}: config cannot build a model ({exc})") from None
     load_weights(module, art.weights, path)
     module.eval()

@@ -52,10 +52,15 @@ class WmhriGroup(TyperGroup):
         except WmhriError as exc:
             return _fail(exc, str(exc), exc.exit_code)
         except KeyboardInterrupt as exc:
-            return _fail(exc, "interrupted; the previous outputs are unchanged", 130)
+            return _fail(
+                exc, "interrupted; outputs already replaced stay, the rest are unchanged", 130
+            )
+        except OSError as exc:  # an output folder that is a file, a full disk, no permission
+            name = exc.filename or ""
+            return _fail(exc, f"{name}: {exc.strerror or exc}; check the path", 1)
         code = code if isinstance(code, int) else 0
         if code == 130:  # Typer turns Ctrl-C / SIGTERM into exit code 130
-            print("error: interrupted; the previous outputs are unchanged", file=sys.stderr)
+            print("error: interrupted; outputs not yet replaced are unchanged", file=sys.stderr)
         if standalone_mode:
             sys.exit(code)
         return code

@@ -128,7 +128,7 @@ class DQN:
 
     def epsilon(self, episode: int) -> float:
         c = self.cfg
-        frac = min(1.0, episode / max(1, c.epsilon_decay))
+        frac = 1.0 if c.epsilon_decay == 0 else min(1.0, episode / c.epsilon_decay)
         return c.epsilon_start + frac * (c.epsilon_end - c.epsilon_start)
 
     @torch.inference_mode()

@@ -71,6 +71,8 @@ def resolve_device(name: str) -> torch.device:
 
 def seed_everything(seed: int) -> torch.Generator:
     """Seed torch once, visibly; returns a generator for data order and sampling."""
+    if not 0 <= seed < 2**32:
+        raise UsageError(f"--seed must be in 0..{2**32 - 1}, got {seed}")
     torch.manual_seed(seed)
     return torch.Generator().manual_seed(seed)
 

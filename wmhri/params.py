@@ -21,8 +21,8 @@ SCHEMA: dict[str, Any] = {
     "seed": (int, 0, None),
     "images": {
         "per_state": (int, 1, None),
-        "size": (int, 16, 512),
-        "val_fraction": (float, 0.0, 0.9),
+        "size": (int, 16, 512),  # and a multiple of 16, for V: checked below
+        "val_fraction": (float, 1e-9, 0.9),  # V needs validation images
     },
     "vae": {
         "latent": (int, 1, 64),
@@ -77,11 +77,18 @@ def load_params(path: str | Path) -> dict[str, Any]:
         data = yaml.safe_load(path.read_text())
     except FileNotFoundError:
         raise WmhriError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WmhriError(f"{path}: cannot be read as text ({exc.__class__.__name__})") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark else ""
         raise WmhriError(f"{path}: not valid YAML{where}; fix the syntax") from None
     _check(path, data, SCHEMA, "")
+    if data["images"]["size"] % 16:
+        raise WmhriError(
+            f"{path}: 'images.size' must be a multiple of 16 (V halves it four "
+            f"times), got {data['images']['size']}"
+        )
     return data
 
 

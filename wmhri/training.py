@@ -60,6 +60,7 @@ def fit(
     """
     opt = opt or torch.optim.Adam(module.parameters(), lr=cfg.lr)
     keep_best = keep_best and val is not None
+    best, best_loss = copy.deepcopy(module.state_dict()), float("inf")
     n_train = len(next(iter(train.values())))
     curve = np.zeros((cfg.epochs, 3), np.float32)
     epochs = range(cfg.epochs)
@@ -78,8 +79,8 @@ def fit(
             opt.step()
             total += loss.item() * len(next(iter(batch.values())))
         curve[epoch] = (epoch + 1, total / n_train, evaluate(module, loss_fn, val, cfg))
-        if keep_best and curve[epoch, 2] <= curve[: epoch + 1, 2].min():
-            best = copy.deepcopy(module.state_dict())
+        if keep_best and np.isfinite(curve[epoch, 2]) and curve[epoch, 2] <= best_loss:
+            best, best_loss = copy.deepcopy(module.state_dict()), float(curve[epoch, 2])
     if keep_best:
         module.load_state_dict(best)
     module.eval()
