@@ -44,6 +44,9 @@ class WmhriGroup(TyperGroup):
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except USAGE_ERRORS as exc:
+            if type(exc).__name__ == "NoArgsIsHelpError":  # bare `wmhri`: show the help
+                print(exc.format_message(), file=sys.stderr)
+                sys.exit(2)
             return _fail(exc, f"{exc.format_message()} (see --help)", 2)
         except CLICK_ERRORS as exc:
             return _fail(exc, exc.format_message(), exc.exit_code)
