@@ -136,7 +136,7 @@ stages:
         wmhri train-controller --source ${key} --episodes ${item.episodes}
         --epsilon-decay ${item.epsilon_decay} --hidden ${controller.hidden}
         --gamma ${controller.gamma} --lr ${controller.lr} --batch-size ${controller.batch_size}
-        --replay-ratio ${item.replay_ratio} --target-every ${controller.target_every}
+        --replay-ratio ${item.replay_ratio} --epsilon-end ${item.epsilon_end} --target-every ${controller.target_every}
         --temperature ${controller.temperature} --parallel ${controller.parallel}
         --imagined-per-real ${controller.imagined_per_real}
         --model-epochs ${controller.model_epochs} --seed ${seed}

@@ -42,16 +42,19 @@ controller:
       episodes: 30
       epsilon_decay: 20
       replay_ratio: 1.0
+      epsilon_end: 0.0
       needs: stages/train_controller.py
     dream:
       episodes: 40
       epsilon_decay: 20
       replay_ratio: 0.5
+      epsilon_end: 0.05
       needs: data/mdn.h5
     mixed:
       episodes: 8
       epsilon_decay: 4
       replay_ratio: 1.0
+      epsilon_end: 0.0
       needs: stages/train_controller.py
 
 dream:

@@ -42,16 +42,19 @@ controller:  # train-controller (C), shared by the three sources
       episodes: 1000
       epsilon_decay: 200
       replay_ratio: 1.0
+      epsilon_end: 0.0
       needs: stages/train_controller.py  # learns from the env alone
     dream:
       episodes: 1000
       epsilon_decay: 300
       replay_ratio: 0.5
+      epsilon_end: 0.05
       needs: data/mdn.h5  # learns inside M alone
     mixed:
       episodes: 150
       epsilon_decay: 30
       replay_ratio: 1.0
+      epsilon_end: 0.0
       needs: stages/train_controller.py  # learns its own M online
 
 dream:  # dream (the Fig. 2 rollouts)

@@ -53,6 +53,12 @@ def command(
     gamma: Annotated[float, typer.Option(help="Discount.")] = C.gamma,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = C.lr,
     batch_size: Annotated[int, typer.Option(help="DQN minibatch.")] = C.batch_size,
+    epsilon_end: Annotated[
+        float | None,
+        typer.Option(
+            help="Exploration left after the decay [default: 0 real, 0.05 dream, 0 mixed]."
+        ),
+    ] = None,
     replay_ratio: Annotated[
         float | None,
         typer.Option(
@@ -106,6 +112,7 @@ def command(
     episodes = d.episodes if episodes is None else episodes
     epsilon_decay = d.epsilon_decay if epsilon_decay is None else epsilon_decay
     replay_ratio = d.replay_ratio if replay_ratio is None else replay_ratio
+    epsilon_end = d.epsilon_end if epsilon_end is None else epsilon_end
     for name, value, low in [
         ("--episodes", episodes, 1),
         ("--epsilon-decay", epsilon_decay, 0),
@@ -118,6 +125,7 @@ def command(
     ]:
         check_range(name, value, low)
     check_range("--gamma", gamma, 0.0, 1.0)
+    check_range("--epsilon-end", epsilon_end, 0.0, 1.0)
     check_range("--lr", lr, 0.0, low_open=True)
     check_range("--replay-ratio", replay_ratio, 0.0, low_open=True)
     check_range("--temperature", temperature, 0.0, low_open=True)
@@ -139,6 +147,7 @@ def command(
         replay_ratio=replay_ratio,
         target_every=target_every,
         epsilon_decay=epsilon_decay,
+        epsilon_end=epsilon_end,
     )
     agent = DQN(cfg, np.random.default_rng([seed, AGENT_STREAM]))
     bar = lambda it, n: progress(it, n, f"train-controller ({source})")  # noqa: E731
@@ -183,6 +192,7 @@ def command(
         "episodes": episodes,
         "epsilon_decay": epsilon_decay,
         "replay_ratio": replay_ratio,
+        "epsilon_end": epsilon_end,
         "temperature": temperature,
         "imagined_per_real": imagined_per_real,
         "parallel": parallel,

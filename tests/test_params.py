@@ -46,6 +46,7 @@ def test_per_source_defaults_equal_params_yaml():
         assert sources[name]["episodes"] == d.episodes
         assert sources[name]["epsilon_decay"] == d.epsilon_decay
         assert sources[name]["replay_ratio"] == d.replay_ratio
+        assert sources[name]["epsilon_end"] == d.epsilon_end
 
 
 def test_dvc_yaml_passes_every_param():
@@ -56,5 +57,5 @@ def test_dvc_yaml_passes_every_param():
                 "foreach: ${controller.sources}" if key == "sources" else f"${{{section}.{key}}}"
             )
             assert needle in dvc, f"{section}.{key} not passed in dvc.yaml"
-    for key in ("episodes", "epsilon_decay", "replay_ratio", "needs"):
+    for key in ("episodes", "epsilon_decay", "replay_ratio", "epsilon_end", "needs"):
         assert f"${{item.{key}}}" in dvc

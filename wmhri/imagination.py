@@ -26,12 +26,15 @@ class SourceDefaults:
     episodes: int  # training episodes (real ones for real and mixed, imagined for dream)
     epsilon_decay: int  # episodes over which epsilon decays from 1 to its floor
     replay_ratio: float  # gradient updates per stored transition
+    epsilon_end: float  # exploration left after the decay
 
 
 SOURCE_DEFAULTS = {
-    "real": SourceDefaults(episodes=1000, epsilon_decay=200, replay_ratio=1.0),
-    "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.5),
-    "mixed": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=1.0),
+    "real": SourceDefaults(episodes=1000, epsilon_decay=200, replay_ratio=1.0, epsilon_end=0.0),
+    # In a dream exploring costs nothing, so it never stops: a greedy dreamer can lock onto
+    # a wrong action whose untried alternative the network values below it.
+    "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.5, epsilon_end=0.05),
+    "mixed": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=1.0, epsilon_end=0.0),
 }
 
 

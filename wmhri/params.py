@@ -15,6 +15,7 @@ _SOURCE: dict[str, Rule] = {
     "episodes": (int, 1, None),
     "epsilon_decay": (int, 0, None),
     "replay_ratio": (float, 1e-12, None),
+    "epsilon_end": (float, 0.0, 1.0),
     "needs": (str, ()),
 }
 SCHEMA: dict[str, Any] = {
