@@ -42,7 +42,7 @@ def test_sigterm_mid_stage_keeps_the_previous_output(tmp_path, tiny_bank):
             "--images",
             str(tiny_bank),
             "--epochs",
-            "500",
+            "5000",
             "--out",
             str(out),
             "--metrics",
@@ -54,7 +54,7 @@ def test_sigterm_mid_stage_keeps_the_previous_output(tmp_path, tiny_bank):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(6)  # well into training
+    time.sleep(10)  # well past start-up (imports take 2-4 s), well into training
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130
