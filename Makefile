@@ -4,6 +4,10 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+# The torch wheel to install first. 2.13.0 is the CPU wheel on the development machines;
+# elsewhere add e.g. TORCH_ARGS="--index-url https://download.pytorch.org/whl/cpu".
+TORCH ?= torch==2.13.0
+TORCH_ARGS ?=
 
 .PHONY: setup repro smoke test lint bench clean
 
@@ -14,7 +18,7 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
-	$(BIN)/pip install -q torch==2.13.0
+	$(BIN)/pip install -q $(TORCH_ARGS) '$(TORCH)'
 	$(BIN)/pip install -q -e '.[pipeline,test]'
 	touch $(STAMP)
 
