@@ -22,6 +22,16 @@ def _evaluate(cli, c, controller, out, *extra):
     )
 
 
+def _untrained_controller(path, cfg: ControllerConfig, inputs: dict):
+    """A controller artefact with random weights and an empty learning curve."""
+    curve = {
+        "curve_return": np.zeros(1, np.float32),
+        "curve_success": np.zeros(1, bool),
+        "curve_real_steps": np.zeros(1, np.int64),
+    }
+    return checkpoints.save(path, "controller", QNet(cfg), curve, params={}, inputs=inputs)
+
+
 @pytest.mark.parametrize("source", ["real", "dream", "mixed"])
 def test_each_source_writes_controller_curve_and_metrics(controllers, source):
     d = controllers["dir"]
@@ -70,18 +80,7 @@ def test_evaluate_json_and_min_success_gate(cli, controllers, tmp_path):
 
 def test_min_success_gate_fails_a_bad_controller(cli, controllers, tmp_path):
     bad = tmp_path / "bad.h5"
-    checkpoints.save(
-        bad,
-        "controller",
-        QNet(ControllerConfig()),
-        {
-            "curve_return": np.zeros(1, np.float32),
-            "curve_success": np.zeros(1, bool),
-            "curve_real_steps": np.zeros(1, np.int64),
-        },
-        params={},
-        inputs={"vae": controllers["vae"]},
-    )
+    _untrained_controller(bad, ControllerConfig(), {"vae": controllers["vae"]})
     r = _evaluate(
         cli,
         controllers,
@@ -136,18 +135,7 @@ def test_unknown_source_and_zero_runs(cli, controllers, tmp_path):
 
 def test_controller_of_another_latent_size_is_refused(cli, controllers, tmp_path):
     other = tmp_path / "c12.h5"
-    checkpoints.save(
-        other,
-        "controller",
-        QNet(ControllerConfig(obs_dim=12)),
-        {
-            "curve_return": np.zeros(1, np.float32),
-            "curve_success": np.zeros(1, bool),
-            "curve_real_steps": np.zeros(1, np.int64),
-        },
-        params={},
-        inputs={},
-    )
+    _untrained_controller(other, ControllerConfig(obs_dim=12), {})
     r = _evaluate(cli, controllers, other, tmp_path / "e.json")
     assert r.exit_code == 1 and "12-dimensional" in r.stderr
 
