@@ -55,14 +55,8 @@ def command(
         inputs["controller"] = controller
     gen = seed_everything(seed)
     rng = np.random.default_rng(seed)
-    pool = np.flatnonzero(
-        np.isin(
-            np.concatenate([np.full(len(i), s) for s, i in enumerate(bank.by_state)]),
-            INITIAL_STATES,
-        )
-    )
-    order = np.concatenate(bank.by_state)
-    seeds = bank.images[order[rng.choice(pool, rollouts)]]
+    pool = np.flatnonzero(np.isin(bank.states, INITIAL_STATES))
+    seeds = bank.images[rng.choice(pool, rollouts)]
     z0 = encode(v, seeds)[0]
     latents, actions, rewards, dones = _roll(model, policy, z0, steps, temperature, gen, rng)
     decoded = decode(v, latents)

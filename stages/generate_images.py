@@ -9,7 +9,7 @@ import numpy as np
 import typer
 
 from wmhri import artefacts
-from wmhri.console import err
+from wmhri.console import err, progress
 from wmhri.errors import check_range
 from wmhri.plots import grid, save_png
 from wmhri.render import RenderConfig, Renderer
@@ -47,7 +47,9 @@ def command(
     else:
         renderer = Renderer(RenderConfig(size=size))
         states = np.repeat(np.arange(N_STATES), per_state)
-        images = np.stack([renderer.render(int(s), rng) for s in _bar(states)])
+        images = np.stack(
+            [renderer.render(int(s), rng) for s in progress(states, len(states), "rendering")]
+        )
     split = split_per_state(states, val_fraction, rng)
     params = {
         "per_state": per_state,
@@ -64,9 +66,3 @@ def command(
     )
     save_png(plot, grid(contact_rows(images, states, 8), list(STATE_NAMES)))
     err.print(f"wrote {out} ({len(images)} images, {int(split.sum())} validation) and {plot}")
-
-
-def _bar(states: np.ndarray):
-    from wmhri.console import progress
-
-    return progress(states, len(states), "rendering")

@@ -234,9 +234,7 @@ def _curve_rows(curve) -> np.ndarray:
 
 def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> None:
     """The M that real training grew online, as an `mdn` artefact like train-mdn's."""
-    states = np.concatenate([np.full(len(i), s) for s, i in enumerate(bank.by_state)])
-    images = bank.images[np.concatenate(bank.by_state)]
-    centroids, initial = latent_landmarks(v, images, states)
+    centroids, initial = latent_landmarks(v, bank.images, bank.states)
     checkpoints.save(
         path,
         "mdn",

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 import typer
 
-from stages._shared import latent_landmarks
+from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError, check_range
@@ -61,7 +61,7 @@ def command(
     check_range("--lr", lr, 0.0, low_open=True)
     check_range("--val-fraction", val_fraction, 0.0, 0.9, low_open=True)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
-    v, _ = checkpoints.load(vae, "vae")
+    v, bank = load_vae_and_bank(vae, images)
     tr = artefacts.read(transitions, "transitions")
     latent = tr["mu"].shape[1]
     if latent != v.cfg.latent:
@@ -74,12 +74,6 @@ def command(
         raise WmhriError(
             f"{transitions}: no non-terminal transitions to learn the next state "
             "from; collect with --policy oracle-epsilon or more episodes"
-        )
-    bank = artefacts.read(images, "images")
-    if bank["images"].shape[1] != v.cfg.size:
-        raise WmhriError(
-            f"{images}: images are {bank['images'].shape[1]} px but {vae} was "
-            f"trained on {v.cfg.size} px; pass the bank V was trained on"
         )
     set_threads()
     gen = seed_everything(seed)
@@ -101,7 +95,7 @@ def command(
     cfg = MDNConfig(latent=latent, components=components, hidden=hidden)
     model, curve = train_world_model(cfg, FitConfig(epochs, batch_size, lr), train, val, gen)
 
-    centroids, initial = latent_landmarks(v, bank["images"], bank["state"])
+    centroids, initial = latent_landmarks(v, bank.images, bank.states)
     report = heldout_metrics(model, val)
     report["fidelity"] = transition_fidelity(
         model,

@@ -176,7 +176,7 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
-    previous = _raise_on_sigterm()
+    previous = sigterm_interrupts()
     try:
         yield tmp
         with open(tmp, "rb+") as f:
@@ -192,8 +192,10 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
             signal.signal(signal.SIGTERM, previous)
 
 
-def _raise_on_sigterm():
-    """Turn SIGTERM into KeyboardInterrupt so `finally` blocks clean up (main thread only)."""
+def sigterm_interrupts():
+    """Turn SIGTERM into KeyboardInterrupt so `finally` blocks clean up (main thread only).
+
+    Returns the previous handler, or None off the main thread, where it cannot be set."""
 
     def handler(signum, frame):
         raise KeyboardInterrupt("terminated")

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import importlib
 import os
-import signal
 import sys
 import traceback
 from typing import Annotated, Any
@@ -12,6 +11,7 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
+from wmhri.artefacts import sigterm_interrupts
 from wmhri.errors import WmhriError
 
 VERBOSE_ENV = "WMHRI_VERBOSE"
@@ -40,7 +40,7 @@ class WmhriGroup(TyperGroup):
     def main(
         self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra: Any
     ) -> Any:
-        _sigterm_interrupts()
+        sigterm_interrupts()  # a job killed by CI or a scheduler unwinds like Ctrl-C
         try:
             code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
         except USAGE_ERRORS as exc:
@@ -67,18 +67,6 @@ class WmhriGroup(TyperGroup):
         if standalone_mode:
             sys.exit(code)
         return code
-
-
-def _sigterm_interrupts() -> None:
-    """SIGTERM (a job killed by CI or a scheduler) unwinds like Ctrl-C: temp files go."""
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt("terminated")
-
-    try:
-        signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread (e.g. inside a test runner thread)
-        pass
 
 
 def _fail(exc: BaseException, message: str, code: int):

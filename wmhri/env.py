@@ -28,7 +28,7 @@ class ImageBank:
     """A fixed set of camera images per state, as the paper used; one is drawn each step."""
 
     def __init__(self, images: np.ndarray, states: np.ndarray) -> None:
-        self.images = images
+        self.images, self.states = images, states
         self.by_state = [np.flatnonzero(states == s) for s in range(N_STATES)]
         missing = [STATE_NAMES[s] for s, idx in enumerate(self.by_state) if len(idx) == 0]
         if missing:
