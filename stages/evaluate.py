@@ -14,7 +14,7 @@ from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
 from wmhri.env import HRIPickPlaceEnv
-from wmhri.errors import UsageError, WmhriError, check_range
+from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_policy
 from wmhri.imagination import SOURCES
 from wmhri.plots import save_json
@@ -83,7 +83,7 @@ def command(
         _table(result, controller)
     if min_success is not None and result["success_rate"] < min_success:
         err.print(f"wrote {out_path}")
-        raise WmhriError(
+        raise GateFailure(
             f"{controller}: success rate {result['success_rate']:.1%} is below "
             f"--min-success {min_success:.1%}"
         )

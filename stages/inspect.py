@@ -17,7 +17,7 @@ def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]
     """Print an artefact's kind, provenance and datasets."""
     attrs, rows = artefacts.describe(file)
     meta = Table(title=str(file), show_header=False)
-    for key in ("kind", "schema_version", "wmhri_version", "created"):
+    for key in ("kind", "schema_version", "wmhri_version"):
         meta.add_row(key, str(attrs.get(key)))
     meta.add_row("params", json.dumps(attrs.get("params", {})))
     for item in attrs.get("inputs", []):

@@ -35,7 +35,7 @@ def test_round_trip_with_provenance(tmp_path):
     assert list(art["state_names"]) == list(STATE_NAMES)
     assert art.params == {"seed": 1}
     assert art.inputs[0]["sha256"] == artefacts.sha256(src)
-    assert art.attrs["schema_version"] == 1 and art.attrs["created"].endswith("+00:00")
+    assert art.attrs["schema_version"] == 1 and "created" not in art.attrs
     with h5py.File(out) as f:
         assert f["images"].compression == "gzip" and f["images"].chunks == (1, 8, 8, 3)
 

@@ -95,6 +95,7 @@ def test_min_success_gate_fails_a_bad_controller(cli, controllers, tmp_path):
     )
     assert r.exit_code == 1
     assert r.stderr.strip().splitlines()[-1].startswith("error: ")
+    assert json.loads((tmp_path / "e.json").read_text())["success_rate"] < 0.95  # kept for CI
 
 
 def test_dream_writes_decoded_rollouts(cli, controllers, tmp_path):

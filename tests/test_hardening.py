@@ -183,6 +183,8 @@ def test_stages_are_bit_identical_run_to_run(cli, tmp_path, chain):
     a, b = _datasets(d / "c.h5"), _datasets(d / "c2.h5")
     assert a.keys() == b.keys() and len(a) > 3
     assert all(np.array_equal(a[k], b[k]) for k in a)
+    # no timestamp in the file: same inputs, same bytes, so DVC skips what is downstream
+    assert artefacts.sha256(d / "c.h5") == artefacts.sha256(d / "c2.h5")
 
 
 def test_pickle_payloads_are_refused_not_executed(tmp_path):
@@ -321,6 +323,7 @@ def test_evaluate_and_dream_are_bit_identical_run_to_run(cli, controllers, tmp_p
     assert (tmp_path / "e1.json").read_text() == (tmp_path / "e2.json").read_text()
     a, b = _datasets(tmp_path / "d1.h5"), _datasets(tmp_path / "d2.h5")
     assert a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
+    assert artefacts.sha256(tmp_path / "d1.h5") == artefacts.sha256(tmp_path / "d2.h5")
 
 
 def test_empty_transitions_and_zero_temperature(cli, chain, tmp_path):
@@ -382,3 +385,67 @@ def test_fuzz_model_artefacts(tmp_path, cut, flips):
         assert str(path) in str(exc)
     else:
         assert q.cfg.obs_dim > 0
+
+
+def test_transaction_replaces_all_outputs_or_none(tmp_path):
+    a, b = tmp_path / "a.h5", tmp_path / "sub" / "b.json"
+    b.parent.mkdir()
+    a.write_text("old a")
+    b.write_text("old b")
+    with pytest.raises(RuntimeError), artefacts.transaction():
+        with artefacts.atomic_path(a) as tmp:
+            tmp.write_text("new a")
+        assert a.read_text() == "old a"  # written, but waiting for the commit
+        raise RuntimeError("the stage fails before its second output")
+    assert (a.read_text(), b.read_text()) == ("old a", "old b")
+    assert not list(tmp_path.rglob(".wmhri-*"))
+    with artefacts.transaction():
+        for path, text in ((a, "new a"), (b, "new b")):
+            with artefacts.atomic_path(path) as tmp:
+                tmp.write_text(text)
+    assert (a.read_text(), b.read_text()) == ("new a", "new b")
+    assert not list(tmp_path.rglob(".wmhri-*"))
+
+
+def test_a_long_stage_keeps_its_waiting_temps(tmp_path):
+    with artefacts.transaction():
+        with artefacts.atomic_path(tmp_path / "a.txt") as tmp:
+            tmp.write_text("a")
+        old = time.time() - 3600  # as if the stage then trained for an hour
+        os.utime(tmp, (old, old))
+        with artefacts.atomic_path(tmp_path / "b.txt") as tmp2:  # cleans stale temps first
+            tmp2.write_text("b")
+    assert (tmp_path / "a.txt").read_text() == "a" and (tmp_path / "b.txt").read_text() == "b"
+
+
+KILL_MID_COMMIT = """
+import os, signal, sys
+from pathlib import Path
+from wmhri import artefacts
+real_replace, done = os.replace, []
+def replace_then_die(src, dst):
+    real_replace(src, dst)
+    if ".wmhri-journal-" not in str(dst):
+        done.append(dst)
+    if len(done) == 1:
+        os.kill(os.getpid(), signal.SIGKILL)
+os.replace = replace_then_die
+with artefacts.transaction():
+    for path in sys.argv[1:]:
+        with artefacts.atomic_path(path) as tmp:
+            tmp.write_text("new")
+"""
+
+
+def test_sigkill_mid_commit_is_rolled_forward_by_the_next_stage(tmp_path):
+    a, b = tmp_path / "a.h5", tmp_path / "metrics" / "b.json"
+    b.parent.mkdir()
+    a.write_text("old")
+    b.write_text("old")
+    done = subprocess.run([sys.executable, "-c", KILL_MID_COMMIT, str(a), str(b)])
+    assert done.returncode == -signal.SIGKILL
+    assert (a.read_text(), b.read_text()) == ("new", "old")  # the mixed set SIGKILL left
+    assert len(list(tmp_path.rglob(".wmhri-journal-*"))) == 2
+    artefacts.prepare_outputs(b)  # the next stage's first step, with any one of the outputs
+    assert (a.read_text(), b.read_text()) == ("new", "new")
+    assert not list(tmp_path.rglob(".wmhri-*"))

@@ -2,9 +2,11 @@
 
 Each kind has a schema: its datasets' names, dtypes and shapes (with named dimensions that
 must agree across datasets) and a schema version. Every file carries root attributes
-`kind`, `schema_version`, `wmhri_version`, `created`, `params` and `inputs`; all attributes
-are JSON strings or plain numbers, never pickles. Writes are atomic: a temporary file in
-the same folder, fsync, then `os.replace`.
+`kind`, `schema_version`, `wmhri_version`, `params` and `inputs`; all attributes are JSON
+strings or plain numbers, never pickles. No timestamp: the same inputs give the same bytes,
+so DVC can skip the stages downstream of a rerun that changed nothing. Writes are atomic: a
+temporary file in the same folder, fsync, then `os.replace`; inside `transaction()` (every
+CLI command runs in one) all of a stage's outputs are replaced together at its end.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import h5py
 import numpy as np
 
 from wmhri import __version__
-from wmhri.errors import WmhriError
+from wmhri.errors import GateFailure, WmhriError
 
 TMP_PREFIX = ".wmhri-tmp-"
 WEIGHTS = "weights"  # group holding a model's parameters, one dataset per state_dict entry
@@ -164,8 +166,9 @@ def provenance(inputs: Mapping[str, str | Path]) -> list[dict[str, str]]:
 def atomic_path(final: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside `final`; on success fsync it and move it into place.
 
-    On any exception, Ctrl-C or SIGTERM the temporary file is removed and `final` is left
-    as it was. After SIGKILL a `.wmhri-tmp-*` file may remain; `clean_stale_temps` removes it.
+    Inside `transaction()` the move waits for the transaction's commit. On any exception,
+    Ctrl-C or SIGTERM the temporary file is removed and `final` is left as it was. After
+    SIGKILL a `.wmhri-tmp-*` file may remain; `clean_stale_temps` removes it.
     """
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
@@ -177,19 +180,135 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
     previous = sigterm_interrupts()
+    deferred = False
     try:
         yield tmp
-        with open(tmp, "rb+") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, final)
-        with contextlib.suppress(OSError):
-            dir_fd = os.open(final.parent, os.O_RDONLY)
-            os.fsync(dir_fd)
-            os.close(dir_fd)
+        _fsync(tmp)
+        if _pending is not None:
+            _pending.append((tmp, final))
+            deferred = True
+        else:
+            os.replace(tmp, final)
+            _fsync_dir(final.parent)
     finally:
-        tmp.unlink(missing_ok=True)
+        if not deferred:
+            tmp.unlink(missing_ok=True)
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+_pending: list[tuple[Path, Path]] | None = None  # the open transaction's (temp, final) pairs
+JOURNAL_PREFIX = ".wmhri-journal-"
+
+
+class Transaction:
+    """The open transaction's (temp, final) pairs; `discard()` drops them at the end."""
+
+    def __init__(self) -> None:
+        self.pending: list[tuple[Path, Path]] = []
+        self.discarded = False
+
+    def discard(self) -> None:
+        self.discarded = True
+
+
+@contextlib.contextmanager
+def transaction() -> Iterator[Transaction]:
+    """Replace every output written inside at once, at the end, or none of them.
+
+    A stage's outputs (artefact, metrics, plots) then never mix old and new files: an error,
+    Ctrl-C or SIGTERM before the commit leaves all of them as they were. The commit writes a
+    journal beside each output, then renames with Ctrl-C and SIGTERM held back; a SIGKILL
+    inside that window is rolled forward from the journal by the next stage.
+    """
+    global _pending
+    tx = Transaction()
+    if _pending is not None:  # nested: the outer transaction commits
+        yield tx
+        return
+    _pending = tx.pending
+    try:
+        yield tx
+        if not tx.discarded:
+            _commit(tx.pending)
+    except GateFailure:  # the work succeeded, its result failed a threshold: keep it
+        _commit(tx.pending)
+        raise
+    finally:
+        _pending = None
+        for tmp, _ in tx.pending:
+            tmp.unlink(missing_ok=True)
+
+
+def _commit(pending: list[tuple[Path, Path]]) -> None:
+    if not pending:
+        return
+    folders = sorted({final.parent for _, final in pending})
+    name = f"{JOURNAL_PREFIX}{os.getpid()}-{os.urandom(4).hex()}.json"
+    pairs = [[str(tmp.resolve()), str(final.resolve())] for tmp, final in pending]
+    journals = [d / name for d in folders]
+    text = json.dumps({"replace": pairs, "journals": [str(j.resolve()) for j in journals]})
+    held = {signal.SIGINT, signal.SIGTERM}
+    signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        for j in journals:
+            _write_synced(j, text)
+        for d in folders:
+            _fsync_dir(d)
+        for tmp, final in pending:
+            os.replace(tmp, final)
+        for d in folders:
+            _fsync_dir(d)
+        for j in journals:
+            j.unlink(missing_ok=True)
+    finally:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
+
+
+def recover(folders: list[Path]) -> None:
+    """Finish any commit a SIGKILL cut short in these folders, then remove stale temps.
+
+    Journals first, in every folder: a journal may list temps in another of the folders."""
+    for folder in folders:
+        for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
+            _roll_forward(journal)
+    for folder in folders:
+        clean_stale_temps(folder)
+
+
+def _roll_forward(journal: Path) -> None:
+    try:
+        entry = json.loads(journal.read_text())
+        pairs, journals = entry["replace"], entry["journals"]
+    except (OSError, ValueError, KeyError, TypeError):
+        journal.unlink(missing_ok=True)  # cut off while written: no rename had begun
+        return
+    for tmp, final in pairs:  # every temp was complete and synced before the journal
+        if Path(tmp).exists():
+            os.replace(tmp, final)
+    for j in journals:
+        Path(j).unlink(missing_ok=True)
+
+
+def _write_synced(path: Path, text: str) -> None:
+    tmp = path.with_name(TMP_PREFIX + path.name)  # cleaned as a stale temp if cut off
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _fsync(path: Path) -> None:
+    with open(path, "rb+") as f:
+        os.fsync(f.fileno())
+
+
+def _fsync_dir(folder: Path) -> None:
+    with contextlib.suppress(OSError):
+        dir_fd = os.open(folder, os.O_RDONLY)
+        os.fsync(dir_fd)
+        os.close(dir_fd)
 
 
 def sigterm_interrupts():
@@ -207,11 +326,15 @@ def sigterm_interrupts():
 
 
 def clean_stale_temps(folder: Path) -> None:
-    """Remove temporary files left by a killed writer (older than a minute)."""
+    """Finish commits a SIGKILL cut short, then remove temporary files left by a killed
+    writer (older than a minute, and not waiting in this process's open transaction)."""
+    for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
+        _roll_forward(journal)
     now = dt.datetime.now().timestamp()
+    waiting = {tmp for tmp, _ in _pending or []}
     for p in folder.glob(f"{TMP_PREFIX}*"):
         with contextlib.suppress(OSError):
-            if now - p.stat().st_mtime > 60:
+            if p not in waiting and now - p.stat().st_mtime > 60:
                 p.unlink()
 
 
@@ -233,7 +356,6 @@ def write(
         "kind": kind,
         "schema_version": spec.version,
         "wmhri_version": __version__,
-        "created": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
         "params": params or {},
         "inputs": inputs or [],
         **(attrs or {}),
@@ -403,5 +525,7 @@ def prepare_outputs(*paths: str | Path) -> None:
                 raise WmhriError(f"{p}: {parent} is a file, not a folder; choose another path")
     for p in outs:  # only once every path passed: a failed check makes no folder
         p.parent.mkdir(parents=True, exist_ok=True)
+    recover(sorted({p.parent for p in outs}))
+    for p in outs:
         if not os.access(p.parent, os.W_OK):
             raise WmhriError(f"{p}: folder {p.parent} is not writable")

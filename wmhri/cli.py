@@ -11,7 +11,7 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
-from wmhri.artefacts import sigterm_interrupts
+from wmhri.artefacts import sigterm_interrupts, transaction
 from wmhri.errors import WmhriError
 
 VERBOSE_ENV = "WMHRI_VERBOSE"
@@ -42,7 +42,11 @@ class WmhriGroup(TyperGroup):
     ) -> Any:
         sigterm_interrupts()  # a job killed by CI or a scheduler unwinds like Ctrl-C
         try:
-            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+            # a stage's outputs are replaced together when it succeeds, or none of them
+            with transaction() as tx:
+                code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+                if code not in (None, 0):
+                    tx.discard()
         except USAGE_ERRORS as exc:
             if type(exc).__name__ == "NoArgsIsHelpError":  # bare `wmhri`: show the help
                 print(exc.format_message(), file=sys.stderr)
@@ -55,15 +59,13 @@ class WmhriGroup(TyperGroup):
         except WmhriError as exc:
             return _fail(exc, str(exc), exc.exit_code)
         except KeyboardInterrupt as exc:
-            return _fail(
-                exc, "interrupted; outputs already replaced stay, the rest are unchanged", 130
-            )
+            return _fail(exc, "interrupted; no output was replaced", 130)
         except OSError as exc:  # an output folder that is a file, a full disk, no permission
             name = exc.filename or ""
             return _fail(exc, f"{name}: {exc.strerror or exc}; check the path", 1)
         code = code if isinstance(code, int) else 0
         if code == 130:  # Typer turns Ctrl-C / SIGTERM into exit code 130
-            print("error: interrupted; outputs not yet replaced are unchanged", file=sys.stderr)
+            print("error: interrupted; no output was replaced", file=sys.stderr)
         if standalone_mode:
             sys.exit(code)
         return code

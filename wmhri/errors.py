@@ -11,6 +11,11 @@ class WmhriError(Exception):
         self.exit_code = exit_code
 
 
+class GateFailure(WmhriError):
+    """A result below a required threshold: the outputs are kept (CI wants the numbers),
+    then the command fails with exit code 1."""
+
+
 class UsageError(WmhriError):
     """An option value out of range or a contradictory combination of options."""
 
