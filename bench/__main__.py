@@ -38,10 +38,7 @@ def best_of(fn, repeat: int = 5) -> float:
     return min(times)
 
 
-def matmul_flops() -> float:
-    a, b = torch.randn(2048, 2048), torch.randn(2048, 2048)
-    torch.matmul(a, b)
-    return 2 * 2048**3 / best_of(lambda: torch.matmul(a, b))
+MATMUL = 2048  # side of the square float32 matmul that sets the machine's rate
 
 
 def step_flops(model) -> int:
@@ -53,25 +50,37 @@ def step_flops(model) -> int:
     )
 
 
-def imagination(mdn_path: Path) -> dict:
+def imagination(mdn_path: Path, rounds: int = 10) -> dict:
+    """Imagined steps/s against the matmul-bound limit, both measured in the same rounds.
+
+    The machine is shared, so its speed drifts: each round times the big matmul and then
+    every batch size once, and each figure is the best over all rounds. The limit and the
+    rates then come from the same quiet moments.
+    """
     model, art = checkpoints.load(mdn_path, "mdn")
-    peak = matmul_flops()
-    limit = peak / step_flops(model)
     gen = torch.Generator().manual_seed(0)
-    rows = {}
+    x, y = torch.randn(MATMUL, MATMUL), torch.randn(MATMUL, MATMUL)
+    cases = {"matmul": lambda: torch.matmul(x, y)}
     for b in (1, 256, 4096, 65536):
         z = torch.from_numpy(art["initial_latents"][np.arange(b) % len(art["initial_latents"])])
         a = torch.randint(0, 4, (b,), generator=gen)
-        rows[b] = b / best_of(lambda z=z, a=a: model.step(z, a, 1.0, gen), 3 if b > 4096 else 10)
+        reps = max(1, 4096 // b)  # small batches: time several calls per sample
+        cases[b] = lambda z=z, a=a, reps=reps: [model.step(z, a, 1.0, gen) for _ in range(reps)]
     z1 = torch.from_numpy(art["initial_latents"][:1])
     n = 300
-
-    def naive():
-        for i in range(n):
-            model.step(z1, torch.tensor([i % 4]), 1.0, gen)
-
-    naive_rate = n / best_of(naive, 3)
+    cases["naive"] = lambda: [model.step(z1, torch.tensor([i % 4]), 1.0, gen) for i in range(n)]
+    for fn in cases.values():  # warm-up
+        fn()
+    best = dict.fromkeys(cases, float("inf"))
+    for _ in range(rounds):
+        for key, fn in cases.items():
+            best[key] = min(best[key], best_of(fn, 1))
+    peak = 2 * MATMUL**3 / best["matmul"]
+    limit = peak / step_flops(model)
+    rows = {b: b * max(1, 4096 // b) / best[b] for b in (1, 256, 4096, 65536)}
+    naive_rate = n / best["naive"]
     return {
+        "rounds": rounds,
         "matmul_gflops": peak / 1e9,
         "flops_per_step": step_flops(model),
         "limit_per_s": limit,

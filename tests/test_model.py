@@ -29,7 +29,12 @@ def test_nll_matches_analytic_mixture():
 
 
 def _fixed(model: WorldModel, mix: Mixture):
-    model.mixture = lambda z, a: Mixture(*(t.expand(len(z), *t.shape[1:]) for t in mix))
+    """Make M's MDN output `mix` for every input: zero its last layer, set its bias."""
+    lo, hi = model.cfg.min_log_sigma, model.cfg.max_log_sigma
+    raw = torch.logit((mix.log_sigma - lo) / (hi - lo))
+    with torch.no_grad():
+        model.mdn[4].weight.zero_()
+        model.mdn[4].bias.copy_(torch.cat([mix.logits[0], mix.mu[0].flatten(), raw[0].flatten()]))
 
 
 def test_sampling_at_unit_temperature_reproduces_moments():
@@ -93,3 +98,38 @@ def test_nll_is_bounded_below_by_the_scale_floor():
     nll = model.nll(z, torch.zeros(4, dtype=torch.long), model.mixture(z, torch.zeros(4)).mu[:, 0])
     floor = 2 * (model.cfg.min_log_sigma + 0.5 * math.log(2 * math.pi))
     assert torch.isfinite(nll).all() and (nll >= floor - 1e-4).all()
+
+
+def _inputs(n: int, latent: int, seed: int = 0):
+    gen = torch.Generator().manual_seed(seed)
+    return torch.randn(n, latent, generator=gen), torch.randint(0, 4, (n,), generator=gen)
+
+
+def test_fused_inference_equals_the_three_mlps_and_follows_training():
+    model = WorldModel(MDNConfig(latent=3, components=5, hidden=10))
+    z, a = _inputs(300, 3)
+    opt = torch.optim.Adam(model.parameters(), lr=0.1)
+    for _ in range(2):  # before and after the weights change: the fused copy is rebuilt
+        with torch.no_grad():
+            out, reward_logits, done_logit = model._fused_forward(z, a)
+            x = model._input(z, a)
+            assert torch.allclose(out, model.mdn(x), atol=1e-5)
+            assert torch.allclose(reward_logits, model.reward(x), atol=1e-5)
+            assert torch.allclose(done_logit, model.done(x).squeeze(-1), atol=1e-5)
+        loss = model.mdn(model._input(z, a)).square().mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+
+
+def test_step_does_not_depend_on_how_the_batch_is_split(monkeypatch):
+    import wmhri.model
+
+    model = WorldModel(MDNConfig(latent=4, components=6, hidden=16))
+    z, a = _inputs(5000, 4)
+    threads, runs = torch.get_num_threads(), []
+    for block in (256, 10_000):  # threaded blocks, then one block
+        monkeypatch.setattr(wmhri.model, "STEP_BLOCK", block)
+        runs.append(model.step(z, a, 1.3, torch.Generator().manual_seed(7)))
+    assert all(torch.equal(x, y) for x, y in zip(*runs, strict=True))
+    assert torch.get_num_threads() == threads  # the block pool gives torch its threads back
