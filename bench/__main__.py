@@ -22,6 +22,7 @@ from rich.console import Console
 from rich.table import Table
 
 from wmhri import artefacts, checkpoints
+from wmhri.optim import Adam
 from wmhri.vision import encode, to_tensor
 
 BIN = Path(sys.executable).parent
@@ -120,7 +121,7 @@ def vae(vae_path: Path, images_path: Path) -> dict:
     v, _ = checkpoints.load(vae_path, "vae")
     images = artefacts.read(images_path, "images")["images"]
     x = to_tensor(images[:256])
-    opt = torch.optim.Adam(v.parameters(), 1e-4)
+    opt = Adam(v.parameters(), 1e-4)
 
     def train_step():
         for i in range(0, 256, 32):

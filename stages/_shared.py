@@ -3,19 +3,31 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Annotated
 
 import numpy as np
+import torch
+import typer
 
 from wmhri import checkpoints
 from wmhri.env import ImageBank
 from wmhri.errors import WmhriError
+from wmhri.modelio import device_of
 from wmhri.task import INITIAL_STATES
 from wmhri.vision import VAE, encode, state_centroids
 
+DeviceOption = Annotated[
+    str, typer.Option(help="Where the networks run: auto (CUDA when present), cpu or cuda.")
+]
 
-def load_vae_and_bank(vae: Path, images: Path, split: int | None = None) -> tuple[VAE, ImageBank]:
-    """V and the image bank (optionally one split), refusing a bank of another image size."""
+
+def load_vae_and_bank(
+    vae: Path, images: Path, split: int | None = None, device: torch.device | str = "cpu"
+) -> tuple[VAE, ImageBank]:
+    """V (on `device`) and the image bank (optionally one split), refusing a bank of another
+    image size. M and C loaded for this V go on V's device."""
     model, _ = checkpoints.load(vae, "vae")
+    model.to(device)
     bank = ImageBank.load(images, split)
     if bank.size != model.cfg.size:
         raise WmhriError(
@@ -28,6 +40,7 @@ def load_vae_and_bank(vae: Path, images: Path, split: int | None = None) -> tupl
 def load_mdn_for(mdn: Path, vae: Path, v: VAE):
     """M and its artefact, refusing an M whose latent or provenance disagrees with V."""
     model, art = checkpoints.load(mdn, "mdn")
+    model.to(device_of(v))
     if model.cfg.latent != v.cfg.latent:
         raise WmhriError(
             f"{mdn}: M works on {model.cfg.latent}-dimensional latents but {vae} "
@@ -40,6 +53,7 @@ def load_mdn_for(mdn: Path, vae: Path, v: VAE):
 def load_controller_for(controller: Path, vae: Path, v: VAE):
     """C and its artefact, refusing a C whose input size or provenance disagrees with V."""
     q, art = checkpoints.load(controller, "controller")
+    q.to(device_of(v))
     if q.cfg.obs_dim != v.cfg.latent:
         raise WmhriError(
             f"{controller}: C takes {q.cfg.obs_dim}-dimensional inputs but {vae} "

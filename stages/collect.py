@@ -8,13 +8,13 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._shared import load_vae_and_bank
+from stages._shared import DeviceOption, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import DQN, ControllerConfig
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.errors import UsageError, check_range
-from wmhri.modelio import seed_everything, set_threads
+from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.rollout import Observer, oracle_chooser, random_chooser, run_episodes
 from wmhri.task import ACTION_NAMES, STATE_NAMES
 
@@ -35,14 +35,16 @@ def command(
     out_path: Annotated[Path, typer.Option("--out", help="Output transitions.")] = Path(
         "data/transitions.h5"
     ),
+    device: DeviceOption = "auto",
 ) -> None:
     """Record real transitions, each observation encoded by V, for M to learn from."""
     check_range("--episodes", episodes, 1)
     check_range("--epsilon", epsilon, 0.0, 1.0)
     if policy not in POLICIES:
         raise UsageError(f"--policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    dev = resolve_device(device)
     artefacts.prepare_outputs(out_path)
-    model, bank = load_vae_and_bank(vae, images)
+    model, bank = load_vae_and_bank(vae, images, device=dev)
     set_threads()
     seed_everything(seed)
     rng = np.random.default_rng([seed, 1])  # apart from the env's stream (seeded by seed)
@@ -54,7 +56,7 @@ def command(
     elif policy == "oracle-epsilon":
         choose = oracle_chooser(rng, epsilon)
     else:
-        agent = DQN(ControllerConfig(obs_dim=observer.dim), rng)
+        agent = DQN(ControllerConfig(obs_dim=observer.dim), rng, device=dev)
         choose = lambda x, s, ep: int(agent.act(x, agent.epsilon(ep))[0])  # noqa: E731
         on_step = lambda x, lv, a, r, x2, term: agent.observe(x, a, r, x2, term)  # noqa: E731
     rec = run_episodes(

@@ -10,11 +10,11 @@ import numpy as np
 import torch
 import typer
 
-from stages._shared import load_controller_for, load_mdn_for, load_vae_and_bank
+from stages._shared import DeviceOption, load_controller_for, load_mdn_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err
 from wmhri.errors import check_range
-from wmhri.modelio import seed_everything
+from wmhri.modelio import device_of, resolve_device, seed_everything
 from wmhri.plots import grid, save_png
 from wmhri.task import INITIAL_STATES, N_ACTIONS
 from wmhri.vision import decode, encode
@@ -40,13 +40,15 @@ def command(
     ),
     out: Annotated[Path, typer.Option(help="Output dreams.")] = Path("data/dreams.h5"),
     plot: Annotated[Path, typer.Option(help="Dreams PNG.")] = Path("data/plots/dreams.png"),
+    device: DeviceOption = "auto",
 ) -> None:
     """Roll M forward from real images and decode every imagined latent with V."""
     check_range("--rollouts", rollouts, 1)
     check_range("--steps", steps, 1)
     check_range("--temperature", temperature, 0.0, low_open=True)
+    dev = resolve_device(device)
     artefacts.prepare_outputs(out, plot)
-    v, bank = load_vae_and_bank(vae, images)
+    v, bank = load_vae_and_bank(vae, images, device=dev)
     model, _ = load_mdn_for(mdn, vae, v)
     inputs = {"images": images, "vae": vae, "mdn": mdn}
     policy = None
@@ -94,7 +96,10 @@ def _roll(model, policy, z0: np.ndarray, steps: int, temperature: float, gen, rn
     dones = np.zeros((r, steps + 1), bool)
     alive = np.ones(r, bool)
     for t in range(steps):
-        a = policy(z).argmax(-1).numpy() if policy is not None else rng.integers(0, N_ACTIONS, r)
+        if policy is not None:
+            a = policy(z.to(device_of(policy))).argmax(-1).cpu().numpy()
+        else:
+            a = rng.integers(0, N_ACTIONS, r)
         out = model.step(z, torch.from_numpy(a), temperature, gen)
         actions[alive, t] = a[alive]
         rewards[alive, t] = out.reward.numpy()[alive]

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from stages._shared import load_controller_for, load_vae_and_bank
+from stages._shared import DeviceOption, load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
@@ -17,6 +17,7 @@ from wmhri.env import HRIPickPlaceEnv
 from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_policy
 from wmhri.imagination import SOURCES
+from wmhri.modelio import resolve_device
 from wmhri.plots import save_json
 from wmhri.rollout import Observer
 
@@ -50,6 +51,7 @@ def command(
             "--out", help=("Results JSON [default: data/metrics/evaluate-<source>.json].")
         ),
     ] = None,
+    device: DeviceOption = "auto",
 ) -> None:
     """Run a controller greedily in the real env, as the paper did: success per run."""
     if source not in SOURCES:
@@ -63,8 +65,9 @@ def command(
         check_range("--min-success", min_success, 0.0, 1.0)
     controller = controller or Path(f"data/controller-{source}.h5")
     out_path = out_path or Path(f"data/metrics/evaluate-{source}.json")
+    dev = resolve_device(device)
     artefacts.prepare_outputs(out_path)
-    v, bank = load_vae_and_bank(vae, images, SPLITS[split])
+    v, bank = load_vae_and_bank(vae, images, SPLITS[split], dev)
     q, art = load_controller_for(controller, vae, v)
     result = evaluate_policy(
         greedy_policy(q),

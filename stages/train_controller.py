@@ -9,7 +9,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._shared import latent_landmarks, load_mdn_for, load_vae_and_bank
+from stages._shared import DeviceOption, latent_landmarks, load_mdn_for, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.controller import DQN, ControllerConfig
@@ -26,7 +26,7 @@ from wmhri.imagination import (
     train_real,
 )
 from wmhri.model import MDNConfig
-from wmhri.modelio import seed_everything, set_threads
+from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.plots import save_csv, save_json
 from wmhri.rollout import Observer
 from wmhri.training import FitConfig
@@ -99,6 +99,7 @@ def command(
     plots: Annotated[Path, typer.Option(help="Folder for the learning curve.")] = Path(
         "data/plots"
     ),
+    device: DeviceOption = "auto",
 ) -> None:
     """Train the Q-network controller (C) on real, imagined, or mixed experience."""
     if source not in SOURCES:
@@ -132,8 +133,9 @@ def command(
     out = out or Path(f"data/controller-{source}.h5")
     metrics = metrics or Path(f"data/metrics/controller-{source}.json")
 
+    dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / f"controller-{source}.csv", model_out)
-    v, bank = load_vae_and_bank(vae, images)
+    v, bank = load_vae_and_bank(vae, images, device=dev)
     inputs = {"images": images, "vae": vae}
     set_threads()
     gen = seed_everything(seed)
@@ -149,7 +151,7 @@ def command(
         epsilon_decay=epsilon_decay,
         epsilon_end=epsilon_end,
     )
-    agent = DQN(cfg, np.random.default_rng([seed, AGENT_STREAM]))
+    agent = DQN(cfg, np.random.default_rng([seed, AGENT_STREAM]), device=dev)
     bar = lambda it, n: progress(it, n, f"train-controller ({source})")  # noqa: E731
     if source == "dream":
         model, art = load_mdn_for(mdn, vae, v)
@@ -163,7 +165,9 @@ def command(
         online = None
         if source == "mixed" or train_model:
             epochs = model_epochs if source == "mixed" else 4  # the paper's 4 per episode
-            online = OnlineModel(MDNConfig(latent=v.cfg.latent), FitConfig(epochs, 64, 2e-3), gen)
+            online = OnlineModel(
+                MDNConfig(latent=v.cfg.latent), FitConfig(epochs, 64, 2e-3), gen, dev
+            )
         dyna = DynaConfig(imagined_per_real=imagined_per_real, temperature=temperature)
         curve, imagined = train_real(
             agent,

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 import typer
 
-from stages._shared import latent_landmarks, load_vae_and_bank
+from stages._shared import DeviceOption, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError, check_range
@@ -20,7 +20,7 @@ from wmhri.model import (
     transition_batch,
     transition_fidelity,
 )
-from wmhri.modelio import seed_everything, set_threads
+from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.plots import save_csv, save_json
 from wmhri.task import TaskConfig, transition_table
 from wmhri.training import FitConfig
@@ -52,6 +52,7 @@ def command(
     out: Annotated[Path, typer.Option(help="Output world model.")] = Path("data/mdn.h5"),
     metrics: Annotated[Path, typer.Option(help="Metrics JSON.")] = Path("data/metrics/mdn.json"),
     plots: Annotated[Path, typer.Option(help="Folder for the loss curve.")] = Path("data/plots"),
+    device: DeviceOption = "auto",
 ) -> None:
     """Train the world model M: P(z' | z, a) as a Gaussian mixture, reward and termination."""
     check_range("--components", components, 1)
@@ -60,8 +61,9 @@ def command(
     check_range("--batch-size", batch_size, 1)
     check_range("--lr", lr, 0.0, low_open=True)
     check_range("--val-fraction", val_fraction, 0.0, 0.9, low_open=True)
+    dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
-    v, bank = load_vae_and_bank(vae, images)
+    v, bank = load_vae_and_bank(vae, images, device=dev)
     tr = artefacts.read(transitions, "transitions")
     latent = tr["mu"].shape[1]
     if latent != v.cfg.latent:
@@ -93,7 +95,8 @@ def command(
     train = {k: t[torch.from_numpy(~is_val)] for k, t in batch.items()}
     val = {k: t[torch.from_numpy(is_val)] for k, t in batch.items()}
     cfg = MDNConfig(latent=latent, components=components, hidden=hidden)
-    model, curve = train_world_model(cfg, FitConfig(epochs, batch_size, lr), train, val, gen)
+    fit_cfg = FitConfig(epochs, batch_size, lr)
+    model, curve = train_world_model(cfg, fit_cfg, train, val, gen, device=dev)
 
     centroids, initial = latent_landmarks(v, bank.images, bank.states)
     report = heldout_metrics(model, val)

@@ -8,10 +8,11 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from stages._shared import DeviceOption
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError, check_range
-from wmhri.modelio import seed_everything, set_threads
+from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.plots import grid, save_csv, save_json, save_png
 from wmhri.task import N_STATES
 from wmhri.training import FitConfig
@@ -35,6 +36,7 @@ def command(
     plots: Annotated[Path, typer.Option(help="Folder for the loss curve and recon PNG.")] = Path(
         "data/plots"
     ),
+    device: DeviceOption = "auto",
 ) -> None:
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
     check_range("--latent", latent, 1, 64)
@@ -42,6 +44,7 @@ def command(
     check_range("--epochs", epochs, 1)
     check_range("--batch-size", batch_size, 1)
     check_range("--lr", lr, 0.0, low_open=True)
+    dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv")
     bank = artefacts.read(images, "images")
     size = bank["images"].shape[1]
@@ -60,7 +63,7 @@ def command(
     gen = seed_everything(seed)
     cfg = VAEConfig(latent=latent, size=size, beta=beta)
     x, s = bank["images"], bank["state"]
-    vae, curve = train_vae(cfg, FitConfig(epochs, batch_size, lr), x[train], x[val], gen)
+    vae, curve = train_vae(cfg, FitConfig(epochs, batch_size, lr), x[train], x[val], gen, dev)
     report = validation_metrics(vae, x[val], s[val], x[train], s[train])
     params = {
         "latent": latent,

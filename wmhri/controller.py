@@ -11,6 +11,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from wmhri.modelio import device_of
+from wmhri.optim import Adam
 from wmhri.task import N_ACTIONS
 
 
@@ -103,9 +105,11 @@ class QNet(nn.Module):
 def greedy_policy(q: QNet):
     """latent (D,) -> the action with the highest Q, for evaluation."""
 
+    device = device_of(q)
+
     @torch.inference_mode()
     def act(x: np.ndarray) -> int:
-        return int(q(torch.from_numpy(np.asarray(x, np.float32)[None])).argmax())
+        return int(q(torch.from_numpy(np.asarray(x, np.float32)[None]).to(device)).argmax())
 
     return act
 
@@ -114,13 +118,17 @@ class DQN:
     """Q-learning with a target network; acting, learning and the epsilon schedule."""
 
     def __init__(
-        self, cfg: ControllerConfig, rng: np.random.Generator, q: QNet | None = None
+        self,
+        cfg: ControllerConfig,
+        rng: np.random.Generator,
+        q: QNet | None = None,
+        device: torch.device | str = "cpu",
     ) -> None:
         self.cfg, self.rng = cfg, rng
-        self.q = q or QNet(cfg)
+        self.q = (q or QNet(cfg)).to(device)
+        self.device = device_of(self.q)
         self.target = copy.deepcopy(self.q)
-        # foreach: one fused kernel per step instead of one per tensor (updates are tiny)
-        self.opt = torch.optim.Adam(self.q.parameters(), lr=cfg.lr, foreach=True)
+        self.opt = Adam(self.q.parameters(), lr=cfg.lr)  # multi-tensor: updates are tiny
         self._params = list(self.q.parameters())
         self.buffer = ReplayBuffer(cfg.buffer_size, cfg.obs_dim)
         self.updates = 0
@@ -134,7 +142,8 @@ class DQN:
     @torch.inference_mode()
     def greedy(self, obs: np.ndarray) -> np.ndarray:
         """Greedy actions for observations (B, obs_dim)."""
-        return self.q(torch.from_numpy(np.atleast_2d(obs).astype(np.float32))).argmax(-1).numpy()
+        x = torch.from_numpy(np.atleast_2d(obs).astype(np.float32)).to(self.device)
+        return self.q(x).argmax(-1).cpu().numpy()
 
     def act(self, obs: np.ndarray, epsilon: float) -> np.ndarray:
         """Epsilon-greedy actions (B,)."""
@@ -154,7 +163,8 @@ class DQN:
             self.update(self.buffer.sample(self.cfg.batch_size, self.rng))
 
     def update(self, batch: Transitions) -> float:
-        """One gradient step of the Huber TD loss."""
+        """One gradient step of the Huber TD loss (the batch may live on the CPU)."""
+        batch = Transitions(*(t.to(self.device) for t in batch))
         n = len(batch.obs)
         # One forward of the online net over obs and next_obs: the next half only picks
         # the Double-DQN action, so it is detached.
@@ -169,7 +179,7 @@ class DQN:
             target = batch.reward + self.cfg.gamma * (1 - batch.done) * best
         q = q_both[:n].gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
-        self.opt.zero_grad(set_to_none=True)
+        self.opt.zero_grad()
         loss.backward()
         nn.utils.clip_grad_norm_(self._params, self.cfg.max_grad_norm, foreach=True)
         self.opt.step()

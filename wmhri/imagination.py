@@ -12,6 +12,7 @@ import torch
 from wmhri.controller import DQN, Transitions
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.model import MDNConfig, Step, WorldModel, world_model_loss
+from wmhri.optim import Adam
 from wmhri.rollout import Observer, Record, run_episodes
 from wmhri.task import N_ACTIONS, REWARD_HANDOVER
 from wmhri.training import FitConfig, fit
@@ -123,10 +124,16 @@ def train_in_dream(
 class OnlineModel:
     """M trained online on the real transitions collected so far (Adam state kept)."""
 
-    def __init__(self, cfg: MDNConfig, fit_cfg: FitConfig, gen: torch.Generator) -> None:
-        self.model = WorldModel(cfg)
+    def __init__(
+        self,
+        cfg: MDNConfig,
+        fit_cfg: FitConfig,
+        gen: torch.Generator,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        self.model = WorldModel(cfg).to(device)
         self.fit_cfg, self.gen = fit_cfg, gen
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=fit_cfg.lr)
+        self.opt = Adam(self.model.parameters(), lr=fit_cfg.lr)
         self.data: dict[str, list] = {
             k: [] for k in ("z", "z_logvar", "a", "reward", "z_next", "terminated")
         }

@@ -14,6 +14,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from wmhri.modelio import device_of
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch, FitConfig, fit
 
@@ -125,10 +126,16 @@ class WorldModel(nn.Module):
         one block per core at a time.
         """
         n, d = len(z), self.cfg.latent
+        # Drawn on the CPU (as `generator` is), so a seed gives the same draws on any device.
         u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
         noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
         if temperature != 1.0:
             noise *= math.sqrt(temperature)
+        device, back = self._param_list[0].device, z.device
+        if device.type != "cpu":  # one block: a GPU wants the whole batch at once
+            u, noise, z, a = (t.to(device) for t in (u, noise, z, a))
+            step = self._step_block(z, a.long(), u, noise, temperature)
+            return Step(*(t.to(back) for t in step))
         a = a.long()
         if n <= STEP_BLOCK:
             return self._step_block(z, a, u, noise, temperature)
@@ -160,13 +167,13 @@ class WorldModel(nn.Module):
         cdf = torch.softmax(logits, -1).cumsum_(-1)  # (B, K)
         pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp_max_(k - 1)  # (B, 1)
         # Only the picked component's mean and scale are gathered (one gather) and squashed.
-        cols = k + pick * d + torch.arange(d)  # (B, D): columns of mu_k in `out`
+        cols = k + pick * d + torch.arange(d, device=z.device)  # (B, D): mu_k's columns
         mu, raw = out.gather(1, torch.cat([cols, cols + k * d], 1)).split(d, 1)
         lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
         sigma = (lo + (hi - lo) * raw.sigmoid()).exp_()
         return Step(
             torch.addcmul(mu, sigma, noise),
-            REWARDS.to(z.dtype)[reward_logits.argmax(-1)],
+            REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)],
             done_logit > 0,
         )
 
@@ -179,7 +186,7 @@ class WorldModel(nn.Module):
         termination logit (B,).
         """
         fused, d = self._fused(), self.cfg.latent
-        x = torch.zeros(len(z), d + N_ACTIONS, dtype=z.dtype)  # (B, D + A): z, one-hot a
+        x = torch.zeros(len(z), d + N_ACTIONS, dtype=z.dtype, device=z.device)  # (B, D + A)
         x[:, :d] = z
         x.scatter_(1, d + a[:, None], 1.0)
         hidden = torch.mm(x, fused.first).relu_()  # (B, 3P)
@@ -221,16 +228,16 @@ def fuse(model: WorldModel) -> FusedWeights:
     d, h = model.cfg.latent, model.cfg.hidden
     p = -(-(h + 1) // 4) * 4
     nets = (model.mdn, model.reward, model.done)
-    first = torch.zeros(d + N_ACTIONS, 3 * p)
+    first = torch.zeros(d + N_ACTIONS, 3 * p, device=device_of(model))
     second, third = [], []
     for i, net in enumerate(nets):
         w1, b1 = net[0].weight, net[0].bias  # (H, D + A), (H,)
         first[:, i * p : i * p + h] = w1.t()
         first[d:, i * p : i * p + h] += b1  # exactly one action input is 1
         first[d:, i * p + h] = 1.0  # the constant unit
-        w2 = torch.zeros(p, p)
+        w2 = first.new_zeros(p, p)
         w2[:h, :h], w2[h, :h], w2[h, h] = net[2].weight.t(), net[2].bias, 1.0
-        w3 = torch.zeros(p, net[4].out_features)
+        w3 = first.new_zeros(p, net[4].out_features)
         w3[:h], w3[h] = net[4].weight.t(), net[4].bias
         second.append(w2)
         third.append(w3)
@@ -246,7 +253,7 @@ def mixture_nll(mix: Mixture, x: torch.Tensor) -> torch.Tensor:
 
 def reward_class(reward: torch.Tensor) -> torch.Tensor:
     """Index into REWARD_VALUES of each reward (B,)."""
-    return (reward.unsqueeze(-1) - REWARDS.to(reward.dtype)).abs().argmin(-1)
+    return (reward.unsqueeze(-1) - REWARDS.to(reward.device, reward.dtype)).abs().argmin(-1)
 
 
 def world_model_loss(model: WorldModel, batch: Batch) -> torch.Tensor:
@@ -288,9 +295,10 @@ def train_world_model(
     gen: torch.Generator,
     model: WorldModel | None = None,
     show_progress: bool = True,
+    device: torch.device | str = "cpu",
 ) -> tuple[WorldModel, np.ndarray]:
     """Fit M (new, or `model` further) on transitions; returns it and its loss curve."""
-    model = model or WorldModel(cfg)
+    model = model or WorldModel(cfg).to(device)
     curve = fit(
         model,
         lambda b: world_model_loss(model, b),
@@ -309,6 +317,7 @@ def train_world_model(
 def heldout_metrics(model: WorldModel, val: Batch) -> dict[str, float]:
     """Held-out NLL per latent dimension and reward / termination accuracy."""
     model.eval()
+    val = {k: v.to(device_of(model)) for k, v in val.items()}
     live = ~val["terminated"]
     nll = model.nll(val["z"][live], val["a"][live], val["z_next"][live])
     reward_logits, done_logit = model.heads(val["z"], val["a"])

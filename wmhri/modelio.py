@@ -58,8 +58,16 @@ def config_from_json(cls: type[C], data: Any, path: str | Path) -> C:
         raise WmhriError(f"{path}: bad config ({exc})") from None
 
 
+DEVICES = ("auto", "cpu", "cuda")
+
+
+def device_of(module: nn.Module) -> torch.device:
+    """Where a module's parameters live; library functions move their inputs there."""
+    return next(module.parameters()).device
+
+
 def resolve_device(name: str) -> torch.device:
-    """`auto` picks CUDA when present; tests and CI run on the CPU."""
+    """The `--device` option: `auto` picks CUDA when present; tests and CI run on the CPU."""
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     if name not in ("cpu", "cuda"):

@@ -16,6 +16,7 @@ from torch import nn
 
 from wmhri.console import progress
 from wmhri.errors import WmhriError
+from wmhri.optim import Adam
 
 Batch = dict[str, torch.Tensor]
 
@@ -35,7 +36,7 @@ def batches(data: Batch, batch_size: int, gen: torch.Generator | None):
     order = torch.randperm(n, generator=gen) if gen is not None else torch.arange(n)
     for start in range(0, n, batch_size):
         idx = order[start : start + batch_size]
-        yield {k: v[idx] for k, v in data.items()}
+        yield {k: v[idx.to(v.device)] for k, v in data.items()}
 
 
 def fit(
@@ -48,7 +49,7 @@ def fit(
     description: str,
     show_progress: bool = True,
     keep_best: bool = False,
-    opt: torch.optim.Optimizer | None = None,
+    opt: Adam | None = None,
 ) -> np.ndarray:
     """Train `module` in place; returns the (epochs, 3) curve: epoch, train loss, val loss.
 
@@ -58,7 +59,10 @@ def fit(
     training). A non-finite loss stops training with an error naming the epoch, so no
     broken model is written.
     """
-    opt = opt or torch.optim.Adam(module.parameters(), lr=cfg.lr)
+    opt = opt or Adam(module.parameters(), lr=cfg.lr)
+    device = next(module.parameters()).device  # the data moves to the model, once
+    train = {k: v.to(device) for k, v in train.items()}
+    val = None if val is None else {k: v.to(device) for k, v in val.items()}
     keep_best = keep_best and val is not None
     best, best_loss = copy.deepcopy(module.state_dict()), float("inf")
     n_train = len(next(iter(train.values())))
@@ -74,7 +78,7 @@ def fit(
                     f"{description}: loss became {loss.item()} at epoch "
                     f"{epoch + 1}; lower --lr or check the input data"
                 )
-            opt.zero_grad(set_to_none=True)
+            opt.zero_grad()
             loss.backward()
             opt.step()
             total += loss.item() * len(next(iter(batch.values())))

@@ -10,6 +10,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from wmhri.modelio import device_of
 from wmhri.training import Batch, FitConfig, fit
 
 
@@ -84,7 +85,8 @@ def encode(vae: VAE, images: np.ndarray, batch_size: int = 512) -> tuple[np.ndar
     vae.eval()
     mus, logvars = [], []
     for start in range(0, len(images), batch_size):
-        mu, logvar = vae.encode(to_tensor(images[start : start + batch_size]))
+        x = to_tensor(images[start : start + batch_size]).to(device_of(vae))
+        mu, logvar = (t.cpu() for t in vae.encode(x))
         mus.append(mu)
         logvars.append(logvar)
     if not mus:
@@ -98,6 +100,7 @@ def decode(vae: VAE, z: np.ndarray, batch_size: int = 512) -> np.ndarray:
     """Batched, no-grad decoding: latents (..., D) -> uint8 images (..., H, W, 3)."""
     vae.eval()
     flat = torch.from_numpy(np.ascontiguousarray(z, np.float32)).reshape(-1, vae.cfg.latent)
+    flat = flat.to(device_of(vae))
     out = [to_images(vae.decode(flat[s : s + batch_size])) for s in range(0, len(flat), batch_size)]
     images = np.concatenate(out) if out else np.zeros((0, vae.cfg.size, vae.cfg.size, 3), np.uint8)
     return images.reshape(*z.shape[:-1], *images.shape[1:])
@@ -109,9 +112,10 @@ def train_vae(
     train_images: np.ndarray,
     val_images: np.ndarray,
     gen: torch.Generator,
+    device: torch.device | str = "cpu",
 ) -> tuple[VAE, np.ndarray]:
     """Train V on uint8 images; returns the model and its (epochs, 3) loss curve."""
-    vae = VAE(cfg)
+    vae = VAE(cfg).to(device)
 
     def loss_fn(batch: Batch) -> torch.Tensor:
         recon, kl = vae.loss(batch["x"])
