@@ -47,7 +47,7 @@ controller:
     dream:
       episodes: 40
       epsilon_decay: 20
-      replay_ratio: 0.5
+      replay_ratio: 0.25
       epsilon_end: 0.05
       needs: data/mdn.h5
     mixed:

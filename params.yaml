@@ -47,7 +47,7 @@ controller:  # train-controller (C), shared by the three sources
     dream:
       episodes: 1000
       epsilon_decay: 300
-      replay_ratio: 0.5
+      replay_ratio: 0.25
       epsilon_end: 0.05
       needs: data/mdn.h5  # learns inside M alone
     mixed:

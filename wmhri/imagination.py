@@ -34,7 +34,9 @@ SOURCE_DEFAULTS = {
     "real": SourceDefaults(episodes=1000, epsilon_decay=200, replay_ratio=1.0, epsilon_end=0.0),
     # In a dream exploring costs nothing, so it never stops: a greedy dreamer can lock onto
     # a wrong action whose untried alternative the network values below it.
-    "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.5, epsilon_end=0.05),
+    # One update per 4 imagined transitions: imagined data is free to regenerate, so fewer,
+    # fresher updates suffice (100% on 4 seeds at 0.25, as at 0.5 and 1.0).
+    "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.25, epsilon_end=0.05),
     "mixed": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=1.0, epsilon_end=0.0),
 }
 
