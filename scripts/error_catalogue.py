@@ -76,6 +76,8 @@ def cases(t: Path, p: dict[str, Path]) -> list[tuple[str, list[str]]]:
         ("--runs 0", ["evaluate", "--runs", "0"]),
         ("--latent -1", ["train-vae", "--latent", "-1"]),
         ("not a number", ["train-vae", "--epochs", "ten"]),
+        ("unknown --device", ["train-mdn", "--device", "tpu"]),
+        ("--device cuda without a GPU", ["evaluate", "--device", "cuda"]),
         (
             "unknown state folder under --from-dir",
             ["generate-images", "--from-dir", str(t / "photos")],
