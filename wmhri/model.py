@@ -21,7 +21,7 @@ from wmhri.training import Batch, FitConfig, fit
 REWARDS = torch.tensor(REWARD_VALUES)
 LOG_2PI = math.log(2 * math.pi)
 STEP_BLOCK = 2048  # rows per block of a batched imagined step (fits a core's L2 cache)
-_POOL: ThreadPoolExecutor | None = None
+_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (threads, pool), made on first use
 
 
 @contextlib.contextmanager
@@ -34,11 +34,11 @@ def _block_pool() -> Iterator[ThreadPoolExecutor]:
     """
     global _POOL
     threads = torch.get_num_threads()
-    if _POOL is None or _POOL._max_workers != threads:
-        _POOL = ThreadPoolExecutor(threads, thread_name_prefix="wmhri-step")
+    if _POOL is None or _POOL[0] != threads:
+        _POOL = (threads, ThreadPoolExecutor(threads, thread_name_prefix="wmhri-step"))
     torch.set_num_threads(1)
     try:
-        yield _POOL
+        yield _POOL[1]
     finally:
         torch.set_num_threads(threads)
 
