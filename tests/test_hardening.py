@@ -449,3 +449,41 @@ def test_sigkill_mid_commit_is_rolled_forward_by_the_next_stage(tmp_path):
     artefacts.prepare_outputs(b)  # the next stage's first step, with any one of the outputs
     assert (a.read_text(), b.read_text()) == ("new", "new")
     assert not list(tmp_path.rglob(".wmhri-*"))
+
+
+def test_a_stage_failing_after_its_first_write_replaces_nothing(cli, chain, tmp_path, monkeypatch):
+    import stages.train_mdn
+
+    out, metrics = tmp_path / "mdn.h5", tmp_path / "mdn.json"
+    out.write_bytes(b"previous model")
+    metrics.write_text("previous metrics")
+
+    def full_disk(*args, **kwargs):
+        raise OSError(28, "No space left on device", str(tmp_path / "plots" / "mdn_loss.csv"))
+
+    monkeypatch.setattr(stages.train_mdn, "save_csv", full_disk)  # the last of its writes
+    r = cli(
+        "train-mdn",
+        "--transitions",
+        chain["transitions"],
+        "--vae",
+        chain["vae"],
+        "--images",
+        chain["images"],
+        "--components",
+        "4",
+        "--hidden",
+        "16",
+        "--epochs",
+        "2",
+        "--out",
+        out,
+        "--metrics",
+        metrics,
+        "--plots",
+        tmp_path / "plots",
+    )
+    assert r.exit_code == 1 and "No space left on device" in r.stderr
+    assert out.read_bytes() == b"previous model"  # written to a temp, never moved in
+    assert metrics.read_text() == "previous metrics"
+    assert not list(tmp_path.rglob(".wmhri-*"))
