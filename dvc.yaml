@@ -138,7 +138,7 @@ stages:
         --gamma ${controller.gamma} --lr ${controller.lr} --batch-size ${controller.batch_size}
         --replay-ratio ${item.replay_ratio} --epsilon-end ${item.epsilon_end} --target-every ${controller.target_every}
         --temperature ${controller.temperature} --parallel ${controller.parallel}
-        --imagined-per-real ${controller.imagined_per_real}
+        --imagined-per-real ${controller.imagined_per_real} --imagine-until ${controller.imagine_until}
         --model-epochs ${controller.model_epochs} --seed ${seed}
       deps:
         - data/images.h5
@@ -167,6 +167,7 @@ stages:
         - controller.temperature
         - controller.parallel
         - controller.imagined_per_real
+        - controller.imagine_until
         - controller.model_epochs
         - controller.sources.${key}
       outs:

@@ -36,6 +36,7 @@ controller:
   temperature: 1.0
   parallel: 8
   imagined_per_real: 2
+  imagine_until: 0.6  # mixed: after this fraction of the episodes, real steps only
   model_epochs: 1
   sources:
     real:

@@ -36,6 +36,7 @@ controller:  # train-controller (C), shared by the three sources
   temperature: 1.0
   parallel: 32
   imagined_per_real: 6
+  imagine_until: 0.6  # mixed: after this fraction of the episodes, real steps only
   model_epochs: 10
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:

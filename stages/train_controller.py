@@ -75,6 +75,10 @@ def command(
     imagined_per_real: Annotated[
         int, typer.Option(help="Mixed: imagined DQN updates after each real step.")
     ] = DY.imagined_per_real,
+    imagine_until: Annotated[
+        float,
+        typer.Option(help="Mixed: fraction of the episodes after which C learns from real only."),
+    ] = DY.imagine_until,
     model_epochs: Annotated[
         int, typer.Option(help="Mixed: epochs of M on all real data after each real episode.")
     ] = DY.model_epochs,
@@ -126,6 +130,7 @@ def command(
     ]:
         check_range(name, value, low)
     check_range("--gamma", gamma, 0.0, 1.0)
+    check_range("--imagine-until", imagine_until, 0.0, 1.0)
     check_range("--epsilon-end", epsilon_end, 0.0, 1.0)
     check_range("--lr", lr, 0.0, low_open=True)
     check_range("--replay-ratio", replay_ratio, 0.0, low_open=True)
@@ -168,7 +173,11 @@ def command(
             online = OnlineModel(
                 MDNConfig(latent=v.cfg.latent), FitConfig(epochs, 64, 2e-3), gen, dev
             )
-        dyna = DynaConfig(imagined_per_real=imagined_per_real, temperature=temperature)
+        dyna = DynaConfig(
+            imagined_per_real=imagined_per_real,
+            imagine_until=imagine_until,
+            temperature=temperature,
+        )
         curve, imagined = train_real(
             agent,
             env,
@@ -199,6 +208,7 @@ def command(
         "epsilon_end": epsilon_end,
         "temperature": temperature,
         "imagined_per_real": imagined_per_real,
+        "imagine_until": imagine_until,
         "parallel": parallel,
         "train_model": train_model,
         "model_epochs": model_epochs,

@@ -144,6 +144,8 @@ def controllers(chain) -> dict[str, Path]:
             "2",
             "--model-epochs",
             "1",
+            "--imagine-until",
+            "1.0",  # 8 mixed episodes: imagine in all of them after the warm-up
         )
         assert result.exit_code == 0, (source, result.output)
         paths[source] = out

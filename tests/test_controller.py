@@ -154,3 +154,23 @@ def test_zero_epsilon_decay_starts_at_the_floor():
         dataclasses.replace(STATE_CFG, epsilon_decay=0, epsilon_end=0.05), np.random.default_rng(0)
     )
     assert agent.epsilon(0) == agent.epsilon(9) == pytest.approx(0.05)
+
+
+def test_mixed_learning_imagines_only_until_its_cutoff():
+    from wmhri.imagination import DynaConfig, OnlineModel
+    from wmhri.model import MDNConfig
+    from wmhri.training import FitConfig
+
+    cfg = dataclasses.replace(STATE_CFG, batch_size=8, learning_starts=1)
+    agent = DQN(cfg, np.random.default_rng(0))
+    gen = torch.Generator().manual_seed(0)
+    online = OnlineModel(
+        MDNConfig(latent=N_STATES, components=2, hidden=8), FitConfig(1, 16, 1e-3), gen
+    )
+    dyna = DynaConfig(imagined_per_real=2, warmup_episodes=1, imagine_until=0.5)
+    curve, imagined = train_real(
+        agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 10, 0, online, dyna
+    )
+    steps = curve.real_steps
+    # M is first fitted after episode 1; imagination runs in episodes 2..5 and stops there.
+    assert imagined == 8 * 2 * (steps[4] - steps[0]) > 0

@@ -171,6 +171,9 @@ class DynaConfig:
     horizon: int = 3  # imagined steps rolled from each real latent before restarting
     model_epochs: int = 10  # epochs of M on all real data after each real episode (paper: 4)
     warmup_episodes: int = 5  # real episodes before imagination starts
+    # Fraction of the episodes after which C learns from real steps only: imagination from
+    # a young M speeds up early learning, but its mistakes in rare states linger in C.
+    imagine_until: float = 0.6
     temperature: float = 1.0
 
 
@@ -188,16 +191,17 @@ def train_real(
 
     Returns the curve and the number of imagined transitions used.
     """
-    imagined, trained = [0], [False]
+    imagined, trained, episode = [0], [False], [0]
 
     def on_step(x, lv, a, r, x2, term):
         agent.observe(x, a, r, x2, float(term))
         if online is not None:
             online.add(x, lv, a, r, x2, term)
-        if dyna is not None and trained[0]:
+        if dyna is not None and trained[0] and episode[0] < dyna.imagine_until * episodes:
             imagined[0] += _imagine(agent, online.model, dyna)
 
     def on_episode(ep: int) -> None:
+        episode[0] = ep + 1
         if online is not None and (dyna is None or ep + 1 >= dyna.warmup_episodes):
             online.train()
             trained[0] = True

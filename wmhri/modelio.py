@@ -70,7 +70,7 @@ def resolve_device(name: str) -> torch.device:
     """The `--device` option: `auto` picks CUDA when present; tests and CI run on the CPU."""
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name not in ("cpu", "cuda"):
+    if name not in DEVICES:
         raise UsageError(f"--device must be auto, cpu or cuda, got {name!r}")
     if name == "cuda" and not torch.cuda.is_available():
         raise UsageError("--device cuda: no CUDA device is available; use --device cpu")

@@ -54,6 +54,7 @@ SCHEMA: dict[str, Any] = {
         "temperature": (float, 1e-12, None),
         "parallel": (int, 1, None),
         "imagined_per_real": (int, 0, None),
+        "imagine_until": (float, 0.0, 1.0),
         "model_epochs": (int, 1, None),
         "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE},
     },
