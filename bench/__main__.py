@@ -92,20 +92,21 @@ def imagination(mdn_path: Path, rounds: int = 10) -> dict:
     }
 
 
-def dream_training() -> dict:
-    out = Path("data/bench")
-    cmd = [
-        str(BIN / "wmhri"),
+def dream_args(out: Path, data: Path = Path("data")) -> list[str]:
+    """`wmhri` arguments of the default 1,000-episode dream training, writing into `out`."""
+    return [
         "train-controller",
         "--source",
         "dream",
-        "--out",
-        str(out / "c.h5"),
-        "--metrics",
-        str(out / "c.json"),
-        "--plots",
-        str(out),
+        *("--images", str(data / "images.h5"), "--vae", str(data / "vae.h5")),
+        *("--mdn", str(data / "mdn.h5")),
+        *("--out", str(out / "c.h5"), "--metrics", str(out / "c.json"), "--plots", str(out)),
     ]
+
+
+def dream_training() -> dict:
+    out = Path("data/bench")
+    cmd = [str(BIN / "wmhri"), *dream_args(out)]
     t = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True)
     wall = time.perf_counter() - t

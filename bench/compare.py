@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from bench.__main__ import MATMUL, step_flops
+from bench.__main__ import MATMUL, dream_args, step_flops
 from wmhri import checkpoints
 
 ROOT = Path.cwd()
@@ -71,27 +71,8 @@ def imagination(tree: Path, batch: int = 65536, rounds: int = 10) -> dict:
 def dream_command(tree: Path, repeats: int = 3) -> dict:
     out = ROOT / "data/bench/compare"
     out.mkdir(parents=True, exist_ok=True)
-    data = ROOT / "data"
-    args = [
-        sys.executable,
-        "-c",
-        "from wmhri.cli import main; main()",
-        "train-controller",
-        "--source",
-        "dream",
-        "--images",
-        str(data / "images.h5"),
-        "--vae",
-        str(data / "vae.h5"),
-        "--mdn",
-        str(data / "mdn.h5"),
-        "--out",
-        str(out / "c.h5"),
-        "--metrics",
-        str(out / "c.json"),
-        "--plots",
-        str(out),
-    ]
+    args = [sys.executable, "-c", "from wmhri.cli import main; main()"]
+    args += dream_args(out, ROOT / "data")
 
     def run(code: Path) -> float:
         env = {**os.environ, "PYTHONPATH": str(code)}

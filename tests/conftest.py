@@ -115,6 +115,37 @@ def chain(tmp_path_factory, tiny_bank) -> dict[str, Path]:
     return paths
 
 
+@pytest.fixture
+def tiny_mdn_args(chain):
+    """The arguments of a 2-epoch `train-mdn` on the tiny chain, writing beside `out`."""
+
+    def args(out: Path, *extra: str | Path) -> list[str | Path]:
+        return [
+            "train-mdn",
+            "--transitions",
+            chain["transitions"],
+            "--vae",
+            chain["vae"],
+            "--images",
+            chain["images"],
+            "--components",
+            "4",
+            "--hidden",
+            "16",
+            "--epochs",
+            "2",
+            "--out",
+            out,
+            "--metrics",
+            out.with_suffix(".json"),
+            "--plots",
+            out.parent / "plots",
+            *extra,
+        ]
+
+    return args
+
+
 @pytest.fixture(scope="session")
 def controllers(chain) -> dict[str, Path]:
     """Tiny controllers of every source, trained through the CLI on the tiny chain."""

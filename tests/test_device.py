@@ -32,46 +32,20 @@ def test_cuda_without_a_gpu_says_to_use_cpu(cli, chain, tmp_path):
     assert not (tmp_path / "e.json").exists()
 
 
-def _train_mdn(cli, chain, out, device):
-    return cli(
-        "train-mdn",
-        "--transitions",
-        chain["transitions"],
-        "--vae",
-        chain["vae"],
-        "--images",
-        chain["images"],
-        "--components",
-        "4",
-        "--hidden",
-        "16",
-        "--epochs",
-        "2",
-        "--device",
-        device,
-        "--out",
-        out,
-        "--metrics",
-        out.with_suffix(".json"),
-        "--plots",
-        out.parent / "plots",
-    )
-
-
-def test_auto_on_a_cpu_machine_is_the_cpu(cli, chain, tmp_path):
+def test_auto_on_a_cpu_machine_is_the_cpu(cli, tiny_mdn_args, tmp_path):
     if torch.cuda.is_available():
         pytest.skip("auto means CUDA here")
     a, b = tmp_path / "a" / "m.h5", tmp_path / "b" / "m.h5"
-    assert _train_mdn(cli, chain, a, "cpu").exit_code == 0
-    assert _train_mdn(cli, chain, b, "auto").exit_code == 0
+    assert cli(*tiny_mdn_args(a, "--device", "cpu")).exit_code == 0
+    assert cli(*tiny_mdn_args(b, "--device", "auto")).exit_code == 0
     wa, wb = artefacts.read(a).weights, artefacts.read(b).weights
     assert wa.keys() == wb.keys() and all((wa[k] == wb[k]).all() for k in wa)
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
-def test_the_chain_runs_on_cuda(cli, chain, controllers, tmp_path):
-    """Runs where a GPU is present (not in CI): every network stage, on CUDA."""
-    assert _train_mdn(cli, chain, tmp_path / "m.h5", "cuda").exit_code == 0
+def test_the_chain_runs_on_cuda(cli, chain, tiny_mdn_args, tmp_path):
+    """Runs where a GPU is present (not in CI): M, C and evaluation, on CUDA."""
+    assert cli(*tiny_mdn_args(tmp_path / "m.h5", "--device", "cuda")).exit_code == 0
     common = ["--vae", chain["vae"], "--images", chain["images"], "--device", "cuda"]
     r = cli(
         "train-controller",

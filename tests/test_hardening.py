@@ -451,7 +451,9 @@ def test_sigkill_mid_commit_is_rolled_forward_by_the_next_stage(tmp_path):
     assert not list(tmp_path.rglob(".wmhri-*"))
 
 
-def test_a_stage_failing_after_its_first_write_replaces_nothing(cli, chain, tmp_path, monkeypatch):
+def test_a_stage_failing_after_its_first_write_replaces_nothing(
+    cli, tiny_mdn_args, tmp_path, monkeypatch
+):
     import stages.train_mdn
 
     out, metrics = tmp_path / "mdn.h5", tmp_path / "mdn.json"
@@ -462,27 +464,7 @@ def test_a_stage_failing_after_its_first_write_replaces_nothing(cli, chain, tmp_
         raise OSError(28, "No space left on device", str(tmp_path / "plots" / "mdn_loss.csv"))
 
     monkeypatch.setattr(stages.train_mdn, "save_csv", full_disk)  # the last of its writes
-    r = cli(
-        "train-mdn",
-        "--transitions",
-        chain["transitions"],
-        "--vae",
-        chain["vae"],
-        "--images",
-        chain["images"],
-        "--components",
-        "4",
-        "--hidden",
-        "16",
-        "--epochs",
-        "2",
-        "--out",
-        out,
-        "--metrics",
-        metrics,
-        "--plots",
-        tmp_path / "plots",
-    )
+    r = cli(*tiny_mdn_args(out))
     assert r.exit_code == 1 and "No space left on device" in r.stderr
     assert out.read_bytes() == b"previous model"  # written to a temp, never moved in
     assert metrics.read_text() == "previous metrics"
