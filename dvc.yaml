@@ -39,6 +39,7 @@ stages:
       - wmhri/artefacts.py
       - wmhri/task.py
       - wmhri/plots.py
+      - wmhri/atomic.py
     params:
       - seed
       - images
@@ -60,6 +61,12 @@ stages:
       - wmhri/modelio.py
       - wmhri/artefacts.py
       - wmhri/plots.py
+      - stages/_options.py
+      - wmhri/atomic.py
+      - wmhri/controller.py
+      - wmhri/model.py
+      - wmhri/optim.py
+      - wmhri/task.py
     params:
       - seed
       - vae
@@ -89,6 +96,13 @@ stages:
       - stages/_shared.py
       - wmhri/artefacts.py
       - wmhri/checkpoints.py
+      - stages/_options.py
+      - wmhri/atomic.py
+      - wmhri/model.py
+      - wmhri/modelio.py
+      - wmhri/optim.py
+      - wmhri/render.py
+      - wmhri/training.py
     params:
       - seed
       - collect
@@ -112,6 +126,14 @@ stages:
       - wmhri/plots.py
       - wmhri/vision.py
       - wmhri/artefacts.py
+      - stages/_options.py
+      - wmhri/atomic.py
+      - wmhri/controller.py
+      - wmhri/env.py
+      - wmhri/modelio.py
+      - wmhri/optim.py
+      - wmhri/render.py
+      - wmhri/task.py
     params:
       - seed
       - mdn
@@ -157,6 +179,11 @@ stages:
         - wmhri/vision.py
         - wmhri/checkpoints.py
         - wmhri/artefacts.py
+        - stages/_options.py
+        - wmhri/atomic.py
+        - wmhri/modelio.py
+        - wmhri/optim.py
+        - wmhri/render.py
       params:
         - seed
         - controller.hidden
@@ -198,6 +225,16 @@ stages:
         - wmhri/checkpoints.py
         - wmhri/vision.py
         - wmhri/plots.py
+        - stages/_options.py
+        - wmhri/artefacts.py
+        - wmhri/atomic.py
+        - wmhri/imagination.py
+        - wmhri/model.py
+        - wmhri/modelio.py
+        - wmhri/optim.py
+        - wmhri/render.py
+        - wmhri/task.py
+        - wmhri/training.py
       params:
         - evaluate
       metrics:
@@ -220,6 +257,15 @@ stages:
       - wmhri/plots.py
       - wmhri/checkpoints.py
       - wmhri/artefacts.py
+      - stages/_options.py
+      - wmhri/atomic.py
+      - wmhri/controller.py
+      - wmhri/env.py
+      - wmhri/modelio.py
+      - wmhri/optim.py
+      - wmhri/render.py
+      - wmhri/task.py
+      - wmhri/training.py
     params:
       - seed
       - dream

@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
 
 import numpy as np
 import torch
-import typer
 
 from wmhri import checkpoints
 from wmhri.env import ImageBank
@@ -15,10 +13,6 @@ from wmhri.errors import WmhriError
 from wmhri.modelio import device_of
 from wmhri.task import INITIAL_STATES
 from wmhri.vision import VAE, encode, state_centroids
-
-DeviceOption = Annotated[
-    str, typer.Option(help="Where the networks run: auto (CUDA when present), cpu or cuda.")
-]
 
 
 def load_vae_and_bank(

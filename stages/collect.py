@@ -8,7 +8,8 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._shared import DeviceOption, load_vae_and_bank
+from stages._options import DeviceOption
+from stages._shared import load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import DQN, ControllerConfig

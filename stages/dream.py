@@ -10,7 +10,8 @@ import numpy as np
 import torch
 import typer
 
-from stages._shared import DeviceOption, load_controller_for, load_mdn_for, load_vae_and_bank
+from stages._options import DeviceOption
+from stages._shared import load_controller_for, load_mdn_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err
 from wmhri.errors import check_range

@@ -9,7 +9,8 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from stages._shared import DeviceOption, load_controller_for, load_vae_and_bank
+from stages._options import DeviceOption
+from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy

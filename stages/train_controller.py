@@ -9,7 +9,8 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._shared import DeviceOption, latent_landmarks, load_mdn_for, load_vae_and_bank
+from stages._options import DeviceOption
+from stages._shared import latent_landmarks, load_mdn_for, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.controller import DQN, ControllerConfig

@@ -9,7 +9,8 @@ import numpy as np
 import torch
 import typer
 
-from stages._shared import DeviceOption, latent_landmarks, load_vae_and_bank
+from stages._options import DeviceOption
+from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError, check_range

@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._shared import DeviceOption
+from stages._options import DeviceOption
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError, check_range

@@ -4,7 +4,7 @@ import h5py
 import numpy as np
 import pytest
 
-from wmhri import artefacts
+from wmhri import artefacts, atomic
 from wmhri.errors import WmhriError
 from wmhri.task import STATE_NAMES
 
@@ -44,7 +44,7 @@ def test_crash_mid_write_keeps_old_file(tmp_path):
     path = tmp_path / "a.h5"
     artefacts.write(path, "images", _bank_data())
     before = path.read_bytes()
-    with pytest.raises(RuntimeError), artefacts.atomic_path(path) as tmp:
+    with pytest.raises(RuntimeError), atomic.atomic_path(path) as tmp:
         tmp.write_bytes(b"half a file")
         raise RuntimeError("crash")
     assert path.read_bytes() == before

@@ -43,37 +43,69 @@ def test_auto_on_a_cpu_machine_is_the_cpu(cli, tiny_mdn_args, tmp_path):
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a CUDA device")
-def test_the_chain_runs_on_cuda(cli, chain, tiny_mdn_args, tmp_path):
-    """Runs where a GPU is present (not in CI): M, C and evaluation, on CUDA."""
-    assert cli(*tiny_mdn_args(tmp_path / "m.h5", "--device", "cuda")).exit_code == 0
-    common = ["--vae", chain["vae"], "--images", chain["images"], "--device", "cuda"]
-    r = cli(
-        "train-controller",
-        "--source",
-        "dream",
-        "--episodes",
-        "30",
-        "--mdn",
-        tmp_path / "m.h5",
-        *common,
-        "--out",
-        tmp_path / "c.h5",
-        "--metrics",
-        tmp_path / "c.json",
-        "--plots",
-        tmp_path,
-    )
-    assert r.exit_code == 0, r.output
-    r = cli(
-        "evaluate",
-        "--controller",
-        tmp_path / "c.h5",
-        "--runs",
-        "1",
-        "--episodes",
-        "5",
-        *common,
-        "--out",
-        tmp_path / "e.json",
-    )
-    assert r.exit_code == 0, r.output
+def test_every_network_stage_runs_on_cuda(cli, chain, tiny_mdn_args, tmp_path):
+    """Runs where a GPU is present (not in CI): each network stage once, on CUDA."""
+    d, cuda = tmp_path, ("--device", "cuda")
+    bank = ("--images", chain["images"])
+    with_v = (*bank, "--vae", d / "vae.h5")
+    runs = [
+        ("train-vae", *bank, "--epochs", "1", "--out", d / "vae.h5", "--metrics", d / "v.json"),
+        ("collect", *with_v, "--episodes", "5", "--out", d / "transitions.h5"),
+        *[
+            (
+                "train-controller",
+                "--source",
+                source,
+                "--episodes",
+                "6",
+                *with_v,
+                "--mdn",
+                d / "mdn.h5",
+                "--imagine-until",
+                "1.0",
+                "--model-epochs",
+                "1",
+                "--out",
+                d / f"c-{source}.h5",
+                "--metrics",
+                d / f"c-{source}.json",
+            )
+            for source in ("real", "dream", "mixed")
+        ],
+        (
+            "evaluate",
+            *with_v,
+            "--controller",
+            d / "c-dream.h5",
+            "--runs",
+            "1",
+            "--episodes",
+            "3",
+            "--out",
+            d / "e.json",
+        ),
+        (
+            "dream",
+            *with_v,
+            "--controller",
+            d / "c-dream.h5",
+            "--mdn",
+            d / "mdn.h5",
+            "--rollouts",
+            "2",
+            "--steps",
+            "3",
+            "--out",
+            d / "dreams.h5",
+            "--plot",
+            d / "dreams.png",
+        ),
+    ]
+    for i, args in enumerate(runs):
+        if i == 2:  # M on the CUDA-trained V and its transitions
+            mdn = tiny_mdn_args(d / "mdn.h5", *cuda)
+            mdn[mdn.index("--vae") + 1] = d / "vae.h5"
+            mdn[mdn.index("--transitions") + 1] = d / "transitions.h5"
+            assert cli(*mdn).exit_code == 0
+        r = cli(*args, *cuda, *(("--plots", d / "plots") if "--metrics" in args else ()))
+        assert r.exit_code == 0, (args[0], r.output)

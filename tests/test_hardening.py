@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -15,7 +16,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from wmhri import artefacts
+from wmhri import artefacts, atomic
 from wmhri.errors import WmhriError
 
 WMHRI = str(Path(sys.executable).parent / "wmhri")
@@ -66,12 +67,12 @@ def test_sigterm_mid_stage_keeps_the_previous_output(tmp_path, tiny_bank):
 KILL_MID_WRITE = """
 import os, signal, sys
 import numpy as np
-from wmhri import artefacts
+from wmhri import atomic
 from wmhri.task import STATE_NAMES
 n = 48
 data = {"images": np.ones((n, 8, 8, 3), np.uint8), "state": np.arange(n) % 12,
         "split": np.zeros(n, np.uint8), "state_names": np.array(STATE_NAMES)}
-with artefacts.atomic_path(sys.argv[1]) as tmp:
+with atomic.atomic_path(sys.argv[1]) as tmp:
     tmp.write_bytes(b"half")
     os.kill(os.getpid(), signal.SIGKILL)
 """
@@ -87,7 +88,7 @@ def test_sigkill_mid_write_leaves_old_file_and_a_harmless_temp(tmp_path):
     assert len(temps) == 1
     old = time.time() - 3600
     os.utime(temps[0], (old, old))
-    artefacts.clean_stale_temps(tmp_path)  # what the next write does first
+    atomic.clean_stale_temps(tmp_path)  # what the next write does first
     assert not list(tmp_path.glob(".wmhri-tmp-*"))
 
 
@@ -392,28 +393,28 @@ def test_transaction_replaces_all_outputs_or_none(tmp_path):
     b.parent.mkdir()
     a.write_text("old a")
     b.write_text("old b")
-    with pytest.raises(RuntimeError), artefacts.transaction():
-        with artefacts.atomic_path(a) as tmp:
+    with pytest.raises(RuntimeError), atomic.transaction():
+        with atomic.atomic_path(a) as tmp:
             tmp.write_text("new a")
         assert a.read_text() == "old a"  # written, but waiting for the commit
         raise RuntimeError("the stage fails before its second output")
     assert (a.read_text(), b.read_text()) == ("old a", "old b")
     assert not list(tmp_path.rglob(".wmhri-*"))
-    with artefacts.transaction():
+    with atomic.transaction():
         for path, text in ((a, "new a"), (b, "new b")):
-            with artefacts.atomic_path(path) as tmp:
+            with atomic.atomic_path(path) as tmp:
                 tmp.write_text(text)
     assert (a.read_text(), b.read_text()) == ("new a", "new b")
     assert not list(tmp_path.rglob(".wmhri-*"))
 
 
 def test_a_long_stage_keeps_its_waiting_temps(tmp_path):
-    with artefacts.transaction():
-        with artefacts.atomic_path(tmp_path / "a.txt") as tmp:
+    with atomic.transaction():
+        with atomic.atomic_path(tmp_path / "a.txt") as tmp:
             tmp.write_text("a")
         old = time.time() - 3600  # as if the stage then trained for an hour
         os.utime(tmp, (old, old))
-        with artefacts.atomic_path(tmp_path / "b.txt") as tmp2:  # cleans stale temps first
+        with atomic.atomic_path(tmp_path / "b.txt") as tmp2:  # cleans stale temps first
             tmp2.write_text("b")
     assert (tmp_path / "a.txt").read_text() == "a" and (tmp_path / "b.txt").read_text() == "b"
 
@@ -421,7 +422,7 @@ def test_a_long_stage_keeps_its_waiting_temps(tmp_path):
 KILL_MID_COMMIT = """
 import os, signal, sys
 from pathlib import Path
-from wmhri import artefacts
+from wmhri import atomic
 real_replace, done = os.replace, []
 def replace_then_die(src, dst):
     real_replace(src, dst)
@@ -430,9 +431,9 @@ def replace_then_die(src, dst):
     if len(done) == 1:
         os.kill(os.getpid(), signal.SIGKILL)
 os.replace = replace_then_die
-with artefacts.transaction():
+with atomic.transaction():
     for path in sys.argv[1:]:
-        with artefacts.atomic_path(path) as tmp:
+        with atomic.atomic_path(path) as tmp:
             tmp.write_text("new")
 """
 
@@ -469,3 +470,101 @@ def test_a_stage_failing_after_its_first_write_replaces_nothing(
     assert out.read_bytes() == b"previous model"  # written to a temp, never moved in
     assert metrics.read_text() == "previous metrics"
     assert not list(tmp_path.rglob(".wmhri-*"))
+
+
+KILL_WHILE_JOURNALING = """
+import os, signal, sys
+from wmhri import atomic
+real_replace = os.replace
+def replace_then_die(src, dst):
+    real_replace(src, dst)
+    if ".wmhri-journal-" in str(dst):  # the first journal is in place, the second is not
+        os.kill(os.getpid(), signal.SIGKILL)
+os.replace = replace_then_die
+with atomic.transaction():
+    for path in sys.argv[1:]:
+        with atomic.atomic_path(path) as tmp:
+            tmp.write_text("new")
+"""
+
+
+def test_sigkill_before_every_journal_is_written_is_undone(tmp_path):
+    a, b = tmp_path / "a.h5", tmp_path / "metrics" / "b.json"
+    b.parent.mkdir()
+    a.write_text("old")
+    b.write_text("old")
+    done = subprocess.run([sys.executable, "-c", KILL_WHILE_JOURNALING, str(a), str(b)])
+    assert done.returncode == -signal.SIGKILL
+    assert len(list(tmp_path.rglob(".wmhri-journal-*"))) == 1
+    old = time.time() - 3600  # even once the temps are stale, nothing is half-applied
+    for p in tmp_path.rglob(".wmhri-*"):
+        os.utime(p, (old, old))
+    atomic.recover([b.parent])  # a stage writing into the folder without a journal
+    atomic.recover([tmp_path])
+    assert (a.read_text(), b.read_text()) == ("old", "old")
+    assert not list(tmp_path.rglob(".wmhri-*"))
+
+
+TERM_MID_COMMIT = """
+import os, signal, sys
+from wmhri import atomic
+atomic.sigterm_interrupts()
+real_replace, tx = os.replace, None
+def replace_and_signal(src, dst):
+    real_replace(src, dst)
+    if ".wmhri-journal-" not in str(dst):
+        os.kill(os.getpid(), signal.SIGTERM)  # arrives between the two renames
+os.replace = replace_and_signal
+try:
+    with atomic.transaction() as tx:
+        for path in sys.argv[1:]:
+            with atomic.atomic_path(path) as tmp:
+                tmp.write_text("new")
+except KeyboardInterrupt:
+    print("interrupted, committed:", tx.committed)
+"""
+
+
+def test_sigterm_during_the_commit_waits_for_it(tmp_path):
+    a, b = tmp_path / "a.h5", tmp_path / "metrics" / "b.json"
+    b.parent.mkdir()
+    a.write_text("old")
+    b.write_text("old")
+    done = subprocess.run(
+        [sys.executable, "-c", TERM_MID_COMMIT, str(a), str(b)], capture_output=True, text=True
+    )
+    assert done.stdout.strip() == "interrupted, committed: True", done.stderr
+    assert (a.read_text(), b.read_text()) == ("new", "new")
+    assert not list(tmp_path.rglob(".wmhri-*"))
+
+
+def test_a_running_writers_journal_and_temps_are_left_alone(tmp_path):
+    final = tmp_path / "a.h5"
+    final.write_text("old")
+    writer = subprocess.Popen(["sleep", "30"])  # stands in for a stage still committing
+    try:
+        tmp = tmp_path / f"{atomic.TMP_PREFIX}{writer.pid}-x.h5"
+        tmp.write_text("new")
+        journal = tmp_path / f"{atomic.JOURNAL_PREFIX}{writer.pid}-0.json"
+        journal.write_text(
+            json.dumps({"replace": [[str(tmp), str(final)]], "journals": [str(journal)]})
+        )
+        old = time.time() - 3600
+        os.utime(tmp, (old, old))
+        atomic.recover([tmp_path])
+        assert final.read_text() == "old" and tmp.exists() and journal.exists()
+    finally:
+        writer.kill()
+        writer.wait()
+    atomic.recover([tmp_path])  # the writer is gone: its complete commit is finished
+    assert final.read_text() == "new" and not list(tmp_path.glob(".wmhri-*"))
+
+
+def test_a_nested_transaction_is_part_of_the_outer_one(tmp_path):
+    with atomic.transaction() as outer:
+        with atomic.transaction() as inner:
+            with atomic.atomic_path(tmp_path / "a.txt") as tmp:
+                tmp.write_text("a")
+            inner.discard()  # e.g. an in-process CLI call that failed
+        assert inner is outer
+    assert not (tmp_path / "a.txt").exists() and not list(tmp_path.glob(".wmhri-*"))

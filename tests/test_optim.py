@@ -42,3 +42,25 @@ def test_adam_does_not_import_the_compiler():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.stdout.strip() == "False", out.stderr
+
+
+STAGE_THEN_CHECK = """
+import sys
+from wmhri.cli import main
+try:
+    main()
+except SystemExit as exc:
+    assert exc.code in (0, None), exc.code
+print("torch._dynamo" in sys.modules)
+"""
+
+
+def test_a_training_stage_never_imports_the_compiler(chain, tmp_path):
+    import subprocess
+
+    args = ["train-controller", "--source", "dream", "--episodes", "20"]
+    args += ["--images", chain["images"], "--vae", chain["vae"], "--mdn", chain["mdn"]]
+    args += ["--out", tmp_path / "c.h5", "--metrics", tmp_path / "c.json", "--plots", tmp_path]
+    cmd = [sys.executable, "-c", STAGE_THEN_CHECK, *map(str, args)]
+    out = subprocess.run(cmd, capture_output=True, text=True)
+    assert out.stdout.strip().splitlines()[-1] == "False", out.stderr

@@ -11,14 +11,10 @@ CLI command runs in one) all of a stage's outputs are replaced together at its e
 
 from __future__ import annotations
 
-import contextlib
-import datetime as dt
 import hashlib
 import json
 import os
-import signal
-import tempfile
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -27,9 +23,9 @@ import h5py
 import numpy as np
 
 from wmhri import __version__
-from wmhri.errors import GateFailure, WmhriError
+from wmhri.atomic import atomic_path, recover
+from wmhri.errors import WmhriError
 
-TMP_PREFIX = ".wmhri-tmp-"
 WEIGHTS = "weights"  # group holding a model's parameters, one dataset per state_dict entry
 
 
@@ -160,182 +156,6 @@ def sha256(path: str | Path) -> str:
 def provenance(inputs: Mapping[str, str | Path]) -> list[dict[str, str]]:
     """The `inputs` attribute: role, path and SHA-256 of each input artefact."""
     return [{"role": role, "path": str(p), "sha256": sha256(p)} for role, p in inputs.items()]
-
-
-@contextlib.contextmanager
-def atomic_path(final: str | Path) -> Iterator[Path]:
-    """Yield a temporary path beside `final`; on success fsync it and move it into place.
-
-    Inside `transaction()` the move waits for the transaction's commit. On any exception,
-    Ctrl-C or SIGTERM the temporary file is removed and `final` is left as it was. After
-    SIGKILL a `.wmhri-tmp-*` file may remain; `clean_stale_temps` removes it.
-    """
-    final = Path(final)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    clean_stale_temps(final.parent)
-    fd, tmp_name = tempfile.mkstemp(prefix=TMP_PREFIX, suffix=final.suffix, dir=final.parent)
-    os.close(fd)
-    tmp = Path(tmp_name)
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
-    previous = sigterm_interrupts()
-    deferred = False
-    try:
-        yield tmp
-        _fsync(tmp)
-        if _pending is not None:
-            _pending.append((tmp, final))
-            deferred = True
-        else:
-            os.replace(tmp, final)
-            _fsync_dir(final.parent)
-    finally:
-        if not deferred:
-            tmp.unlink(missing_ok=True)
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
-
-
-_pending: list[tuple[Path, Path]] | None = None  # the open transaction's (temp, final) pairs
-JOURNAL_PREFIX = ".wmhri-journal-"
-
-
-class Transaction:
-    """The open transaction's (temp, final) pairs; `discard()` drops them at the end."""
-
-    def __init__(self) -> None:
-        self.pending: list[tuple[Path, Path]] = []
-        self.discarded = False
-
-    def discard(self) -> None:
-        self.discarded = True
-
-
-@contextlib.contextmanager
-def transaction() -> Iterator[Transaction]:
-    """Replace every output written inside at once, at the end, or none of them.
-
-    A stage's outputs (artefact, metrics, plots) then never mix old and new files: an error,
-    Ctrl-C or SIGTERM before the commit leaves all of them as they were. The commit writes a
-    journal beside each output, then renames with Ctrl-C and SIGTERM held back; a SIGKILL
-    inside that window is rolled forward from the journal by the next stage.
-    """
-    global _pending
-    tx = Transaction()
-    if _pending is not None:  # nested: the outer transaction commits
-        yield tx
-        return
-    _pending = tx.pending
-    try:
-        yield tx
-        if not tx.discarded:
-            _commit(tx.pending)
-    except GateFailure:  # the work succeeded, its result failed a threshold: keep it
-        _commit(tx.pending)
-        raise
-    finally:
-        _pending = None
-        for tmp, _ in tx.pending:
-            tmp.unlink(missing_ok=True)
-
-
-def _commit(pending: list[tuple[Path, Path]]) -> None:
-    if not pending:
-        return
-    folders = sorted({final.parent for _, final in pending})
-    name = f"{JOURNAL_PREFIX}{os.getpid()}-{os.urandom(4).hex()}.json"
-    pairs = [[str(tmp.resolve()), str(final.resolve())] for tmp, final in pending]
-    journals = [d / name for d in folders]
-    text = json.dumps({"replace": pairs, "journals": [str(j.resolve()) for j in journals]})
-    held = {signal.SIGINT, signal.SIGTERM}
-    signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        for j in journals:
-            _write_synced(j, text)
-        for d in folders:
-            _fsync_dir(d)
-        for tmp, final in pending:
-            os.replace(tmp, final)
-        for d in folders:
-            _fsync_dir(d)
-        for j in journals:
-            j.unlink(missing_ok=True)
-    finally:
-        signal.pthread_sigmask(signal.SIG_UNBLOCK, held)
-
-
-def recover(folders: list[Path]) -> None:
-    """Finish any commit a SIGKILL cut short in these folders, then remove stale temps.
-
-    Journals first, in every folder: a journal may list temps in another of the folders."""
-    for folder in folders:
-        for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
-            _roll_forward(journal)
-    for folder in folders:
-        clean_stale_temps(folder)
-
-
-def _roll_forward(journal: Path) -> None:
-    try:
-        entry = json.loads(journal.read_text())
-        pairs, journals = entry["replace"], entry["journals"]
-    except (OSError, ValueError, KeyError, TypeError):
-        journal.unlink(missing_ok=True)  # cut off while written: no rename had begun
-        return
-    for tmp, final in pairs:  # every temp was complete and synced before the journal
-        if Path(tmp).exists():
-            os.replace(tmp, final)
-    for j in journals:
-        Path(j).unlink(missing_ok=True)
-
-
-def _write_synced(path: Path, text: str) -> None:
-    tmp = path.with_name(TMP_PREFIX + path.name)  # cleaned as a stale temp if cut off
-    with open(tmp, "w") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _fsync(path: Path) -> None:
-    with open(path, "rb+") as f:
-        os.fsync(f.fileno())
-
-
-def _fsync_dir(folder: Path) -> None:
-    with contextlib.suppress(OSError):
-        dir_fd = os.open(folder, os.O_RDONLY)
-        os.fsync(dir_fd)
-        os.close(dir_fd)
-
-
-def sigterm_interrupts():
-    """Turn SIGTERM into KeyboardInterrupt so `finally` blocks clean up (main thread only).
-
-    Returns the previous handler, or None off the main thread, where it cannot be set."""
-
-    def handler(signum, frame):
-        raise KeyboardInterrupt("terminated")
-
-    try:
-        return signal.signal(signal.SIGTERM, handler)
-    except ValueError:  # not the main thread
-        return None
-
-
-def clean_stale_temps(folder: Path) -> None:
-    """Finish commits a SIGKILL cut short, then remove temporary files left by a killed
-    writer (older than a minute, and not waiting in this process's open transaction)."""
-    for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
-        _roll_forward(journal)
-    now = dt.datetime.now().timestamp()
-    waiting = {tmp for tmp, _ in _pending or []}
-    for p in folder.glob(f"{TMP_PREFIX}*"):
-        with contextlib.suppress(OSError):
-            if p not in waiting and now - p.stat().st_mtime > 60:
-                p.unlink()
 
 
 def write(

@@ -11,7 +11,7 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
-from wmhri.artefacts import sigterm_interrupts, transaction
+from wmhri.atomic import Transaction, sigterm_interrupts, transaction
 from wmhri.errors import WmhriError
 
 VERBOSE_ENV = "WMHRI_VERBOSE"
@@ -41,6 +41,7 @@ class WmhriGroup(TyperGroup):
         self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra: Any
     ) -> Any:
         sigterm_interrupts()  # a job killed by CI or a scheduler unwinds like Ctrl-C
+        tx = None
         try:
             # a stage's outputs are replaced together when it succeeds, or none of them
             with transaction() as tx:
@@ -55,20 +56,26 @@ class WmhriGroup(TyperGroup):
         except CLICK_ERRORS as exc:
             return _fail(exc, exc.format_message(), exc.exit_code)
         except ABORTS as exc:
-            return _fail(exc, "aborted", 130)
+            return _fail(exc, _interrupted(tx), 130)
         except WmhriError as exc:
             return _fail(exc, str(exc), exc.exit_code)
         except KeyboardInterrupt as exc:
-            return _fail(exc, "interrupted; no output was replaced", 130)
+            return _fail(exc, _interrupted(tx), 130)
         except OSError as exc:  # an output folder that is a file, a full disk, no permission
             name = exc.filename or ""
             return _fail(exc, f"{name}: {exc.strerror or exc}; check the path", 1)
         code = code if isinstance(code, int) else 0
         if code == 130:  # Typer turns Ctrl-C / SIGTERM into exit code 130
-            print("error: interrupted; no output was replaced", file=sys.stderr)
+            print(f"error: {_interrupted(tx)}", file=sys.stderr)
         if standalone_mode:
             sys.exit(code)
         return code
+
+
+def _interrupted(tx: Transaction | None) -> str:
+    if tx is not None and tx.committed:  # the signal came while the outputs were renamed
+        return "interrupted as the stage finished; all its outputs were written"
+    return "interrupted; no output was replaced"
 
 
 def _fail(exc: BaseException, message: str, code: int):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import threading
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -22,6 +23,7 @@ REWARDS = torch.tensor(REWARD_VALUES)
 LOG_2PI = math.log(2 * math.pi)
 STEP_BLOCK = 2048  # rows per block of a batched imagined step (fits a core's L2 cache)
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (threads, pool), made on first use
+_POOL_LOCK = threading.Lock()  # torch's thread count is process-wide: one caller at a time
 
 
 @contextlib.contextmanager
@@ -33,14 +35,17 @@ def _block_pool() -> Iterator[ThreadPoolExecutor]:
     2 cores). Torch ops release the GIL, so the threads run in parallel.
     """
     global _POOL
-    threads = torch.get_num_threads()
-    if _POOL is None or _POOL[0] != threads:
-        _POOL = (threads, ThreadPoolExecutor(threads, thread_name_prefix="wmhri-step"))
-    torch.set_num_threads(1)
-    try:
-        yield _POOL[1]
-    finally:
-        torch.set_num_threads(threads)
+    with _POOL_LOCK:
+        threads = torch.get_num_threads()
+        if _POOL is None or _POOL[0] != threads:
+            if _POOL is not None:
+                _POOL[1].shutdown()
+            _POOL = (threads, ThreadPoolExecutor(threads, thread_name_prefix="wmhri-step"))
+        torch.set_num_threads(1)
+        try:
+            yield _POOL[1]
+        finally:
+            torch.set_num_threads(threads)
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from wmhri.artefacts import atomic_path
+from wmhri.atomic import atomic_path
 
 
 def grid(

@@ -1,0 +1,253 @@
+"""Atomic file writes, and a stage's outputs replaced all together or not at all.
+
+A file is written under a temporary name beside its final path, fsynced, then renamed over
+it. Inside `transaction()` (every CLI command runs in one) the renames wait for the end of
+the stage and happen together, so an error, Ctrl-C or SIGTERM never leaves a new model
+beside old metrics. The commit first writes a journal (`.wmhri-journal-*`) into every
+output folder; if SIGKILL cuts the commit short, the next stage writing to any of those
+folders settles it from the journal: it finishes the renames when every journal of the
+commit is there (renaming may have begun), and undoes the commit when one is missing
+(renaming had not begun). Temporary and journal names carry the writer's pid, so files of
+a process that is still running are never touched.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import tempfile
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+from wmhri.errors import GateFailure
+
+TMP_PREFIX = ".wmhri-tmp-"
+JOURNAL_PREFIX = ".wmhri-journal-"
+STALE_AFTER_S = 60  # a dead writer's temporary file is removed once this old
+
+
+class Transaction:
+    """The outputs written so far, waiting for the commit; `discard()` drops them all."""
+
+    def __init__(self) -> None:
+        self.pending: list[tuple[Path, Path]] = []  # (temporary, final)
+        self.discarded = False
+        self.journaled = False  # a journal may name the temps: only settling touches them
+        self.committed = False
+
+    def discard(self) -> None:
+        self.discarded = True
+
+
+_current: Transaction | None = None
+
+
+@contextlib.contextmanager
+def atomic_path(final: str | Path) -> Iterator[Path]:
+    """Yield a temporary path beside `final`; on success fsync it and move it into place.
+
+    Inside `transaction()` the move waits for the commit. On any exception, Ctrl-C or
+    SIGTERM the temporary file is removed and `final` is left as it was. After SIGKILL a
+    `.wmhri-tmp-*` file may remain; `clean_stale_temps` removes it.
+    """
+    final = Path(final)
+    final.parent.mkdir(parents=True, exist_ok=True)
+    clean_stale_temps(final.parent)
+    prefix = f"{TMP_PREFIX}{os.getpid()}-"
+    fd, tmp_name = tempfile.mkstemp(prefix=prefix, suffix=final.suffix, dir=final.parent)
+    os.close(fd)
+    tmp = Path(tmp_name)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
+    previous = sigterm_interrupts()
+    waiting = False
+    try:
+        yield tmp
+        _fsync(tmp)
+        if _current is not None:
+            _current.pending.append((tmp, final))
+            waiting = True
+        else:
+            os.replace(tmp, final)
+            _fsync_dir(final.parent)
+    finally:
+        if not waiting:
+            tmp.unlink(missing_ok=True)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+@contextlib.contextmanager
+def transaction() -> Iterator[Transaction]:
+    """Replace every output written inside at once, at the end, or none of them.
+
+    A `GateFailure` (the work is done, its result missed a threshold) still commits. A
+    transaction opened inside another one is part of it.
+    """
+    global _current
+    if _current is not None:
+        yield _current
+        return
+    tx = _current = Transaction()
+    try:
+        yield tx
+        if not tx.discarded:
+            _commit(tx)
+    except GateFailure:
+        _commit(tx)
+        raise
+    finally:
+        _current = None
+        if not tx.journaled:
+            for tmp, _ in tx.pending:
+                tmp.unlink(missing_ok=True)
+
+
+def _commit(tx: Transaction) -> None:
+    folders = sorted({final.parent for _, final in tx.pending})
+    name = f"{JOURNAL_PREFIX}{os.getpid()}-{os.urandom(4).hex()}.json"
+    journals = [os.path.abspath(d / name) for d in folders]  # abspath: never follow links
+    pairs = [[os.path.abspath(tmp), os.path.abspath(final)] for tmp, final in tx.pending]
+    text = json.dumps({"replace": pairs, "journals": journals})
+    with _signals_held():
+        if tx.pending:
+            tx.journaled = True
+            for j in journals:
+                _write_synced(Path(j), text)
+            for d in folders:
+                _fsync_dir(d)
+            for tmp, final in tx.pending:
+                os.replace(tmp, final)
+            for d in folders:
+                _fsync_dir(d)
+            for j in journals:
+                Path(j).unlink(missing_ok=True)
+        tx.committed = True
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """Record Ctrl-C and SIGTERM instead of acting on them; act once the block is done.
+
+    Python runs signal handlers in the main thread whichever thread the signal hits, so
+    swapping the handlers holds the signal back for the whole process (a signal mask would
+    hold it only for the thread that set it). Off the main thread nothing can be swapped.
+    """
+    caught: list[int] = []
+    try:
+        previous = {s: signal.signal(s, lambda n, f: caught.append(n)) for s in _HELD}
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    if caught:
+        raise KeyboardInterrupt("interrupted while committing; the commit completed")
+
+
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
+def recover(folders: list[Path]) -> None:
+    """Settle any commit a SIGKILL cut short in these folders, then remove stale temps.
+
+    Journals first, in every folder: a journal may name temps in another of the folders."""
+    for folder in folders:
+        for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
+            _settle(journal)
+    for folder in folders:
+        clean_stale_temps(folder)
+
+
+def clean_stale_temps(folder: Path) -> None:
+    """Settle cut-short commits in `folder`, then remove temporary files of writers that
+    are gone (and older than a minute, in case the pid is another machine's)."""
+    for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
+        _settle(journal)
+    now = time.time()
+    for p in folder.glob(f"{TMP_PREFIX}*"):
+        with contextlib.suppress(OSError):
+            if not _writer_alive(p.name, TMP_PREFIX) and now - p.stat().st_mtime > STALE_AFTER_S:
+                p.unlink()
+
+
+def _settle(journal: Path) -> None:
+    """Finish or undo the commit `journal` describes, unless its writer still runs."""
+    if _writer_alive(journal.name, JOURNAL_PREFIX):
+        return
+    try:
+        entry = json.loads(journal.read_text())
+        pairs, journals = entry["replace"], entry["journals"]
+    except (OSError, ValueError, KeyError, TypeError):
+        journal.unlink(missing_ok=True)  # not one of ours; its temps age out
+        return
+    if all(Path(j).exists() for j in journals):  # renaming may have begun: finish it
+        for tmp, final in pairs:  # every temp was complete and synced before any journal
+            if Path(tmp).exists():
+                os.replace(tmp, final)
+    else:  # a journal was never written, so no rename began: undo
+        for tmp, _ in pairs:
+            Path(tmp).unlink(missing_ok=True)
+    for j in journals:
+        Path(j).unlink(missing_ok=True)
+
+
+def _writer_alive(name: str, prefix: str) -> bool:
+    """Whether the process whose pid follows `prefix` in a file name is running (or is us)."""
+    try:
+        pid = int(name[len(prefix) :].split("-", 1)[0])
+    except ValueError:
+        return False
+    if pid <= 0:
+        return False
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def sigterm_interrupts():
+    """Turn SIGTERM into KeyboardInterrupt so `finally` blocks clean up (main thread only).
+
+    Returns the previous handler, or None off the main thread, where it cannot be set."""
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt("terminated")
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except ValueError:  # not the main thread
+        return None
+
+
+def _write_synced(path: Path, text: str) -> None:
+    tmp = path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")  # a temp if cut off
+    with open(tmp, "w") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _fsync(path: Path) -> None:
+    with open(path, "rb+") as f:
+        os.fsync(f.fileno())
+
+
+def _fsync_dir(folder: Path) -> None:
+    with contextlib.suppress(OSError):
+        dir_fd = os.open(folder, os.O_RDONLY)
+        os.fsync(dir_fd)
+        os.close(dir_fd)
