@@ -547,7 +547,7 @@ def test_a_running_writers_journal_and_temps_are_left_alone(tmp_path):
         tmp.write_text("new")
         journal = tmp_path / f"{atomic.JOURNAL_PREFIX}{writer.pid}-0.json"
         journal.write_text(
-            json.dumps({"replace": [[str(tmp), str(final)]], "journals": [str(journal)]})
+            json.dumps({"replace": [[tmp.name, final.name]], "journals": [journal.name]})
         )
         old = time.time() - 3600
         os.utime(tmp, (old, old))
@@ -568,3 +568,32 @@ def test_a_nested_transaction_is_part_of_the_outer_one(tmp_path):
             inner.discard()  # e.g. an in-process CLI call that failed
         assert inner is outer
     assert not (tmp_path / "a.txt").exists() and not list(tmp_path.glob(".wmhri-*"))
+
+
+def test_a_commit_cut_short_settles_after_the_project_moved(tmp_path):
+    first = tmp_path / "first"
+    a, b = first / "a.h5", first / "metrics" / "b.json"
+    b.parent.mkdir(parents=True)
+    a.write_text("old")
+    b.write_text("old")
+    done = subprocess.run([sys.executable, "-c", KILL_MID_COMMIT, str(a), str(b)])
+    assert done.returncode == -signal.SIGKILL
+    moved = tmp_path / "moved"
+    first.rename(moved)  # e.g. mounted at another path in the next container
+    atomic.recover([moved, moved / "metrics"])
+    assert (moved / "a.h5").read_text() == "new" and (
+        moved / "metrics" / "b.json"
+    ).read_text() == "new"
+    assert not list(moved.rglob(".wmhri-*"))
+
+
+def test_a_journal_with_our_own_pid_is_a_dead_namesakes(tmp_path):
+    final, tmp = tmp_path / "a.h5", tmp_path / f"{atomic.TMP_PREFIX}{os.getpid()}-x.h5"
+    final.write_text("old")
+    tmp.write_text("new")
+    journal = tmp_path / f"{atomic.JOURNAL_PREFIX}{os.getpid()}-0.json"
+    journal.write_text(
+        json.dumps({"replace": [[tmp.name, final.name]], "journals": [journal.name]})
+    )
+    atomic.recover([tmp_path])  # a container's earlier run had our pid and was killed
+    assert final.read_text() == "new" and not list(tmp_path.glob(".wmhri-*"))

@@ -21,6 +21,7 @@ import tempfile
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from wmhri.errors import GateFailure
 
@@ -110,14 +111,12 @@ def transaction() -> Iterator[Transaction]:
 def _commit(tx: Transaction) -> None:
     folders = sorted({final.parent for _, final in tx.pending})
     name = f"{JOURNAL_PREFIX}{os.getpid()}-{os.urandom(4).hex()}.json"
-    journals = [os.path.abspath(d / name) for d in folders]  # abspath: never follow links
-    pairs = [[os.path.abspath(tmp), os.path.abspath(final)] for tmp, final in tx.pending]
-    text = json.dumps({"replace": pairs, "journals": journals})
+    journals = [d / name for d in folders]
     with _signals_held():
         if tx.pending:
             tx.journaled = True
             for j in journals:
-                _write_synced(Path(j), text)
+                _write_synced(j, _journal_text(j.parent, tx.pending, journals))
             for d in folders:
                 _fsync_dir(d)
             for tmp, final in tx.pending:
@@ -129,27 +128,40 @@ def _commit(tx: Transaction) -> None:
         tx.committed = True
 
 
+def _journal_text(folder: Path, pending: list[tuple[Path, Path]], journals: list[Path]) -> str:
+    """The journal for `folder`: paths relative to it (a moved project still settles, and
+    no symlink is followed), as lexical paths, never resolved."""
+
+    def rel(p: Path) -> str:
+        return os.path.relpath(os.path.abspath(p), os.path.abspath(folder))
+
+    pairs = [[rel(tmp), rel(final)] for tmp, final in pending]
+    return json.dumps({"replace": pairs, "journals": [rel(j) for j in journals]})
+
+
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Record Ctrl-C and SIGTERM instead of acting on them; act once the block is done.
+    """Record Ctrl-C and SIGTERM instead of acting on them; re-send them once the block is
+    done, to whatever handlers were there before.
 
     Python runs signal handlers in the main thread whichever thread the signal hits, so
     swapping the handlers holds the signal back for the whole process (a signal mask would
     hold it only for the thread that set it). Off the main thread nothing can be swapped.
     """
     caught: list[int] = []
+    previous: dict[int, Any] = {}
     try:
-        previous = {s: signal.signal(s, lambda n, f: caught.append(n)) for s in _HELD}
+        for s in _HELD:  # one at a time: a signal between two swaps restores what was set
+            previous[s] = signal.signal(s, lambda n, f: caught.append(n))
     except ValueError:  # not the main thread
-        yield
-        return
+        pass
     try:
         yield
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
-    if caught:
-        raise KeyboardInterrupt("interrupted while committing; the commit completed")
+        for n in caught:
+            signal.raise_signal(n)
 
 
 _HELD = (signal.SIGINT, signal.SIGTERM)
@@ -172,35 +184,47 @@ def clean_stale_temps(folder: Path) -> None:
     for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
         _settle(journal)
     now = time.time()
+    waiting = {tmp for tmp, _ in _current.pending} if _current is not None else set()
     for p in folder.glob(f"{TMP_PREFIX}*"):
+        if p in waiting or _writer_alive(p.name, TMP_PREFIX, own=False):
+            continue
         with contextlib.suppress(OSError):
-            if not _writer_alive(p.name, TMP_PREFIX) and now - p.stat().st_mtime > STALE_AFTER_S:
+            if now - p.stat().st_mtime > STALE_AFTER_S:
                 p.unlink()
 
 
 def _settle(journal: Path) -> None:
-    """Finish or undo the commit `journal` describes, unless its writer still runs."""
-    if _writer_alive(journal.name, JOURNAL_PREFIX):
+    """Finish or undo the commit `journal` describes, unless its writer still runs.
+
+    A journal with this process's own pid is a dead namesake's (a container's earlier run):
+    this process never settles while it commits."""
+    if _writer_alive(journal.name, JOURNAL_PREFIX, own=False):
         return
     try:
         entry = json.loads(journal.read_text())
-        pairs, journals = entry["replace"], entry["journals"]
+        here = journal.parent
+        pairs = [(here / tmp, here / final) for tmp, final in entry["replace"]]
+        journals = [here / j for j in entry["journals"]]
     except (OSError, ValueError, KeyError, TypeError):
         journal.unlink(missing_ok=True)  # not one of ours; its temps age out
         return
-    if all(Path(j).exists() for j in journals):  # renaming may have begun: finish it
+    if all(j.exists() for j in journals):  # renaming may have begun: finish it
         for tmp, final in pairs:  # every temp was complete and synced before any journal
-            if Path(tmp).exists():
+            with contextlib.suppress(FileNotFoundError):  # another stage settling it too
                 os.replace(tmp, final)
     else:  # a journal was never written, so no rename began: undo
         for tmp, _ in pairs:
-            Path(tmp).unlink(missing_ok=True)
-    for j in journals:
-        Path(j).unlink(missing_ok=True)
+            tmp.unlink(missing_ok=True)
+    for j in [*journals, journal]:
+        j.unlink(missing_ok=True)
 
 
-def _writer_alive(name: str, prefix: str) -> bool:
-    """Whether the process whose pid follows `prefix` in a file name is running (or is us)."""
+def _writer_alive(name: str, prefix: str, own: bool) -> bool:
+    """Whether the process whose pid follows `prefix` in a file name is running; a file
+    with this process's own pid counts as alive only if `own`.
+
+    Pids say nothing across pid namespaces: a writer in another container sharing the folder
+    looks dead, and only the minute's age rule protects its temporary files."""
     try:
         pid = int(name[len(prefix) :].split("-", 1)[0])
     except ValueError:
@@ -208,7 +232,7 @@ def _writer_alive(name: str, prefix: str) -> bool:
     if pid <= 0:
         return False
     if pid == os.getpid():
-        return True
+        return own
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -249,5 +273,7 @@ def _fsync(path: Path) -> None:
 def _fsync_dir(folder: Path) -> None:
     with contextlib.suppress(OSError):
         dir_fd = os.open(folder, os.O_RDONLY)
-        os.fsync(dir_fd)
-        os.close(dir_fd)
+        try:
+            os.fsync(dir_fd)
+        finally:
+            os.close(dir_fd)
