@@ -419,31 +419,42 @@ def test_a_long_stage_keeps_its_waiting_temps(tmp_path):
     assert (tmp_path / "a.txt").read_text() == "a" and (tmp_path / "b.txt").read_text() == "b"
 
 
-KILL_MID_COMMIT = """
+COMMIT_IN_CHILD = """
 import os, signal, sys
-from pathlib import Path
 from wmhri import atomic
-real_replace, done = os.replace, []
-def replace_then_die(src, dst):
+when, sig, paths = sys.argv[1], getattr(signal, sys.argv[2]), sys.argv[3:]
+atomic.sigterm_interrupts()  # as the CLI does
+real_replace, fired = os.replace, []
+def replace_then_signal(src, dst):
     real_replace(src, dst)
-    if ".wmhri-journal-" not in str(dst):
-        done.append(dst)
-    if len(done) == 1:
-        os.kill(os.getpid(), signal.SIGKILL)
-os.replace = replace_then_die
-with atomic.transaction():
-    for path in sys.argv[1:]:
-        with atomic.atomic_path(path) as tmp:
-            tmp.write_text("new")
+    placed = "journal" if ".wmhri-journal-" in str(dst) else "output"
+    if placed == when and not fired:  # the first journal, or the first output, is in place
+        fired.append(dst)
+        os.kill(os.getpid(), sig)
+os.replace = replace_then_signal
+tx = None
+try:
+    with atomic.transaction() as tx:
+        for path in paths:
+            with atomic.atomic_path(path) as tmp:
+                tmp.write_text("new")
+except KeyboardInterrupt:
+    print("interrupted, committed:", tx.committed)
 """
 
 
-def test_sigkill_mid_commit_is_rolled_forward_by_the_next_stage(tmp_path):
-    a, b = tmp_path / "a.h5", tmp_path / "metrics" / "b.json"
-    b.parent.mkdir()
+def _commit_in_child(folder: Path, when: str, sig: str):
+    """Two old outputs in two folders; a child commits new ones and gets `sig` `when`."""
+    a, b = folder / "a.h5", folder / "metrics" / "b.json"
+    b.parent.mkdir(parents=True)
     a.write_text("old")
     b.write_text("old")
-    done = subprocess.run([sys.executable, "-c", KILL_MID_COMMIT, str(a), str(b)])
+    cmd = [sys.executable, "-c", COMMIT_IN_CHILD, when, sig, str(a), str(b)]
+    return a, b, subprocess.run(cmd, capture_output=True, text=True)
+
+
+def test_sigkill_mid_commit_is_rolled_forward_by_the_next_stage(tmp_path):
+    a, b, done = _commit_in_child(tmp_path, "output", "SIGKILL")
     assert done.returncode == -signal.SIGKILL
     assert (a.read_text(), b.read_text()) == ("new", "old")  # the mixed set SIGKILL left
     assert len(list(tmp_path.rglob(".wmhri-journal-*"))) == 2
@@ -472,28 +483,8 @@ def test_a_stage_failing_after_its_first_write_replaces_nothing(
     assert not list(tmp_path.rglob(".wmhri-*"))
 
 
-KILL_WHILE_JOURNALING = """
-import os, signal, sys
-from wmhri import atomic
-real_replace = os.replace
-def replace_then_die(src, dst):
-    real_replace(src, dst)
-    if ".wmhri-journal-" in str(dst):  # the first journal is in place, the second is not
-        os.kill(os.getpid(), signal.SIGKILL)
-os.replace = replace_then_die
-with atomic.transaction():
-    for path in sys.argv[1:]:
-        with atomic.atomic_path(path) as tmp:
-            tmp.write_text("new")
-"""
-
-
 def test_sigkill_before_every_journal_is_written_is_undone(tmp_path):
-    a, b = tmp_path / "a.h5", tmp_path / "metrics" / "b.json"
-    b.parent.mkdir()
-    a.write_text("old")
-    b.write_text("old")
-    done = subprocess.run([sys.executable, "-c", KILL_WHILE_JOURNALING, str(a), str(b)])
+    a, b, done = _commit_in_child(tmp_path, "journal", "SIGKILL")
     assert done.returncode == -signal.SIGKILL
     assert len(list(tmp_path.rglob(".wmhri-journal-*"))) == 1
     old = time.time() - 3600  # even once the temps are stale, nothing is half-applied
@@ -505,34 +496,8 @@ def test_sigkill_before_every_journal_is_written_is_undone(tmp_path):
     assert not list(tmp_path.rglob(".wmhri-*"))
 
 
-TERM_MID_COMMIT = """
-import os, signal, sys
-from wmhri import atomic
-atomic.sigterm_interrupts()
-real_replace, tx = os.replace, None
-def replace_and_signal(src, dst):
-    real_replace(src, dst)
-    if ".wmhri-journal-" not in str(dst):
-        os.kill(os.getpid(), signal.SIGTERM)  # arrives between the two renames
-os.replace = replace_and_signal
-try:
-    with atomic.transaction() as tx:
-        for path in sys.argv[1:]:
-            with atomic.atomic_path(path) as tmp:
-                tmp.write_text("new")
-except KeyboardInterrupt:
-    print("interrupted, committed:", tx.committed)
-"""
-
-
 def test_sigterm_during_the_commit_waits_for_it(tmp_path):
-    a, b = tmp_path / "a.h5", tmp_path / "metrics" / "b.json"
-    b.parent.mkdir()
-    a.write_text("old")
-    b.write_text("old")
-    done = subprocess.run(
-        [sys.executable, "-c", TERM_MID_COMMIT, str(a), str(b)], capture_output=True, text=True
-    )
+    a, b, done = _commit_in_child(tmp_path, "output", "SIGTERM")
     assert done.stdout.strip() == "interrupted, committed: True", done.stderr
     assert (a.read_text(), b.read_text()) == ("new", "new")
     assert not list(tmp_path.rglob(".wmhri-*"))
@@ -572,11 +537,7 @@ def test_a_nested_transaction_is_part_of_the_outer_one(tmp_path):
 
 def test_a_commit_cut_short_settles_after_the_project_moved(tmp_path):
     first = tmp_path / "first"
-    a, b = first / "a.h5", first / "metrics" / "b.json"
-    b.parent.mkdir(parents=True)
-    a.write_text("old")
-    b.write_text("old")
-    done = subprocess.run([sys.executable, "-c", KILL_MID_COMMIT, str(a), str(b)])
+    _, _, done = _commit_in_child(first, "output", "SIGKILL")
     assert done.returncode == -signal.SIGKILL
     moved = tmp_path / "moved"
     first.rename(moved)  # e.g. mounted at another path in the next container
