@@ -28,6 +28,7 @@ from wmhri.errors import GateFailure
 TMP_PREFIX = ".wmhri-tmp-"
 JOURNAL_PREFIX = ".wmhri-journal-"
 STALE_AFTER_S = 60  # a dead writer's temporary file is removed once this old
+_HELD = (signal.SIGINT, signal.SIGTERM)  # signals that wait for a commit to finish
 
 
 class Transaction:
@@ -124,7 +125,7 @@ def _commit(tx: Transaction) -> None:
             for d in folders:
                 _fsync_dir(d)
             for j in journals:
-                Path(j).unlink(missing_ok=True)
+                j.unlink(missing_ok=True)
         tx.committed = True
 
 
@@ -162,9 +163,6 @@ def _signals_held() -> Iterator[None]:
             signal.signal(s, handler)
         for n in caught:
             signal.raise_signal(n)
-
-
-_HELD = (signal.SIGINT, signal.SIGTERM)
 
 
 def recover(folders: list[Path]) -> None:

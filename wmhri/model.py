@@ -136,12 +136,10 @@ class WorldModel(nn.Module):
         noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
         if temperature != 1.0:
             noise *= math.sqrt(temperature)
-        device, back = self._param_list[0].device, z.device
+        a, device, back = a.long(), self._param_list[0].device, z.device
         if device.type != "cpu":  # one block: a GPU wants the whole batch at once
             u, noise, z, a = (t.to(device) for t in (u, noise, z, a))
-            step = self._step_block(z, a.long(), u, noise, temperature)
-            return Step(*(t.to(back) for t in step))
-        a = a.long()
+            return Step(*(t.to(back) for t in self._step_block(z, a, u, noise, temperature)))
         if n <= STEP_BLOCK:
             return self._step_block(z, a, u, noise, temperature)
         self._fused()  # build the shared weights once, before the threads read them

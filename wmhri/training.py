@@ -16,6 +16,7 @@ from torch import nn
 
 from wmhri.console import progress
 from wmhri.errors import WmhriError
+from wmhri.modelio import device_of
 from wmhri.optim import Adam
 
 Batch = dict[str, torch.Tensor]
@@ -60,7 +61,7 @@ def fit(
     broken model is written.
     """
     opt = opt or Adam(module.parameters(), lr=cfg.lr)
-    device = next(module.parameters()).device  # the data moves to the model, once
+    device = device_of(module)  # the data moves to the model, once
     train = {k: v.to(device) for k, v in train.items()}
     val = None if val is None else {k: v.to(device) for k, v in val.items()}
     keep_best = keep_best and val is not None
