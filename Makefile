@@ -41,5 +41,7 @@ test: $(STAMP) lint
 bench: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m bench --pipeline
 
+# Removes the venv and the untracked artefacts; the metrics and tables git tracks stay
+# (`git checkout data` restores any that a run changed).
 clean:
-	rm -rf $(VENV) data/*.h5 data/metrics data/plots
+	rm -rf $(VENV) data/*.h5 data/controllers data/tuning data/plots/*.png

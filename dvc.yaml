@@ -1,3 +1,7 @@
+# The pipeline. Every stage lists the code it imports (tests/test_params.py checks it) and
+# only its own params. Controllers run once per seed in `seeds` (a DVC matrix); `report`
+# sums them up. train-controller reads its settings from params.yaml itself (--params):
+# a matrix cannot pick `controller.sources.<source>` by a matrix value in a command line.
 plots:
   - VAE loss per epoch:
       template: linear
@@ -9,21 +13,9 @@ plots:
       x: epoch
       y:
         data/plots/mdn_loss.csv: [train_loss, val_loss]
-  - Controller success (20-episode rate) against real env steps:
-      template: linear
-      x: real_steps
-      y:
-        data/plots/controller-real.csv: success_rate20
-        data/plots/controller-mixed.csv: success_rate20
-        data/plots/controller-dream.csv: success_rate20
-  - Controller return per training episode:
-      template: linear
-      x: episode
-      y:
-        data/plots/controller-real.csv: return
-        data/plots/controller-mixed.csv: return
-        data/plots/controller-dream.csv: return
+  - data/plots/results.png
   - data/plots/images.png
+  - data/plots/test-images.png
   - data/plots/vae_recon.png
   - data/plots/dreams.png
 
@@ -34,19 +26,41 @@ stages:
       --val-fraction ${images.val_fraction} --seed ${seed}
     deps:
       - stages/generate_images.py
+      - wmhri/artefacts.py
+      - wmhri/atomic.py
+      - wmhri/plots.py
       - wmhri/render.py
       - wmhri/scenes.py
-      - wmhri/artefacts.py
       - wmhri/task.py
-      - wmhri/plots.py
-      - wmhri/atomic.py
     params:
       - seed
-      - images
+      - images.per_state
+      - images.size
+      - images.val_fraction
     outs:
       - data/images.h5
     plots:
       - data/plots/images.png
+
+  generate-test-images:  # the test bank: its own seed, read by evaluate only
+    cmd: >-
+      wmhri generate-images --per-state ${images.per_state} --size ${images.size}
+      --val-fraction ${images.val_fraction} --seed ${images.test_seed} --role test
+      --out data/test-images.h5 --plot data/plots/test-images.png
+    deps:
+      - stages/generate_images.py
+      - wmhri/artefacts.py
+      - wmhri/atomic.py
+      - wmhri/plots.py
+      - wmhri/render.py
+      - wmhri/scenes.py
+      - wmhri/task.py
+    params:
+      - images
+    outs:
+      - data/test-images.h5
+    plots:
+      - data/plots/test-images.png
 
   train-vae:
     cmd: >-
@@ -54,19 +68,20 @@ stages:
       --batch-size ${vae.batch_size} --lr ${vae.lr} --seed ${seed}
     deps:
       - data/images.h5
-      - stages/train_vae.py
-      - wmhri/vision.py
-      - wmhri/training.py
-      - wmhri/checkpoints.py
-      - wmhri/modelio.py
-      - wmhri/artefacts.py
-      - wmhri/plots.py
       - stages/_options.py
+      - stages/train_vae.py
+      - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/model.py
+      - wmhri/modelio.py
       - wmhri/optim.py
+      - wmhri/plots.py
+      - wmhri/scenes.py
       - wmhri/task.py
+      - wmhri/training.py
+      - wmhri/vision.py
     params:
       - seed
       - vae
@@ -87,22 +102,23 @@ stages:
     deps:
       - data/images.h5
       - data/vae.h5
-      - stages/collect.py
-      - wmhri/rollout.py
-      - wmhri/env.py
-      - wmhri/task.py
-      - wmhri/controller.py
-      - wmhri/vision.py
-      - stages/_shared.py
-      - wmhri/artefacts.py
-      - wmhri/checkpoints.py
       - stages/_options.py
+      - stages/_shared.py
+      - stages/collect.py
+      - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/checkpoints.py
+      - wmhri/controller.py
+      - wmhri/env.py
       - wmhri/model.py
       - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/render.py
+      - wmhri/rollout.py
+      - wmhri/scenes.py
+      - wmhri/task.py
       - wmhri/training.py
+      - wmhri/vision.py
     params:
       - seed
       - collect
@@ -118,22 +134,23 @@ stages:
       - data/transitions.h5
       - data/vae.h5
       - data/images.h5
-      - stages/train_mdn.py
-      - wmhri/model.py
-      - wmhri/training.py
-      - wmhri/checkpoints.py
-      - stages/_shared.py
-      - wmhri/plots.py
-      - wmhri/vision.py
-      - wmhri/artefacts.py
       - stages/_options.py
+      - stages/_shared.py
+      - stages/train_mdn.py
+      - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
+      - wmhri/model.py
       - wmhri/modelio.py
       - wmhri/optim.py
+      - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/scenes.py
       - wmhri/task.py
+      - wmhri/training.py
+      - wmhri/vision.py
     params:
       - seed
       - mdn
@@ -151,41 +168,37 @@ stages:
           y: tv
           template: bar_horizontal
 
-  train-controller:
-    foreach: ${controller.sources}
-    do:
-      cmd: >-
-        wmhri train-controller --source ${key} --episodes ${item.episodes}
-        --epsilon-decay ${item.epsilon_decay} --hidden ${controller.hidden}
-        --gamma ${controller.gamma} --lr ${controller.lr} --batch-size ${controller.batch_size}
-        --replay-ratio ${item.replay_ratio} --epsilon-end ${item.epsilon_end} --target-every ${controller.target_every}
-        --temperature ${controller.temperature} --parallel ${controller.parallel}
-        --imagined-per-real ${controller.imagined_per_real} --imagine-until ${controller.imagine_until}
-        --model-epochs ${controller.model_epochs} --seed ${seed}
-      deps:
-        - data/images.h5
-        - data/vae.h5
-        - ${item.needs}
-        - stages/train_controller.py
-        - stages/_shared.py
-        - wmhri/controller.py
-        - wmhri/imagination.py
-        - wmhri/rollout.py
-        - wmhri/model.py
-        - wmhri/env.py
-        - wmhri/task.py
-        - wmhri/plots.py
-        - wmhri/training.py
-        - wmhri/vision.py
-        - wmhri/checkpoints.py
-        - wmhri/artefacts.py
-        - stages/_options.py
-        - wmhri/atomic.py
-        - wmhri/modelio.py
-        - wmhri/optim.py
-        - wmhri/render.py
-      params:
-        - seed
+  train-controller:  # the sources that act in the env (mixed grows its own M online)
+    matrix:
+      source: [real, mixed, baseline]
+      seed: ${seeds}
+    cmd: wmhri train-controller --params params.yaml --source ${item.source} --seed ${item.seed}
+    deps:
+      - data/images.h5
+      - data/vae.h5
+      - stages/_options.py
+      - stages/_shared.py
+      - stages/train_controller.py
+      - wmhri/artefacts.py
+      - wmhri/atomic.py
+      - wmhri/checkpoints.py
+      - wmhri/controller.py
+      - wmhri/env.py
+      - wmhri/evaluation.py
+      - wmhri/imagination.py
+      - wmhri/learn.py
+      - wmhri/model.py
+      - wmhri/modelio.py
+      - wmhri/optim.py
+      - wmhri/params.py
+      - wmhri/plots.py
+      - wmhri/render.py
+      - wmhri/rollout.py
+      - wmhri/scenes.py
+      - wmhri/task.py
+      - wmhri/training.py
+      - wmhri/vision.py
+    params:
         - controller.hidden
         - controller.gamma
         - controller.lr
@@ -196,76 +209,135 @@ stages:
         - controller.imagined_per_real
         - controller.imagine_until
         - controller.model_epochs
-        - controller.sources.${key}
-      outs:
-        - data/controller-${key}.h5
-      metrics:
-        - data/metrics/controller-${key}.json:
-            cache: false
-      plots:
-        - data/plots/controller-${key}.csv:
-            cache: false
+        - controller.probe_every
+        - controller.sources.${item.source}
+    outs:
+      - data/controllers/${item.source}-${item.seed}.h5
+    metrics:
+      - data/metrics/controllers/${item.source}-${item.seed}.json:
+          cache: false
+    plots:
+      - data/plots/controllers/${item.source}-${item.seed}.csv:
+          cache: false
+
+  train-controller-dream:  # learns inside M alone: no real interaction
+    matrix:
+      seed: ${seeds}
+    cmd: wmhri train-controller --params params.yaml --source dream --seed ${item.seed}
+    deps:
+      - data/images.h5
+      - data/vae.h5
+      - data/mdn.h5
+      - stages/_options.py
+      - stages/_shared.py
+      - stages/train_controller.py
+      - wmhri/artefacts.py
+      - wmhri/atomic.py
+      - wmhri/checkpoints.py
+      - wmhri/controller.py
+      - wmhri/env.py
+      - wmhri/evaluation.py
+      - wmhri/imagination.py
+      - wmhri/learn.py
+      - wmhri/model.py
+      - wmhri/modelio.py
+      - wmhri/optim.py
+      - wmhri/params.py
+      - wmhri/plots.py
+      - wmhri/render.py
+      - wmhri/rollout.py
+      - wmhri/scenes.py
+      - wmhri/task.py
+      - wmhri/training.py
+      - wmhri/vision.py
+    params:
+      - controller.hidden
+      - controller.gamma
+      - controller.lr
+      - controller.batch_size
+      - controller.target_every
+      - controller.temperature
+      - controller.parallel
+      - controller.imagined_per_real
+      - controller.imagine_until
+      - controller.model_epochs
+      - controller.probe_every
+      - controller.sources.dream
+    outs:
+      - data/controllers/dream-${item.seed}.h5
+    metrics:
+      - data/metrics/controllers/dream-${item.seed}.json:
+          cache: false
+    plots:
+      - data/plots/controllers/dream-${item.seed}.csv:
+          cache: false
 
   evaluate:
-    foreach: [real, dream, mixed]
-    do:
-      cmd: >-
-        wmhri evaluate --source ${item} --runs ${evaluate.runs}
-        --episodes ${evaluate.episodes} --split ${evaluate.split} --seed ${evaluate.seed}
-      deps:
-        - data/controller-${item}.h5
-        - data/images.h5
-        - data/vae.h5
-        - stages/evaluate.py
-        - wmhri/evaluation.py
-        - wmhri/rollout.py
-        - wmhri/env.py
-        - stages/_shared.py
-        - wmhri/controller.py
-        - wmhri/checkpoints.py
-        - wmhri/vision.py
-        - wmhri/plots.py
-        - stages/_options.py
-        - wmhri/artefacts.py
-        - wmhri/atomic.py
-        - wmhri/imagination.py
-        - wmhri/model.py
-        - wmhri/modelio.py
-        - wmhri/optim.py
-        - wmhri/render.py
-        - wmhri/task.py
-        - wmhri/training.py
-      params:
-        - evaluate
-      metrics:
-        - data/metrics/evaluate-${item}.json:
-            cache: false
+    matrix:
+      source: ${controller.sources}
+      seed: ${seeds}
+    cmd: >-
+      wmhri evaluate --source ${item.source} --train-seed ${item.seed} --runs ${evaluate.runs}
+      --episodes ${evaluate.episodes} --split ${evaluate.split} --seed ${evaluate.seed}
+      --own-images data/images.h5
+    deps:
+      - data/controllers/${item.source}-${item.seed}.h5
+      - data/test-images.h5
+      - data/images.h5
+      - data/vae.h5
+      - stages/_options.py
+      - stages/_shared.py
+      - stages/evaluate.py
+      - wmhri/artefacts.py
+      - wmhri/atomic.py
+      - wmhri/checkpoints.py
+      - wmhri/controller.py
+      - wmhri/env.py
+      - wmhri/evaluation.py
+      - wmhri/imagination.py
+      - wmhri/model.py
+      - wmhri/modelio.py
+      - wmhri/optim.py
+      - wmhri/plots.py
+      - wmhri/render.py
+      - wmhri/rollout.py
+      - wmhri/scenes.py
+      - wmhri/task.py
+      - wmhri/training.py
+      - wmhri/vision.py
+    params:
+      - evaluate
+    metrics:
+      - data/metrics/evaluate/${item.source}-${item.seed}.json:
+          cache: false
 
   dream:
     cmd: >-
       wmhri dream --rollouts ${dream.rollouts} --steps ${dream.steps}
       --temperature ${dream.temperature} --seed ${seed}
+      --controller data/controllers/dream-${seeds.0}.h5
     deps:
-      - data/controller-dream.h5
+      - data/controllers/dream-${seeds.0}.h5
       - data/mdn.h5
       - data/vae.h5
       - data/images.h5
-      - stages/dream.py
-      - wmhri/model.py
-      - wmhri/vision.py
-      - stages/_shared.py
-      - wmhri/plots.py
-      - wmhri/checkpoints.py
-      - wmhri/artefacts.py
       - stages/_options.py
+      - stages/_shared.py
+      - stages/dream.py
+      - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
+      - wmhri/model.py
       - wmhri/modelio.py
       - wmhri/optim.py
+      - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/scenes.py
       - wmhri/task.py
       - wmhri/training.py
+      - wmhri/vision.py
     params:
       - seed
       - dream
@@ -273,3 +345,31 @@ stages:
       - data/dreams.h5
     plots:
       - data/plots/dreams.png
+
+  report:  # last: every seed's evaluation and curve -> results.json, results.md, results.png
+    cmd: wmhri report --params params.yaml
+    deps:
+      - data/metrics/evaluate
+      - data/metrics/controllers
+      - data/plots/controllers
+      - stages/report.py
+      - wmhri/artefacts.py
+      - wmhri/atomic.py
+      - wmhri/params.py
+      - wmhri/plots.py
+      - wmhri/report.py
+    params:
+      - seeds
+      - tuning_seeds
+      - collect.policy
+      - controller.sources
+      - evaluate
+      - report
+    metrics:
+      - data/metrics/results.json:
+          cache: false
+    outs:
+      - data/results.md:
+          cache: false
+    plots:
+      - data/plots/results.png

@@ -1,25 +1,30 @@
 # A tiny parameter set for a full real `dvc repro` in well under two minutes (CI uses it:
 # tests/test_pipeline.py). Use it with `make smoke`, or copy it over params.yaml.
-seed: 0
+seed: 0  # V, M, the training bank and collect; sweep it with `dvc exp run -S seed=1`
+# The controllers are trained and evaluated once per seed here (DVC matrix). These seeds were
+# never used to choose a hyperparameter: sweeps run on `tuning_seeds` (scripts/tune.py).
+seeds: [10, 11]
+tuning_seeds: [0, 1, 2]
 
-images:
+images:  # generate-images
   per_state: 8
   size: 64
   val_fraction: 0.25
+  test_seed: 7919  # the test bank (data/test-images.h5): only evaluate reads it
 
-vae:
+vae:  # train-vae
   latent: 4
   beta: 1.0
   epochs: 3
   batch_size: 32
   lr: 0.001
 
-collect:
-  episodes: 40
-  policy: oracle-epsilon
-  epsilon: 0.25
+collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning run)
+  episodes: 60
+  policy: epsilon-greedy
+  epsilon: 0.25  # oracle-epsilon only
 
-mdn:
+mdn:  # train-mdn
   components: 8
   hidden: 32
   epochs: 4
@@ -27,7 +32,7 @@ mdn:
   lr: 0.002
   val_fraction: 0.2
 
-controller:
+controller:  # train-controller (C), shared by the sources
   hidden: 32
   gamma: 0.9
   lr: 0.003
@@ -38,33 +43,49 @@ controller:
   imagined_per_real: 2
   imagine_until: 0.6  # mixed: after this fraction of the episodes, real steps only
   model_epochs: 1
-  sources:
+  probe_every: 5
+  sources:  # what differs by source; `needs` is the stage's extra dependency
     real:
       episodes: 30
       epsilon_decay: 20
       replay_ratio: 1.0
       epsilon_end: 0.0
-      needs: stages/train_controller.py
+      needs: stages/train_controller.py  # learns from the env alone
     dream:
       episodes: 40
       epsilon_decay: 20
       replay_ratio: 0.25
       epsilon_end: 0.05
-      needs: data/mdn.h5
+      needs: data/mdn.h5  # learns inside M alone
     mixed:
       episodes: 8
       epsilon_decay: 4
       replay_ratio: 1.0
       epsilon_end: 0.0
+      needs: stages/train_controller.py  # learns its own M online
+    baseline:  # mixed's matched model-free DQN: same episodes, schedule, updates per step
+      episodes: 8
+      epsilon_decay: 4
+      replay_ratio: 3.0
+      epsilon_end: 0.0
       needs: stages/train_controller.py
 
-dream:
+dream:  # dream (the Fig. 2 rollouts)
   rollouts: 2
   steps: 3
   temperature: 1.0
 
-evaluate:
+evaluate:  # evaluate (the paper's 10 x 100 protocol, on the test bank)
   runs: 2
   episodes: 10
   split: all
-  seed: 1000
+  seed: 5000  # tuning evaluated with seed 1000 on the training bank; reports use this one
+
+report:  # report: `wmhri report --check` exits 1 naming each target missed
+  targets:
+    - {source: dream, metric: success_mean, min: 0.98}
+    - {source: dream, metric: success_worst, min: 0.95}
+    - {source: real, metric: success_worst, min: 1.0}
+    - {source: real, metric: episodes_to_solve_mean, max: 200}
+    - {source: mixed, metric: success_worst, min: 1.0}
+    - {source: mixed, metric: episodes_to_solve_vs_baseline, max: 0.5}

@@ -1,11 +1,16 @@
 # The single source of parameter values: dvc.yaml passes them to the CLI, and the CLI's own
 # defaults agree with them (tests/test_params.py). One section per part of the system.
-seed: 0  # every stage's --seed; sweep it with `dvc exp run --queue -S seed=1`
+seed: 0  # V, M, the training bank and collect; sweep it with `dvc exp run -S seed=1`
+# The controllers are trained and evaluated once per seed here (DVC matrix). These seeds were
+# never used to choose a hyperparameter: sweeps run on `tuning_seeds` (scripts/tune.py).
+seeds: [10, 11, 12, 13, 14]
+tuning_seeds: [0, 1, 2]
 
 images:  # generate-images
   per_state: 100
   size: 64
   val_fraction: 0.2
+  test_seed: 7919  # the test bank (data/test-images.h5): only evaluate reads it
 
 vae:  # train-vae
   latent: 4
@@ -14,10 +19,10 @@ vae:  # train-vae
   batch_size: 32
   lr: 0.001
 
-collect:  # collect
-  episodes: 500
-  policy: oracle-epsilon
-  epsilon: 0.25
+collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning run)
+  episodes: 1000
+  policy: epsilon-greedy
+  epsilon: 0.25  # oracle-epsilon only
 
 mdn:  # train-mdn
   components: 48
@@ -27,7 +32,7 @@ mdn:  # train-mdn
   lr: 0.002
   val_fraction: 0.2
 
-controller:  # train-controller (C), shared by the three sources
+controller:  # train-controller (C), shared by the sources
   hidden: 64
   gamma: 0.9
   lr: 0.003
@@ -38,6 +43,7 @@ controller:  # train-controller (C), shared by the three sources
   imagined_per_real: 6
   imagine_until: 0.6  # mixed: after this fraction of the episodes, real steps only
   model_epochs: 10
+  probe_every: 5
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:
       episodes: 1000
@@ -57,14 +63,29 @@ controller:  # train-controller (C), shared by the three sources
       replay_ratio: 1.0
       epsilon_end: 0.0
       needs: stages/train_controller.py  # learns its own M online
+    baseline:  # mixed's matched model-free DQN: same episodes, schedule, updates per step
+      episodes: 150
+      epsilon_decay: 30
+      replay_ratio: 7.0
+      epsilon_end: 0.0
+      needs: stages/train_controller.py
 
 dream:  # dream (the Fig. 2 rollouts)
   rollouts: 6
   steps: 8
   temperature: 1.0
 
-evaluate:  # evaluate (the paper's 10 x 100 protocol)
+evaluate:  # evaluate (the paper's 10 x 100 protocol, on the test bank)
   runs: 10
   episodes: 100
   split: all
-  seed: 1000
+  seed: 5000  # tuning evaluated with seed 1000 on the training bank; reports use this one
+
+report:  # report: `wmhri report --check` exits 1 naming each target missed
+  targets:
+    - {source: dream, metric: success_mean, min: 0.98}
+    - {source: dream, metric: success_worst, min: 0.95}
+    - {source: real, metric: success_worst, min: 1.0}
+    - {source: real, metric: episodes_to_solve_mean, max: 200}
+    - {source: mixed, metric: success_worst, min: 1.0}
+    - {source: mixed, metric: episodes_to_solve_vs_baseline, max: 0.5}

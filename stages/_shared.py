@@ -11,18 +11,26 @@ from wmhri import checkpoints
 from wmhri.env import ImageBank
 from wmhri.errors import WmhriError
 from wmhri.modelio import device_of
+from wmhri.scenes import refuse_test_bank
 from wmhri.task import INITIAL_STATES
 from wmhri.vision import VAE, encode, state_centroids
 
 
 def load_vae_and_bank(
-    vae: Path, images: Path, split: int | None = None, device: torch.device | str = "cpu"
+    vae: Path,
+    images: Path,
+    split: int | None = None,
+    device: torch.device | str = "cpu",
+    test_bank_ok: bool = False,
 ) -> tuple[VAE, ImageBank]:
     """V (on `device`) and the image bank (optionally one split), refusing a bank of another
-    image size. M and C loaded for this V go on V's device."""
+    image size, and a test bank unless `test_bank_ok` (only evaluation may show it). M and
+    C loaded for this V go on V's device."""
     model, _ = checkpoints.load(vae, "vae")
     model.to(device)
     bank = ImageBank.load(images, split)
+    if not test_bank_ok:
+        refuse_test_bank(bank.role, images)
     if bank.size != model.cfg.size:
         raise WmhriError(
             f"{images}: images are {bank.size}x{bank.size} but {vae} was trained "

@@ -27,8 +27,15 @@ def command(
         "data/images.h5"
     ),
     vae: Annotated[Path, typer.Option(help="Trained V (train-vae).")] = Path("data/vae.h5"),
-    episodes: Annotated[int, typer.Option(help="Episodes to run.")] = 500,
-    policy: Annotated[str, typer.Option(help=f"One of: {', '.join(POLICIES)}.")] = "oracle-epsilon",
+    episodes: Annotated[int, typer.Option(help="Episodes to run.")] = 1000,
+    policy: Annotated[
+        str,
+        typer.Option(
+            help=f"One of: {', '.join(POLICIES)}. epsilon-greedy is a DQN learning as it "
+            "collects (the paper's recipe, label-free); random acts uniformly; oracle-epsilon "
+            "acts optimally from the TRUE STATE, a labelled reference only."
+        ),
+    ] = "epsilon-greedy",
     epsilon: Annotated[
         float, typer.Option(help="Random-action probability of oracle-epsilon.")
     ] = 0.25,

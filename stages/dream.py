@@ -32,7 +32,7 @@ def command(
     ] = False,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     controller: Annotated[Path, typer.Option(help="Controller that picks the actions.")] = Path(
-        "data/controller-dream.h5"
+        "data/controllers/dream-0.h5"
     ),
     mdn: Annotated[Path, typer.Option(help="Trained M.")] = Path("data/mdn.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),

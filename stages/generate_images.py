@@ -10,10 +10,10 @@ import typer
 
 from wmhri import artefacts
 from wmhri.console import err, progress
-from wmhri.errors import check_range
+from wmhri.errors import UsageError, check_range
 from wmhri.plots import grid, save_png
 from wmhri.render import RenderConfig, Renderer
-from wmhri.scenes import contact_rows, import_folder, split_per_state
+from wmhri.scenes import ROLES, contact_rows, import_folder, split_per_state
 from wmhri.task import N_STATES, STATE_NAMES
 
 DEFAULTS = RenderConfig()
@@ -32,6 +32,13 @@ def command(
             help="Import real photos from DIR/<state-name>/*.png|*.jpg instead of rendering."
         ),
     ] = None,
+    role: Annotated[
+        str,
+        typer.Option(
+            help="train, or test: a bank rendered with a seed of its own that only evaluate "
+            "may read (the training stages refuse it)."
+        ),
+    ] = "train",
     out: Annotated[Path, typer.Option(help="Output image bank.")] = Path("data/images.h5"),
     plot: Annotated[Path, typer.Option(help="Contact sheet PNG.")] = Path("data/plots/images.png"),
 ) -> None:
@@ -40,6 +47,8 @@ def command(
     check_range("--size", size, 16, 512)
     check_range("--val-fraction", val_fraction, 0.0, 0.9)
     check_range("--seed", seed, 0, 2**32 - 1)
+    if role not in ROLES:
+        raise UsageError(f"--role must be one of {', '.join(ROLES)}, got {role!r}")
     artefacts.prepare_outputs(out, plot)
     rng = np.random.default_rng(seed)
     if from_dir is not None:
@@ -57,12 +66,16 @@ def command(
         "val_fraction": val_fraction,
         "seed": seed,
         "from_dir": str(from_dir) if from_dir else None,
+        "role": role,
     }
     artefacts.write(
         out,
         "images",
         {"images": images, "state": states, "split": split, "state_names": np.array(STATE_NAMES)},
         params=params,
+        attrs={"role": role},
     )
     save_png(plot, grid(contact_rows(images, states, 8), list(STATE_NAMES)))
-    err.print(f"wrote {out} ({len(images)} images, {int(split.sum())} validation) and {plot}")
+    err.print(
+        f"wrote {out} ({role} bank, {len(images)} images, {int(split.sum())} validation) and {plot}"
+    )

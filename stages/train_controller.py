@@ -1,4 +1,4 @@
-"""`wmhri train-controller --source real|dream|mixed`: train C by DQN."""
+"""`wmhri train-controller --source real|dream|mixed|baseline`: train C by DQN."""
 
 from __future__ import annotations
 
@@ -9,45 +9,39 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._options import DeviceOption
+from stages._options import DeviceOption, on_command_line
 from stages._shared import latent_landmarks, load_mdn_for, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
-from wmhri.controller import DQN, ControllerConfig
-from wmhri.env import HRIPickPlaceEnv
-from wmhri.errors import UsageError, check_range
-from wmhri.imagination import (
-    SOURCE_DEFAULTS,
-    SOURCES,
-    DreamConfig,
-    DynaConfig,
-    OnlineModel,
-    episodes_to_solve,
-    train_in_dream,
-    train_real,
-)
-from wmhri.model import MDNConfig
+from wmhri.imagination import SOURCE_DEFAULTS, SOURCES, DreamConfig, DynaConfig
+from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, from_params, learn
 from wmhri.modelio import resolve_device, seed_everything, set_threads
+from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
-from wmhri.rollout import Observer
-from wmhri.training import FitConfig
 
-C, DR, DY = ControllerConfig(), DreamConfig(), DynaConfig()
-AGENT_STREAM = 1  # the agent's random stream is seeded apart from the env's (seed alone)
+C, DR, DY = Settings(), DreamConfig(), DynaConfig()
+SETTING_NAMES = {f.name for f in dataclasses.fields(Settings)}
+
+
+def _per_source(name: str) -> str:
+    """'[default: 1000 real, ...]', written from the defaults themselves."""
+    values = ", ".join(f"{getattr(d, name):g} {k}" for k, d in SOURCE_DEFAULTS.items())
+    return f"[default: {values}]"
 
 
 def command(
+    ctx: typer.Context,
     source: Annotated[
         str, typer.Option(help=f"Experience to learn from: {', '.join(SOURCES)}.")
     ] = "real",
     episodes: Annotated[
         int | None,
-        typer.Option(help="Training episodes [default: 1000 real, 1000 dream, 150 mixed]."),
+        typer.Option(help=f"Training episodes {_per_source('episodes')}."),
     ] = None,
     epsilon_decay: Annotated[
         int | None,
         typer.Option(
-            help="Episodes over which epsilon decays to 0 [default: 200 real, 300 dream, 30 mixed]."
+            help=f"Episodes over which epsilon decays to its floor {_per_source('epsilon_decay')}."
         ),
     ] = None,
     hidden: Annotated[int, typer.Option(help="Hidden units of the Q-network.")] = C.hidden,
@@ -56,15 +50,11 @@ def command(
     batch_size: Annotated[int, typer.Option(help="DQN minibatch.")] = C.batch_size,
     epsilon_end: Annotated[
         float | None,
-        typer.Option(
-            help="Exploration left after the decay [default: 0 real, 0.05 dream, 0 mixed]."
-        ),
+        typer.Option(help=f"Exploration left after the decay {_per_source('epsilon_end')}."),
     ] = None,
     replay_ratio: Annotated[
         float | None,
-        typer.Option(
-            help="Gradient updates per stored transition [default: 1 real, 0.5 dream, 1 mixed]."
-        ),
+        typer.Option(help=f"Gradient updates per stored transition {_per_source('replay_ratio')}."),
     ] = None,
     target_every: Annotated[
         int, typer.Option(help="Updates between target-network syncs.")
@@ -90,161 +80,83 @@ def command(
         bool,
         typer.Option(help="Real: also train M online, 4 epochs per episode, as the paper did."),
     ] = False,
-    seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    seed: Annotated[int, typer.Option(help="Random seed (C, its exploration, the env).")] = 0,
+    params: Annotated[
+        Path | None,
+        typer.Option(
+            help="Take every setting not given on the command line from this params file: "
+            "its `controller` section and `controller.sources.<source>` (dvc.yaml runs the "
+            "stage so, since a DVC matrix cannot pick a dict entry by a matrix value)."
+        ),
+    ] = None,
+    probe_every: Annotated[
+        int,
+        typer.Option(
+            help="Episodes between checks of the greedy action on every bank image against "
+            "the optimal one (a diagnostic: only the check reads the labels)."
+        ),
+    ] = Settings.probe_every,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
     mdn: Annotated[Path, typer.Option(help="Trained M (dream source).")] = Path("data/mdn.h5"),
     out: Annotated[
-        Path | None, typer.Option(help="Output controller [default: data/controller-<source>.h5].")
+        Path | None,
+        typer.Option(help="Output controller [default: data/controllers/<source>-<seed>.h5]."),
     ] = None,
     metrics: Annotated[
         Path | None,
-        typer.Option(help="Metrics JSON [default: data/metrics/controller-<source>.json]."),
+        typer.Option(help="Metrics JSON [default: data/metrics/controllers/<source>-<seed>.json]."),
     ] = None,
-    plots: Annotated[Path, typer.Option(help="Folder for the learning curve.")] = Path(
-        "data/plots"
-    ),
+    plots: Annotated[
+        Path, typer.Option(help="Folder for the learning curve <source>-<seed>.csv.")
+    ] = Path("data/plots/controllers"),
     device: DeviceOption = "auto",
 ) -> None:
-    """Train the Q-network controller (C) on real, imagined, or mixed experience."""
-    if source not in SOURCES:
-        raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {source!r}")
-    if train_model and source != "real":
-        raise UsageError(
-            "--train-model applies to --source real only (mixed always trains "
-            "its own M; dream uses --mdn)"
-        )
-    d = SOURCE_DEFAULTS[source]
-    episodes = d.episodes if episodes is None else episodes
-    epsilon_decay = d.epsilon_decay if epsilon_decay is None else epsilon_decay
-    replay_ratio = d.replay_ratio if replay_ratio is None else replay_ratio
-    epsilon_end = d.epsilon_end if epsilon_end is None else epsilon_end
-    for name, value, low in [
-        ("--episodes", episodes, 1),
-        ("--epsilon-decay", epsilon_decay, 0),
-        ("--hidden", hidden, 1),
-        ("--batch-size", batch_size, 1),
-        ("--target-every", target_every, 1),
-        ("--parallel", parallel, 1),
-        ("--imagined-per-real", imagined_per_real, 0),
-        ("--model-epochs", model_epochs, 1),
-    ]:
-        check_range(name, value, low)
-    check_range("--gamma", gamma, 0.0, 1.0)
-    check_range("--imagine-until", imagine_until, 0.0, 1.0)
-    check_range("--epsilon-end", epsilon_end, 0.0, 1.0)
-    check_range("--lr", lr, 0.0, low_open=True)
-    check_range("--replay-ratio", replay_ratio, 0.0, low_open=True)
-    check_range("--temperature", temperature, 0.0, low_open=True)
-    out = out or Path(f"data/controller-{source}.h5")
-    metrics = metrics or Path(f"data/metrics/controller-{source}.json")
-
+    """Train the Q-network controller (C) on real, imagined, mixed or baseline experience."""
+    given = {k: v for k, v in locals().items() if k in SETTING_NAMES}
+    if params is not None:
+        from_file = from_params(load_params(params), source) if source in SOURCES else {}
+        given |= {k: v for k, v in from_file.items() if not on_command_line(ctx, k)}
+    s = Settings(**given).resolved()
+    out = out or Path(f"data/controllers/{s.source}-{s.seed}.h5")
+    metrics = metrics or Path(f"data/metrics/controllers/{s.source}-{s.seed}.json")
+    curve_csv = plots / f"{s.source}-{s.seed}.csv"
     dev = resolve_device(device)
-    artefacts.prepare_outputs(out, metrics, plots / f"controller-{source}.csv", model_out)
+    artefacts.prepare_outputs(out, metrics, curve_csv, *([model_out] * s.train_model))
     v, bank = load_vae_and_bank(vae, images, device=dev)
     inputs = {"images": images, "vae": vae}
-    set_threads()
-    gen = seed_everything(seed)
-    cfg = dataclasses.replace(
-        C,
-        obs_dim=v.cfg.latent,
-        hidden=hidden,
-        gamma=gamma,
-        lr=lr,
-        batch_size=batch_size,
-        replay_ratio=replay_ratio,
-        target_every=target_every,
-        epsilon_decay=epsilon_decay,
-        epsilon_end=epsilon_end,
-    )
-    agent = DQN(cfg, np.random.default_rng([seed, AGENT_STREAM]), device=dev)
-    bar = lambda it, n: progress(it, n, f"train-controller ({source})")  # noqa: E731
-    if source == "dream":
+    model = initial = None
+    if s.source == "dream":
         model, art = load_mdn_for(mdn, vae, v)
-        inputs["mdn"] = mdn
-        dream = DreamConfig(parallel=parallel, temperature=temperature)
-        curve, imagined = train_in_dream(
-            agent, model, art["initial_latents"], episodes, dream, gen, bar
-        )
-    else:
-        env = HRIPickPlaceEnv(image_bank=bank)
-        online = None
-        if source == "mixed" or train_model:
-            epochs = model_epochs if source == "mixed" else 4  # the paper's 4 per episode
-            online = OnlineModel(
-                MDNConfig(latent=v.cfg.latent), FitConfig(epochs, 64, 2e-3), gen, dev
-            )
-        dyna = DynaConfig(
-            imagined_per_real=imagined_per_real,
-            imagine_until=imagine_until,
-            temperature=temperature,
-        )
-        curve, imagined = train_real(
-            agent,
-            env,
-            Observer(v, bank.images),
-            episodes,
-            seed,
-            online,
-            dyna if source == "mixed" else None,
-            bar,
-        )
-
-    if source == "real" and train_model:
-        _save_online_model(online, v, bank, model_out, {"images": images, "vae": vae}, seed)
-    solved = episodes_to_solve(curve.successes)
-    summary = {
-        "episodes": episodes,
-        "final_success_rate": float(np.mean(curve.successes[-100:])),
-        "episodes_to_solve": solved,
-        "real_steps_to_solve": curve.real_steps[solved - 1] if solved else None,
-        "real_steps": curve.real_steps[-1],
-        "imagined_transitions": imagined,
-    }
-    params = {
-        "source": source,
-        "episodes": episodes,
-        "epsilon_decay": epsilon_decay,
-        "replay_ratio": replay_ratio,
-        "epsilon_end": epsilon_end,
-        "temperature": temperature,
-        "imagined_per_real": imagined_per_real,
-        "imagine_until": imagine_until,
-        "parallel": parallel,
-        "train_model": train_model,
-        "model_epochs": model_epochs,
-        "seed": seed,
-    }
+        initial, inputs["mdn"] = art["initial_latents"], mdn
+    set_threads()
+    gen = seed_everything(s.seed)
+    bar = lambda it, n: progress(it, n, f"train-controller ({s.source})")  # noqa: E731
+    run = learn(s, v, bank, gen, dev, model, initial, bar)
+    if s.train_model:
+        _save_online_model(run.online, v, bank, model_out, inputs, s.seed)
+    summary = run.summary(s)
     checkpoints.save(
         out,
         "controller",
-        agent.q,
+        run.agent.q,
         {
-            "curve_return": np.array(curve.returns, np.float32),
-            "curve_success": np.array(curve.successes),
-            "curve_real_steps": np.array(curve.real_steps, np.int64),
+            "curve_return": np.array(run.curve.returns, np.float32),
+            "curve_success": np.array(run.curve.successes),
+            "curve_real_steps": np.array(run.curve.real_steps, np.int64),
         },
-        params=params,
+        params=dataclasses.asdict(s),
         inputs=inputs,
-        attrs={"source": source, "summary": summary},
+        attrs={"source": s.source, "summary": summary},
     )
     save_json(metrics, summary)
-    save_csv(
-        plots / f"controller-{source}.csv",
-        ["episode", "return", "success", "success_rate20", "real_steps"],
-        _curve_rows(curve),
-    )
+    columns = ["episode", "return", "success", "success_rate20", "real_steps"]
+    save_csv(curve_csv, columns, run.curve_rows())
     err.print(
-        f"wrote {out}: {source}, final success {summary['final_success_rate']:.0%}, "
-        f"solved at episode {solved}, {summary['real_steps']} real steps, "
-        f"{imagined} imagined transitions"
+        f"wrote {out}: {s.source} seed {s.seed}, final success "
+        f"{summary['final_success_rate']:.0%}, solved at episode {summary['episodes_to_solve']}, "
+        f"{summary['real_steps']} real steps, {run.imagined} imagined transitions"
     )
-
-
-def _curve_rows(curve) -> np.ndarray:
-    s = np.array(curve.successes, np.float64)
-    rate = np.convolve(s, np.ones(20), "full")[: len(s)] / np.minimum(np.arange(1, len(s) + 1), 20)
-    return np.column_stack([np.arange(1, len(s) + 1), curve.returns, s, rate, curve.real_steps])
 
 
 def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> None:
@@ -259,7 +171,7 @@ def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> 
             "initial_latents": initial,
             "loss_curve": np.zeros((0, 3), np.float32),
         },
-        params={"online": True, "epochs_per_episode": 4, "seed": seed},
+        params={"online": True, "epochs_per_episode": ONLINE_EPOCHS_REAL, "seed": seed},
         inputs=inputs,
     )
     err.print(f"wrote {path} (M trained online on the real transitions)")

@@ -37,7 +37,7 @@ def command(
         "data/vae.h5"
     ),
     images: Annotated[
-        Path, typer.Option(help="Image bank, for state centroids and dream seeds.")
+        Path, typer.Option(help="Image bank, for the state centroids of the fidelity diagnostic.")
     ] = Path("data/images.h5"),
     components: Annotated[int, typer.Option(help="Gaussian mixture components.")] = D.components,
     hidden: Annotated[int, typer.Option(help="Hidden units of each MLP.")] = D.hidden,
@@ -76,7 +76,7 @@ def command(
     if tr["terminated"].all():
         raise WmhriError(
             f"{transitions}: no non-terminal transitions to learn the next state "
-            "from; collect with --policy oracle-epsilon or more episodes"
+            "from; collect more --episodes (or with another --policy)"
         )
     set_threads()
     gen = seed_everything(seed)
@@ -99,7 +99,10 @@ def command(
     fit_cfg = FitConfig(epochs, batch_size, lr)
     model, curve = train_world_model(cfg, fit_cfg, train, val, gen, device=dev)
 
-    centroids, initial = latent_landmarks(v, bank.images, bank.states)
+    # Dreams start where recorded episodes started: no label picks the start latents. The
+    # state centroids (from the bank's labels) serve the fidelity diagnostic only.
+    initial = tr["mu"][tr["step"] == 0]
+    centroids = latent_landmarks(v, bank.images, bank.states)[0]
     report = heldout_metrics(model, val)
     report["fidelity"] = transition_fidelity(
         model,

@@ -14,6 +14,7 @@ from wmhri.console import err
 from wmhri.errors import WmhriError, check_range
 from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.plots import grid, save_csv, save_json, save_png
+from wmhri.scenes import refuse_test_bank
 from wmhri.task import N_STATES
 from wmhri.training import FitConfig
 from wmhri.vision import VAEConfig, decode, encode, train_vae, validation_metrics
@@ -47,6 +48,7 @@ def command(
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv")
     bank = artefacts.read(images, "images")
+    refuse_test_bank(bank.attrs.get("role", "train"), images)
     size = bank["images"].shape[1]
     if size % 16 or bank["images"].shape[2] != size:
         raise WmhriError(

@@ -151,7 +151,7 @@ def controllers(chain) -> dict[str, Path]:
     """Tiny controllers of every source, trained through the CLI on the tiny chain."""
     d, run = chain["dir"], Cli()
     paths = dict(chain)
-    for source, episodes in (("real", "30"), ("dream", "40"), ("mixed", "8")):
+    for source, episodes in (("real", "30"), ("dream", "40"), ("mixed", "8"), ("baseline", "8")):
         out = d / f"controller-{source}.h5"
         result = run(
             "train-controller",

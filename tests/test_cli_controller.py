@@ -32,7 +32,7 @@ def _untrained_controller(path, cfg: ControllerConfig, inputs: dict):
     return checkpoints.save(path, "controller", QNet(cfg), curve, params={}, inputs=inputs)
 
 
-@pytest.mark.parametrize("source", ["real", "dream", "mixed"])
+@pytest.mark.parametrize("source", ["real", "dream", "mixed", "baseline"])
 def test_each_source_writes_controller_curve_and_metrics(controllers, source):
     d = controllers["dir"]
     q, art = checkpoints.load(controllers[source], "controller")
@@ -48,7 +48,7 @@ def test_each_source_writes_controller_curve_and_metrics(controllers, source):
         assert art.attrs["summary"]["imagined_transitions"] > 0
     metrics = json.loads((d / f"controller-{source}.json").read_text())
     assert 0 <= metrics["final_success_rate"] <= 1
-    csv = (d / "plots" / f"controller-{source}.csv").read_text().splitlines()
+    csv = (d / "plots" / f"{source}-0.csv").read_text().splitlines()
     assert csv[0] == "episode,return,success,success_rate20,real_steps" and len(csv) == n + 1
 
 

@@ -6,12 +6,13 @@ import pytest
 import yaml
 from typer.main import get_command
 
+from wmhri import artefacts
 from wmhri.cli import app
 from wmhri.imagination import SOURCE_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
-SECTIONS = {
+SECTIONS = {  # report's only key, its targets, is read from params.yaml by the command itself
     "generate-images": "images",
     "train-vae": "vae",
     "collect": "collect",
@@ -31,7 +32,7 @@ def _defaults(command: str) -> dict:
 def test_cli_defaults_equal_params_yaml(command, section):
     defaults = _defaults(command)
     for key, value in PARAMS[section].items():
-        if key == "sources":
+        if key in ("sources", "test_seed"):  # test_seed: the test bank's --seed (dvc.yaml)
             continue
         assert key in defaults, f"params.yaml {section}.{key} is no option of {command}"
         assert defaults[key] == value, f"{command} --{key}: {defaults[key]} != {value}"
@@ -49,16 +50,78 @@ def test_per_source_defaults_equal_params_yaml():
         assert sources[name]["epsilon_end"] == d.epsilon_end
 
 
+def _stages() -> dict:
+    return yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+
+
 def test_dvc_yaml_passes_every_param():
+    """Each key reaches its stage: in the command line, or (train-controller, which reads
+    params.yaml itself through --params) in the stage's params, so DVC reruns on a change."""
     dvc = (ROOT / "dvc.yaml").read_text()
     for section, values in PARAMS.items():
-        for key in values if isinstance(values, dict) else []:
-            needle = (
-                "foreach: ${controller.sources}" if key == "sources" else f"${{{section}.{key}}}"
-            )
-            assert needle in dvc, f"{section}.{key} not passed in dvc.yaml"
-    for key in ("episodes", "epsilon_decay", "replay_ratio", "epsilon_end", "needs"):
-        assert f"${{item.{key}}}" in dvc
+        if section in ("controller", "report") or not isinstance(values, dict):
+            continue
+        for key in values:
+            assert f"${{{section}.{key}}}" in dvc, f"{section}.{key} not passed in dvc.yaml"
+    stages = _stages()
+    for name in ("train-controller", "train-controller-dream"):
+        listed = set(stages[name]["params"])
+        assert "--params params.yaml" in stages[name]["cmd"]
+        for key in PARAMS["controller"]:
+            if key != "sources":
+                assert f"controller.{key}" in listed, f"{name} does not track controller.{key}"
+    assert "controller.sources.${item.source}" in stages["train-controller"]["params"]
+    assert "controller.sources.dream" in stages["train-controller-dream"]["params"]
+    assert set(stages["train-controller"]["matrix"]["source"]) | {"dream"} == set(
+        PARAMS["controller"]["sources"]
+    )
+    assert "report" in stages["report"]["params"] and "seeds" in stages["report"]["params"]
+
+
+def test_params_file_fills_every_option_not_given(cli, chain, tmp_path):
+    """train-controller --params takes the source's settings from the file, and an option
+    on the command line still wins."""
+    params = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
+    params["controller"]["sources"]["real"]["episodes"] = 7
+    params["controller"]["hidden"] = 8
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(params))
+    common = ["--images", chain["images"], "--vae", chain["vae"], "--plots", tmp_path]
+    r = cli(
+        "train-controller",
+        "--params",
+        path,
+        "--source",
+        "real",
+        "--seed",
+        "3",
+        "--out",
+        tmp_path / "a.h5",
+        "--metrics",
+        tmp_path / "a.json",
+        *common,
+    )
+    assert r.exit_code == 0, r.output
+    art = artefacts.read(tmp_path / "a.h5", "controller")
+    assert art.params["episodes"] == 7 and art.params["hidden"] == 8
+    assert art.params["epsilon_decay"] == params["controller"]["sources"]["real"]["epsilon_decay"]
+    r = cli(
+        "train-controller",
+        "--params",
+        path,
+        "--source",
+        "real",
+        "--episodes",
+        "5",
+        "--out",
+        tmp_path / "b.h5",
+        "--metrics",
+        tmp_path / "b.json",
+        *common,
+    )
+    assert r.exit_code == 0, r.output
+    art = artefacts.read(tmp_path / "b.h5", "controller")
+    assert art.params["episodes"] == 5 and art.params["hidden"] == 8
 
 
 def _imports(path: Path) -> set[Path]:
@@ -96,7 +159,7 @@ NO_OUTPUT_EFFECT = {ROOT / "wmhri" / n for n in ("console.py", "errors.py", "__i
 
 
 def test_every_stage_lists_the_code_it_runs_as_deps():
-    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    stages = _stages()
     problems = []
     for name, stage in stages.items():
         body = stage.get("do", stage)

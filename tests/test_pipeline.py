@@ -13,18 +13,20 @@ import pytest
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
+SMOKE = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
+SEEDS = SMOKE["seeds"]
+SOURCES = list(SMOKE["controller"]["sources"])
 STAGES = {
     "generate-images",
+    "generate-test-images",
     "train-vae",
     "collect",
     "train-mdn",
-    "train-controller@real",
-    "train-controller@dream",
-    "train-controller@mixed",
-    "evaluate@real",
-    "evaluate@dream",
-    "evaluate@mixed",
+    *(f"train-controller@{s}-{seed}" for s in SOURCES if s != "dream" for seed in SEEDS),
+    *(f"train-controller-dream@{seed}" for seed in SEEDS),
+    *(f"evaluate@{s}-{seed}" for s in SOURCES for seed in SEEDS),
     "dream",
+    "report",
 }
 
 
@@ -82,13 +84,22 @@ def test_metrics_exist_with_sane_values(repo, first_repro):
     assert 0 < vae["recon_mse"] < 0.1 and 0 <= vae["probe_accuracy"] <= 1
     mdn = json.loads((metrics / "mdn.json").read_text())
     assert 0 <= mdn["fidelity"]["tv_mean"] <= 1 and 0 <= mdn["reward_accuracy"] <= 1
-    for source in ("real", "dream", "mixed"):
-        ev = json.loads((metrics / f"evaluate-{source}.json").read_text())
-        assert len(ev["per_run"]) == 2 and 0 <= ev["success_rate"] <= 1
-        assert -5 <= ev["mean_return"] <= 100
+    for source in SOURCES:
+        for seed in SEEDS:
+            ev = json.loads((metrics / "evaluate" / f"{source}-{seed}.json").read_text())
+            assert len(ev["per_run"]) == SMOKE["evaluate"]["runs"] and ev["bank"] == "test"
+            assert ev["train_seed"] == seed and ev["own_bank"]["images"] == "data/images.h5"
+    results = json.loads((metrics / "results.json").read_text())
+    assert results["seeds"] == SEEDS and list(results["sources"]) == SOURCES
+    assert results["bank"] == "test" and results["collect_policy"] == "epsilon-greedy"
+    for source in SOURCES:
+        ev = json.loads((metrics / "evaluate" / f"{source}-{SEEDS[0]}.json").read_text())
+        assert results["sources"][source]["per_seed"][0] == ev["success_rate"]
+    table = (repo / "data" / "results.md").read_text()
+    assert all(f"| {source} |" in table for source in SOURCES)
     shown = _run(["dvc", "metrics", "show", "--json"], repo)
-    assert "evaluate-dream.json" in shown and "tv_mean" in shown
-    for png in ("images.png", "vae_recon.png", "dreams.png"):
+    assert "results.json" in shown and "tv_mean" in shown
+    for png in ("images.png", "test-images.png", "vae_recon.png", "dreams.png", "results.png"):
         assert (repo / "data" / "plots" / png).stat().st_size > 1000
 
 
@@ -103,7 +114,29 @@ def test_one_param_reruns_only_what_depends_on_it(repo, first_repro):
     params["mdn"]["components"] = 4
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     ran = _ran(_run(["dvc", "repro"], repo))
-    assert ran == {"train-mdn", "train-controller@dream", "evaluate@dream", "dream"}
+    assert ran == {
+        "train-mdn",
+        *(f"train-controller-dream@{seed}" for seed in SEEDS),
+        *(f"evaluate@dream-{seed}" for seed in SEEDS),
+        "dream",
+        "report",
+    }
+
+
+def test_report_check_passes_the_smoke_targets_and_fails_a_missed_one(repo, first_repro):
+    """CI's regression gate: the smoke pipeline meets its own targets; a target it cannot
+    meet makes `report --check` exit 1 with a line naming it."""
+    wmhri = str(Path(sys.executable).parent / "wmhri")
+    done = subprocess.run([wmhri, "report", "--check"], cwd=repo, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    params["report"]["targets"].append({"source": "real", "metric": "success_mean", "min": 1.01})
+    (repo / "strict.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    args = [wmhri, "report", "--check", "--params", "strict.yaml", "--out", "s.json"]
+    args += ["--table", "s.md", "--plot", "s.png"]
+    done = subprocess.run(args, cwd=repo, capture_output=True, text=True)
+    assert done.returncode == 1
+    assert "target missed: real success_mean >= 1.01" in done.stderr
 
 
 def test_bad_params_fail_before_any_stage(repo, first_repro):

@@ -113,6 +113,7 @@ def _register() -> None:
         evaluate,
         generate_images,
         inspect,
+        report,
         train_controller,
         train_mdn,
         train_vae,
@@ -125,6 +126,7 @@ def _register() -> None:
     app.command("train-controller")(train_controller.command)
     app.command("dream")(dream.command)
     app.command("evaluate")(evaluate.command)
+    app.command("report")(report.command)
     app.command("inspect")(inspect.command)
     app.command("check-params")(check_params.command)
 

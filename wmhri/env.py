@@ -27,8 +27,8 @@ ENV_ID = "wmhri/HRIPickPlace-v0"
 class ImageBank:
     """A fixed set of camera images per state, as the paper used; one is drawn each step."""
 
-    def __init__(self, images: np.ndarray, states: np.ndarray) -> None:
-        self.images, self.states = images, states
+    def __init__(self, images: np.ndarray, states: np.ndarray, role: str = "train") -> None:
+        self.images, self.states, self.role = images, states, role
         self.by_state = [np.flatnonzero(states == s) for s in range(N_STATES)]
         missing = [STATE_NAMES[s] for s, idx in enumerate(self.by_state) if len(idx) == 0]
         if missing:
@@ -41,7 +41,7 @@ class ImageBank:
 
         art = artefacts.read(path, "images")
         keep = slice(None) if split is None else art["split"] == split
-        return cls(art["images"][keep], art["state"][keep])
+        return cls(art["images"][keep], art["state"][keep], art.attrs.get("role", "train"))
 
     @property
     def size(self) -> int:

@@ -6,8 +6,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from wmhri.env import HRIPickPlaceEnv
+from wmhri.env import HRIPickPlaceEnv, ImageBank
 from wmhri.rollout import Observer, run_episodes
+from wmhri.task import N_STATES, optimal_action
+from wmhri.vision import VAE
 
 Policy = Callable[[np.ndarray], int]  # latent -> action
 
@@ -37,3 +39,35 @@ def evaluate_policy(
         "runs": runs,
         "episodes": episodes,
     }
+
+
+def policy_accuracy(
+    greedy: Callable[[np.ndarray], np.ndarray], latents: np.ndarray, states: np.ndarray
+) -> float:
+    """Fraction of images (latents (N, D), true states (N,)) on which the greedy action is
+    the optimal one: an exact, noise-free check over a finite observation set. The labels
+    are read here only, as a diagnostic; no learner sees them."""
+    optimal = np.array([optimal_action(int(s)) for s in range(N_STATES)])
+    return float(np.mean(greedy(latents) == optimal[states]))
+
+
+def evaluate_on_bank(
+    policy: Policy,
+    vae: VAE,
+    bank: ImageBank,
+    runs: int,
+    episodes: int,
+    seed: int,
+    bar: Callable | None = None,
+) -> dict[str, object]:
+    """The 10 x 100 protocol in an env showing `bank`'s images, plus the policy accuracy
+    over every image of the bank."""
+    observer = Observer(vae, bank.images)
+    env = HRIPickPlaceEnv(image_bank=bank)
+    result = evaluate_policy(policy, env, observer, runs, episodes, seed, bar)
+
+    def greedy(latents: np.ndarray) -> np.ndarray:
+        return np.array([policy(x) for x in latents])
+
+    result["policy_accuracy"] = policy_accuracy(greedy, observer.latents, bank.states)
+    return result

@@ -13,11 +13,11 @@ from wmhri.controller import DQN, Transitions
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.model import MDNConfig, Step, WorldModel, world_model_loss
 from wmhri.optim import Adam
-from wmhri.rollout import Observer, Record, run_episodes
+from wmhri.rollout import Observer, run_episodes
 from wmhri.task import N_ACTIONS, REWARD_HANDOVER
 from wmhri.training import FitConfig, fit
 
-SOURCES = ("real", "dream", "mixed")
+SOURCES = ("real", "dream", "mixed", "baseline")
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,10 @@ SOURCE_DEFAULTS = {
     # fresher updates suffice (100% on 4 seeds at 0.25, as at 0.5 and 1.0).
     "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.25, epsilon_end=0.05),
     "mixed": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=1.0, epsilon_end=0.0),
+    # Mixed's matched model-free baseline: its episodes and epsilon schedule, and as many
+    # gradient updates per real step as mixed takes (1 real + 6 imagined), with no model.
+    # The replay ratio was chosen by a sweep on the tuning seeds (README, Results).
+    "baseline": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=7.0, epsilon_end=0.0),
 }
 
 
@@ -63,17 +67,31 @@ class Dynamics(Protocol):
     ) -> Step: ...
 
 
+Probe = Callable[[DQN], float]  # a diagnostic of the greedy policy, e.g. policy accuracy
+
+
 @dataclass
 class Curve:
-    """Per-episode learning curve: return, success, and real env steps used so far."""
+    """Per-episode learning curve: return, success, and real env steps used so far; and the
+    probe's value after every `probe_every`-th episode (a diagnostic, never learnt from)."""
 
     returns: list[float] = field(default_factory=list)
     successes: list[bool] = field(default_factory=list)
     real_steps: list[int] = field(default_factory=list)
+    probe_episodes: list[int] = field(default_factory=list)
+    probe_values: list[float] = field(default_factory=list)
 
-    @classmethod
-    def of(cls, rec: Record) -> Curve:
-        return cls(rec.returns, rec.successes, rec.real_steps)
+    def check(self, agent: DQN, probe: Probe | None, every: int, n: int) -> None:
+        """Record the probe after episode `n` (1-based) when `n` is a multiple of `every`."""
+        if probe is not None and n % every == 0:
+            self.probe_episodes.append(n)
+            self.probe_values.append(float(probe(agent)))
+
+
+def first_perfect(curve: Curve) -> int | None:
+    """The first checked episode after which the probe read 1.0 (100% policy accuracy)."""
+    checks = zip(curve.probe_episodes, curve.probe_values, strict=True)
+    return next((e for e, v in checks if v >= 1.0), None)
 
 
 @dataclass(frozen=True)
@@ -93,6 +111,8 @@ def train_in_dream(
     cfg: DreamConfig,
     gen: torch.Generator,
     bar: Callable | None = None,
+    probe: Probe | None = None,
+    probe_every: int = 10,
 ) -> tuple[Curve, int]:
     """DQN entirely inside M: no real interaction. Returns the curve and imagined steps.
 
@@ -116,6 +136,7 @@ def train_in_dream(
             curve.returns.append(float(ret[i]))
             curve.successes.append(bool(done[i] and r[i] == REWARD_HANDOVER))
             curve.real_steps.append(0)
+            curve.check(agent, probe, probe_every, len(curve.returns))
             if ticker is not None:
                 next(ticker, None)
         z = np.where(finished[:, None], initial[rng.integers(0, len(initial), b)], z_next)
@@ -186,12 +207,15 @@ def train_real(
     online: OnlineModel | None = None,
     dyna: DynaConfig | None = None,
     bar: Callable | None = None,
+    probe: Probe | None = None,
+    probe_every: int = 5,
 ) -> tuple[Curve, int]:
     """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M.
 
     Returns the curve and the number of imagined transitions used.
     """
     imagined, trained, episode = [0], [False], [0]
+    curve = Curve()
 
     def on_step(x, lv, a, r, x2, term):
         agent.observe(x, a, r, x2, float(term))
@@ -202,7 +226,11 @@ def train_real(
 
     def on_episode(ep: int) -> None:
         episode[0] = ep + 1
-        if online is not None and (dyna is None or ep + 1 >= dyna.warmup_episodes):
+        curve.check(agent, probe, probe_every, ep + 1)
+        # M trained after episode ep first serves episode ep + 1; once imagination has
+        # stopped no M is needed any more (mixed does not keep it), so none is trained
+        needed = dyna is None or ep + 1 < dyna.imagine_until * episodes
+        if online is not None and needed and (dyna is None or ep + 1 >= dyna.warmup_episodes):
             online.train()
             trained[0] = True
 
@@ -210,7 +238,8 @@ def train_real(
         return int(agent.act(x, agent.epsilon(ep))[0])
 
     rec = run_episodes(env, observer, choose, episodes, seed, on_step, on_episode, bar)
-    return Curve.of(rec), imagined[0]
+    curve.returns, curve.successes, curve.real_steps = rec.returns, rec.successes, rec.real_steps
+    return curve, imagined[0]
 
 
 def _imagine(agent: DQN, model: WorldModel, dyna: DynaConfig) -> int:

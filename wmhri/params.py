@@ -18,9 +18,14 @@ _SOURCE: dict[str, Rule] = {
     "epsilon_end": (float, 0.0, 1.0),
     "needs": (str, ()),
 }
+SEEDS = "seeds"  # a non-empty list of distinct seeds, each an int >= 0: checked below
+TARGETS = "targets"  # a list of {source, metric, min | max}: checked below
 SCHEMA: dict[str, Any] = {
     "seed": (int, 0, None),
+    "seeds": SEEDS,
+    "tuning_seeds": SEEDS,
     "images": {
+        "test_seed": (int, 0, 2**32 - 1),
         "per_state": (int, 1, None),
         "size": (int, 16, 512),  # and a multiple of 16, for V: checked below
         "val_fraction": (float, 1e-9, 0.9),  # V needs validation images
@@ -56,7 +61,8 @@ SCHEMA: dict[str, Any] = {
         "imagined_per_real": (int, 0, None),
         "imagine_until": (float, 0.0, 1.0),
         "model_epochs": (int, 1, None),
-        "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE},
+        "probe_every": (int, 1, None),
+        "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
     },
     "dream": {
         "rollouts": (int, 1, None),
@@ -69,6 +75,7 @@ SCHEMA: dict[str, Any] = {
         "split": (str, ("all", "train", "val")),
         "seed": (int, 0, None),
     },
+    "report": {"targets": TARGETS},
 }
 
 
@@ -103,6 +110,10 @@ def _check(path: Path, data: Any, schema: dict[str, Any], prefix: str) -> None:
             raise WmhriError(f"{path}: key '{name}' is missing; add it (see params.yaml)")
         if isinstance(rule, dict):
             _check(path, data[key], rule, name + ".")
+        elif rule == SEEDS:
+            _check_seeds(path, name, data[key])
+        elif rule == TARGETS:
+            _check_targets(path, name, data[key])
         else:
             _check_value(path, name, data[key], rule)
     unknown = sorted(set(data) - set(schema))
@@ -126,3 +137,30 @@ def _check_value(path: Path, name: str, value: Any, rule: Rule) -> None:
     if (low is not None and value < low) or (high is not None and value > high):
         bounds = [f">= {low}"] * (low is not None) + [f"<= {high}"] * (high is not None)
         raise WmhriError(f"{path}: '{name}' must be {' and '.join(bounds)}, got {value!r}")
+
+
+def _check_seeds(path: Path, name: str, value: Any) -> None:
+    ok = isinstance(value, list) and value and len(set(map(str, value))) == len(value)
+    if not ok or not all(type(v) is int and v >= 0 for v in value):
+        raise WmhriError(
+            f"{path}: '{name}' must be a non-empty list of distinct ints >= 0, got {value!r}"
+        )
+
+
+def _check_targets(path: Path, name: str, value: Any) -> None:
+    if not isinstance(value, list):
+        raise WmhriError(f"{path}: '{name}' must be a list of targets, got {value!r}")
+    for i, t in enumerate(value):
+        bounds = [k for k in ("min", "max") if isinstance(t, dict) and k in t]
+        ok = (
+            isinstance(t, dict)
+            and isinstance(t.get("source"), str)
+            and isinstance(t.get("metric"), str)
+            and len(bounds) == 1
+            and set(t) == {"source", "metric", *bounds}
+            and isinstance(t[bounds[0]], int | float)
+        )
+        if not ok:
+            raise WmhriError(
+                f"{path}: '{name}[{i}]' must be {{source, metric, min or max: number}}, got {t!r}"
+            )

@@ -62,9 +62,62 @@ def save_json(path: str | Path, obj: object) -> Path:
     return Path(path)
 
 
+def save_text(path: str | Path, text: str) -> Path:
+    """Write a text file (a Markdown table), atomically."""
+    with atomic_path(path) as tmp:
+        tmp.write_text(text)
+    return Path(path)
+
+
 def save_csv(path: str | Path, header: list[str], rows: np.ndarray) -> Path:
     """Write a numeric table as CSV (for `dvc plots`), atomically."""
     lines = [",".join(header)] + [",".join(f"{v:.6g}" for v in row) for row in rows]
     with atomic_path(path) as tmp:
         tmp.write_text("\n".join(lines) + "\n")
     return Path(path)
+
+
+COLOURS = [(31, 119, 180), (214, 39, 40), (44, 160, 44), (148, 103, 189), (255, 127, 14)]
+
+
+def line_chart(
+    series: dict[str, np.ndarray],
+    title: str,
+    xlabel: str,
+    ylabel: str,
+    size: tuple[int, int] = (900, 520),
+) -> np.ndarray:
+    """An RGB chart of lines with shaded bands: each series is (N, 4) x, mean, lo, hi; y in
+    [0, 1]. Drawn with OpenCV, so no plotting library is needed."""
+    w, h = size
+    left, right, top, bottom = 70, 170, 40, 60
+    img = np.full((h, w, 3), 255, np.uint8)
+    x_max = max(float(s[:, 0].max()) for s in series.values())
+
+    def px(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        u = left + (np.asarray(x) / x_max) * (w - left - right)
+        v = top + (1 - np.asarray(y)) * (h - top - bottom)
+        return np.column_stack([u, v]).astype(np.int32)
+
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for frac in np.linspace(0, 1, 6):  # grid and axis ticks
+        (u0, v), (u1, _) = px([0, x_max], [frac, frac])
+        cv2.line(img, (u0, v), (u1, v), (225, 225, 225), 1)
+        cv2.putText(img, f"{frac:.0%}", (left - 45, v + 4), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        u = int(left + frac * (w - left - right))
+        cv2.putText(img, f"{frac * x_max:.0f}", (u - 12, h - bottom + 18), font, 0.4, (0, 0, 0), 1)
+    cv2.rectangle(img, (left, top), (w - right, h - bottom), (0, 0, 0), 1)
+    for i, (name, s) in enumerate(series.items()):
+        colour = COLOURS[i % len(COLOURS)]
+        band = np.concatenate([px(s[:, 0], s[:, 3]), px(s[::-1, 0], s[::-1, 2])])
+        shade = img.copy()
+        cv2.fillPoly(shade, [band], colour)
+        img = cv2.addWeighted(shade, 0.18, img, 0.82, 0)
+        cv2.polylines(img, [px(s[:, 0], s[:, 1])], False, colour, 2, cv2.LINE_AA)
+        y = top + 20 + 22 * i
+        cv2.line(img, (w - right + 12, y), (w - right + 36, y), colour, 3)
+        cv2.putText(img, name, (w - right + 42, y + 5), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, title, (left, 25), font, 0.55, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, xlabel, (w // 2 - 120, h - 15), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, ylabel, (5, top - 10), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    return img

@@ -27,6 +27,11 @@ class Observer:
         if vae is not None and bank_images is not None:
             self._mu, self._logvar = encode(vae, bank_images)
 
+    @property
+    def latents(self) -> np.ndarray | None:
+        """V's mean latent of every bank image (N, D), when a bank was given."""
+        return self._mu
+
     def __call__(self, obs: Any, info: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         if self.vae is None:
             onehot = np.zeros(N_STATES, np.float32)

@@ -11,6 +11,16 @@ from wmhri.errors import WmhriError
 from wmhri.task import N_STATES, STATE_NAMES
 
 PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg")
+ROLES = ("train", "test")  # a bank's `role` attribute: a test bank is for evaluation only
+
+
+def refuse_test_bank(role: str, images: str | Path) -> None:
+    """A stage that learns must never see the test bank, or its figures are not unseen."""
+    if role == "test":
+        raise WmhriError(
+            f"{images}: is a test bank (generate-images --role test), which only evaluate "
+            "may read; give the training bank (data/images.h5)"
+        )
 
 
 def split_per_state(

@@ -1,0 +1,199 @@
+"""Training C from any source in one call: settings per source, the run, its summary.
+
+The stage `train-controller` reads its inputs, calls `learn`, and writes what it returns;
+a notebook can do the same with no files.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from wmhri.controller import DQN, ControllerConfig
+from wmhri.env import HRIPickPlaceEnv, ImageBank
+from wmhri.errors import UsageError, check_range
+from wmhri.evaluation import policy_accuracy
+from wmhri.imagination import (
+    SOURCE_DEFAULTS,
+    SOURCES,
+    Curve,
+    DreamConfig,
+    DynaConfig,
+    OnlineModel,
+    episodes_to_solve,
+    first_perfect,
+    train_in_dream,
+    train_real,
+)
+from wmhri.model import MDNConfig, WorldModel
+from wmhri.rollout import Observer
+from wmhri.training import FitConfig
+from wmhri.vision import VAE
+
+AGENT_STREAM = 1  # the agent's random stream is seeded apart from the env's (seed alone)
+ONLINE_EPOCHS_REAL = 4  # real with --train-model: the paper's 4 epochs of M per episode
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Every setting of one controller run; `None` fields take the source's default."""
+
+    source: str = "real"  # real, dream, mixed or baseline
+    episodes: int | None = None  # training episodes (imagined ones for dream)
+    epsilon_decay: int | None = None  # episodes over which epsilon decays to its floor
+    replay_ratio: float | None = None  # gradient updates per stored transition
+    epsilon_end: float | None = None  # exploration left after the decay
+    hidden: int = ControllerConfig.hidden  # hidden units of the Q-network
+    gamma: float = ControllerConfig.gamma  # discount
+    lr: float = ControllerConfig.lr  # Adam learning rate
+    batch_size: int = ControllerConfig.batch_size  # DQN minibatch
+    target_every: int = ControllerConfig.target_every  # updates between target syncs
+    temperature: float = DreamConfig.temperature  # M's sampling temperature
+    parallel: int = DreamConfig.parallel  # dream: imagined episodes stepped together
+    imagined_per_real: int = DynaConfig.imagined_per_real  # mixed: imagined updates per step
+    imagine_until: float = DynaConfig.imagine_until  # mixed: imagination stops after this
+    model_epochs: int = DynaConfig.model_epochs  # mixed: epochs of M after each episode
+    train_model: bool = False  # real: also grow M online, as the paper did
+    probe_every: int = 5  # episodes between policy-accuracy checks on the bank
+    seed: int = 0  # C's initialisation, its exploration and the env
+
+    def resolved(self) -> Settings:
+        """The source's defaults filled in, every range checked (a `UsageError` names it)."""
+        if self.source not in SOURCES:
+            raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {self.source!r}")
+        if self.train_model and self.source != "real":
+            raise UsageError(
+                "--train-model applies to --source real only (mixed always trains "
+                "its own M; dream uses --mdn)"
+            )
+        d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
+        s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
+        for name, low in [
+            ("episodes", 1),
+            ("epsilon_decay", 0),
+            ("hidden", 1),
+            ("batch_size", 1),
+            ("target_every", 1),
+            ("parallel", 1),
+            ("imagined_per_real", 0),
+            ("model_epochs", 1),
+            ("probe_every", 1),
+        ]:
+            check_range(_flag(name), getattr(s, name), low)
+        for name in ("gamma", "imagine_until", "epsilon_end"):
+            check_range(_flag(name), getattr(s, name), 0.0, 1.0)
+        for name in ("lr", "replay_ratio", "temperature"):
+            check_range(_flag(name), getattr(s, name), 0.0, low_open=True)
+        check_range("--seed", s.seed, 0, 2**32 - 1)
+        return s
+
+    def controller_config(self, obs_dim: int) -> ControllerConfig:
+        return ControllerConfig(
+            obs_dim=obs_dim,
+            hidden=self.hidden,
+            gamma=self.gamma,
+            lr=self.lr,
+            batch_size=self.batch_size,
+            replay_ratio=self.replay_ratio,
+            target_every=self.target_every,
+            epsilon_decay=self.epsilon_decay,
+            epsilon_end=self.epsilon_end,
+        )
+
+
+def _flag(name: str) -> str:
+    return "--" + name.replace("_", "-")
+
+
+def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
+    """The settings a params file gives for `source`: the shared `controller` keys and
+    that source's entry under `controller.sources` (its `needs` is for dvc.yaml only)."""
+    shared = {k: v for k, v in params["controller"].items() if k != "sources"}
+    own = {k: v for k, v in params["controller"]["sources"][source].items() if k != "needs"}
+    return shared | own
+
+
+@dataclass
+class Learnt:
+    """What a run returns: the trained agent, its curve, and M when it grew one online."""
+
+    agent: DQN
+    curve: Curve
+    imagined: int
+    online: OnlineModel | None
+
+    def summary(self, settings: Settings) -> dict[str, Any]:
+        """The run's metrics: final training success, episodes (and real steps) to solve."""
+        c = self.curve
+        solved = episodes_to_solve(c.successes)
+        return {
+            "source": settings.source,
+            "seed": settings.seed,
+            "episodes": settings.episodes,
+            "final_success_rate": float(np.mean(c.successes[-100:])),
+            "episodes_to_solve": solved,
+            "real_steps_to_solve": c.real_steps[solved - 1] if solved else None,
+            "real_steps": c.real_steps[-1],
+            "imagined_transitions": self.imagined,
+            # diagnostic: the first check at which the greedy action was optimal on every
+            # bank image (bank labels read by the check only; a real robot has none)
+            "episodes_to_accurate": first_perfect(c),
+            "final_policy_accuracy": c.probe_values[-1] if c.probe_values else None,
+        }
+
+    def curve_rows(self) -> np.ndarray:
+        """Per episode: episode, return, success, 20-episode success rate, real steps."""
+        s = np.array(self.curve.successes, np.float64)
+        n = np.arange(1, len(s) + 1)
+        rate = np.convolve(s, np.ones(20), "full")[: len(s)] / np.minimum(n, 20)
+        return np.column_stack([n, self.curve.returns, s, rate, self.curve.real_steps])
+
+
+def learn(
+    s: Settings,
+    v: VAE,
+    bank: ImageBank,
+    gen: torch.Generator,
+    device: torch.device,
+    model: WorldModel | None = None,
+    initial: np.ndarray | None = None,
+    bar: Callable | None = None,
+) -> Learnt:
+    """Train C as `s.source` says: in the env (real, baseline, mixed) or in `model` (dream,
+    from the `initial` latents). Every `probe_every` episodes the greedy policy is checked
+    on the bank's images against the optimal action, a diagnostic that learns nothing."""
+    observer = Observer(v, bank.images)
+    rng = np.random.default_rng([s.seed, AGENT_STREAM])
+    agent = DQN(s.controller_config(v.cfg.latent), rng, device=device)
+
+    def probe(a: DQN) -> float:
+        return policy_accuracy(a.greedy, observer.latents, bank.states)
+
+    if s.source == "dream":
+        dream = DreamConfig(parallel=s.parallel, temperature=s.temperature)
+        curve, imagined = train_in_dream(
+            agent, model, initial, s.episodes, dream, gen, bar, probe, s.probe_every
+        )
+        return Learnt(agent, curve, imagined, None)
+    online = None
+    if s.source == "mixed" or s.train_model:
+        epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
+        fit_cfg = FitConfig(epochs, 64, 2e-3)
+        online = OnlineModel(MDNConfig(latent=v.cfg.latent), fit_cfg, gen, device)
+    dyna = None
+    if s.source == "mixed":
+        dyna = DynaConfig(
+            imagined_per_real=s.imagined_per_real,
+            imagine_until=s.imagine_until,
+            temperature=s.temperature,
+        )
+    env = HRIPickPlaceEnv(image_bank=bank)
+    curve, imagined = train_real(
+        agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every
+    )
+    return Learnt(agent, curve, imagined, online)
