@@ -64,10 +64,15 @@ def evaluate_on_bank(
     over every image of the bank."""
     observer = Observer(vae, bank.images)
     env = HRIPickPlaceEnv(image_bank=bank)
-    result = evaluate_policy(policy, env, observer, runs, episodes, seed, bar)
+    # The env shows bank images only, so the policy's action on each of them, taken once,
+    # is all an episode needs: the same actions, without a network call per step.
+    actions = {x.tobytes(): policy(x) for x in observer.latents}
 
-    def greedy(latents: np.ndarray) -> np.ndarray:
-        return np.array([policy(x) for x in latents])
+    def act(x: np.ndarray) -> int:
+        a = actions.get(x.tobytes())
+        return policy(x) if a is None else a
 
-    result["policy_accuracy"] = policy_accuracy(greedy, observer.latents, bank.states)
+    result = evaluate_policy(act, env, observer, runs, episodes, seed, bar)
+    table = np.array([actions[x.tobytes()] for x in observer.latents])
+    result["policy_accuracy"] = policy_accuracy(lambda _: table, observer.latents, bank.states)
     return result

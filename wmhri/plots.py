@@ -107,12 +107,13 @@ def line_chart(
         u = int(left + frac * (w - left - right))
         cv2.putText(img, f"{frac * x_max:.0f}", (u - 12, h - bottom + 18), font, 0.4, (0, 0, 0), 1)
     cv2.rectangle(img, (left, top), (w - right, h - bottom), (0, 0, 0), 1)
-    for i, (name, s) in enumerate(series.items()):
-        colour = COLOURS[i % len(COLOURS)]
+    for i, s in enumerate(series.values()):  # bands first, so no band hides a line
         band = np.concatenate([px(s[:, 0], s[:, 3]), px(s[::-1, 0], s[::-1, 2])])
         shade = img.copy()
-        cv2.fillPoly(shade, [band], colour)
+        cv2.fillPoly(shade, [band], COLOURS[i % len(COLOURS)])
         img = cv2.addWeighted(shade, 0.18, img, 0.82, 0)
+    for i, (name, s) in enumerate(series.items()):
+        colour = COLOURS[i % len(COLOURS)]
         cv2.polylines(img, [px(s[:, 0], s[:, 1])], False, colour, 2, cv2.LINE_AA)
         y = top + 20 + 22 * i
         cv2.line(img, (w - right + 12, y), (w - right + 36, y), colour, 3)
