@@ -272,16 +272,11 @@ stages:
       - data/plots/controllers/dream-${item.seed}.csv:
           cache: false
 
-  evaluate:
-    matrix:
-      source: ${controller.sources}
-      seed: ${seeds}
-    cmd: >-
-      wmhri evaluate --source ${item.source} --train-seed ${item.seed} --runs ${evaluate.runs}
-      --episodes ${evaluate.episodes} --split ${evaluate.split} --seed ${evaluate.seed}
-      --own-images data/images.h5
+  evaluate:  # every controller of every seed, in one process (one start-up, V and banks
+    # loaded once); a change reruns all 20 evaluations, about 1 s of work each
+    cmd: wmhri evaluate --params params.yaml --own-images data/images.h5
     deps:
-      - data/controllers/${item.source}-${item.seed}.h5
+      - data/controllers
       - data/test-images.h5
       - data/images.h5
       - data/vae.h5
@@ -298,6 +293,7 @@ stages:
       - wmhri/model.py
       - wmhri/modelio.py
       - wmhri/optim.py
+      - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py
@@ -307,8 +303,10 @@ stages:
       - wmhri/vision.py
     params:
       - evaluate
-    metrics:
-      - data/metrics/evaluate/${item.source}-${item.seed}.json:
+      - seeds
+      - controller.sources
+    outs:
+      - data/metrics/evaluate:
           cache: false
 
   dream:

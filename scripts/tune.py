@@ -24,6 +24,7 @@ from wmhri.controller import greedy_policy
 from wmhri.evaluation import evaluate_on_bank
 from wmhri.learn import Settings, from_params, learn
 from wmhri.modelio import resolve_device, seed_everything, set_threads
+from wmhri.rollout import Observer
 
 TUNING_EVAL_SEED = 1000
 VAL = 1  # the training bank's validation split: images V did not train on
@@ -54,6 +55,7 @@ def main() -> None:
         model, art = load_mdn_for(Path("data/mdn.h5"), Path("data/vae.h5"), v)
         initial = art["initial_latents"]
     set_threads()
+    val_observer = Observer(v, val_bank.images)
     rows = []
     for setting in _grid(args.grid):
         per_seed = []
@@ -62,7 +64,7 @@ def main() -> None:
             gen = seed_everything(seed)
             run = learn(s, v, bank, gen, dev, model, initial)
             ev = evaluate_on_bank(
-                greedy_policy(run.agent.q), v, val_bank, 10, 100, TUNING_EVAL_SEED
+                greedy_policy(run.agent.q), val_observer, val_bank, 10, 100, TUNING_EVAL_SEED
             )
             summary = run.summary(s)
             solved = summary["episodes_to_solve"] or s.episodes

@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from stages._options import DeviceOption
+from stages._options import DeviceOption, on_command_line
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
@@ -18,12 +18,15 @@ from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_on_bank
 from wmhri.imagination import SOURCES
 from wmhri.modelio import resolve_device
+from wmhri.params import load_params
 from wmhri.plots import save_json
+from wmhri.rollout import Observer
 
 SPLITS = {"all": None, "train": 0, "val": 1}
 
 
 def command(
+    ctx: typer.Context,
     source: Annotated[
         str, typer.Option(help=f"Which controller, for the default paths: {', '.join(SOURCES)}.")
     ] = "real",
@@ -36,11 +39,19 @@ def command(
         str, typer.Option(help="Images of --images to show: all, train or val.")
     ] = "all",
     seed: Annotated[int, typer.Option(help="Seed of the first run.")] = 5000,
+    params: Annotated[
+        Path | None,
+        typer.Option(
+            help="Evaluate every source in this params file's `controller.sources` for every "
+            "seed in its `seeds`, at the default paths, in one process (as dvc.yaml does); "
+            "options not given on the command line come from its `evaluate` section."
+        ),
+    ] = None,
     json_out: Annotated[
         bool, typer.Option("--json", help="Print the results as JSON on stdout instead of a table.")
     ] = False,
     min_success: Annotated[
-        float | None, typer.Option(help="Exit non-zero when the success rate is below this.")
+        float | None, typer.Option(help="Exit non-zero when a success rate is below this.")
     ] = None,
     controller: Annotated[
         Path | None,
@@ -63,10 +74,21 @@ def command(
     ] = None,
     device: DeviceOption = "auto",
 ) -> None:
-    """Run a controller greedily in the real env, as the paper did: success per run, on the
-    test bank (and on the training bank beside it), and its exact policy accuracy."""
-    if source not in SOURCES:
-        raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {source!r}")
+    """Run controllers greedily in the real env, as the paper did: success per run on the
+    test bank (and on the training bank beside it), and the exact policy accuracy."""
+    if params is not None:
+        if controller is not None or out_path is not None:
+            raise UsageError("--params evaluates at the default paths; drop --controller/--out")
+        p = load_params(params)
+        given = {k: v for k, v in p["evaluate"].items() if not on_command_line(ctx, k)}
+        runs, episodes = given.get("runs", runs), given.get("episodes", episodes)
+        split, seed = given.get("split", split), given.get("seed", seed)
+        jobs = [(src, s) for src in p["controller"]["sources"] for s in p["seeds"]]
+    else:
+        jobs = [(source, train_seed)]
+    for src, _ in jobs:
+        if src not in SOURCES:
+            raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
     if split not in SPLITS:
         raise UsageError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
     check_range("--runs", runs, 1)
@@ -74,37 +96,55 @@ def command(
     check_range("--episodes", episodes, 1)
     if min_success is not None:
         check_range("--min-success", min_success, 0.0, 1.0)
-    controller = controller or Path(f"data/controllers/{source}-{train_seed}.h5")
-    out_path = out_path or Path(f"data/metrics/evaluate/{source}-{train_seed}.json")
+    paths = [
+        (
+            controller or Path(f"data/controllers/{src}-{s}.h5"),
+            out_path or Path(f"data/metrics/evaluate/{src}-{s}.json"),
+        )
+        for src, s in jobs
+    ]
     dev = resolve_device(device)
-    artefacts.prepare_outputs(out_path)
+    artefacts.prepare_outputs(*(o for _, o in paths))
     v, bank = load_vae_and_bank(vae, images, SPLITS[split], dev, test_bank_ok=True)
-    q, art = load_controller_for(controller, vae, v)
-    policy = greedy_policy(q)
-    bar = lambda it, n: progress(it, n, "evaluate")  # noqa: E731
-    result = evaluate_on_bank(policy, v, bank, runs, episodes, seed, bar)
-    result |= {"bank": bank.role, "images": str(images), "split": split}
+    banks = [(bank, Observer(v, bank.images), images)]
     if own_images is not None:
         _, own = load_vae_and_bank(vae, own_images, None, dev, test_bank_ok=True)
-        own_result = evaluate_on_bank(policy, v, own, runs, episodes, seed)
-        keep = ("success_rate", "success_std", "policy_accuracy")
-        result["own_bank"] = {k: own_result[k] for k in keep} | {"images": str(own_images)}
-    result |= {
-        "source": art.attrs.get("source"),
-        "train_seed": art.params.get("seed"),
-        "controller": str(controller),
-    }
-    save_json(out_path, result)
+        banks.append((own, Observer(v, own.images), own_images))
+    results, below = [], []
+    for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
+        q, art = load_controller_for(ctrl, vae, v)
+        bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
+        result = _evaluate(greedy_policy(q), banks, runs, episodes, seed, bar)
+        result |= {"split": split, "source": art.attrs.get("source")}
+        result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
+        save_json(out_file, result)
+        results.append(result)
+        if min_success is not None and result["success_rate"] < min_success:
+            below.append(f"{ctrl}: success rate {result['success_rate']:.1%}")
     if json_out:
-        typer.echo(json.dumps(result))
+        typer.echo(json.dumps(results[0] if params is None else results))
+    elif params is None:
+        _table(results[0], paths[0][0])
     else:
-        _table(result, controller)
-    if min_success is not None and result["success_rate"] < min_success:
-        err.print(f"wrote {out_path}")
-        raise GateFailure(
-            f"{controller}: success rate {result['success_rate']:.1%} is below "
-            f"--min-success {min_success:.1%}"
-        )
+        for (ctrl, _), r in zip(paths, results, strict=True):
+            out.print(
+                f"{ctrl}: success {r['success_rate']:.1%}, accuracy {r['policy_accuracy']:.1%}"
+            )
+    if below:
+        err.print(f"wrote {', '.join(str(o) for _, o in paths)}")
+        raise GateFailure(f"{'; '.join(below)}: below --min-success {min_success:.1%}")
+
+
+def _evaluate(policy, banks, runs: int, episodes: int, seed: int, bar=None) -> dict:
+    """The protocol on the first bank; on the others (the training bank) a summary beside."""
+    (bank, observer, images), *others = banks
+    result = evaluate_on_bank(policy, observer, bank, runs, episodes, seed, bar)
+    result |= {"bank": bank.role, "images": str(images)}
+    for other, other_observer, other_images in others:
+        own = evaluate_on_bank(policy, other_observer, other, runs, episodes, seed)
+        keep = ("success_rate", "success_std", "policy_accuracy")
+        result["own_bank"] = {k: own[k] for k in keep} | {"images": str(other_images)}
+    return result
 
 
 def _table(result: dict, controller: Path) -> None:

@@ -24,7 +24,7 @@ STAGES = {
     "train-mdn",
     *(f"train-controller@{s}-{seed}" for s in SOURCES if s != "dream" for seed in SEEDS),
     *(f"train-controller-dream@{seed}" for seed in SEEDS),
-    *(f"evaluate@{s}-{seed}" for s in SOURCES for seed in SEEDS),
+    "evaluate",
     "dream",
     "report",
 }
@@ -114,12 +114,12 @@ def test_one_param_reruns_only_what_depends_on_it(repo, first_repro):
     params["mdn"]["components"] = 4
     (repo / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
     ran = _ran(_run(["dvc", "repro"], repo))
-    assert ran == {
+    # report reruns only if an evaluation or curve actually changed (DVC compares outputs)
+    assert ran - {"report"} == {
         "train-mdn",
         *(f"train-controller-dream@{seed}" for seed in SEEDS),
-        *(f"evaluate@dream-{seed}" for seed in SEEDS),
+        "evaluate",
         "dream",
-        "report",
     }
 
 

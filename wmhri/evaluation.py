@@ -9,7 +9,6 @@ import numpy as np
 from wmhri.env import HRIPickPlaceEnv, ImageBank
 from wmhri.rollout import Observer, run_episodes
 from wmhri.task import N_STATES, optimal_action
-from wmhri.vision import VAE
 
 Policy = Callable[[np.ndarray], int]  # latent -> action
 
@@ -53,16 +52,15 @@ def policy_accuracy(
 
 def evaluate_on_bank(
     policy: Policy,
-    vae: VAE,
+    observer: Observer,
     bank: ImageBank,
     runs: int,
     episodes: int,
     seed: int,
     bar: Callable | None = None,
 ) -> dict[str, object]:
-    """The 10 x 100 protocol in an env showing `bank`'s images, plus the policy accuracy
-    over every image of the bank."""
-    observer = Observer(vae, bank.images)
+    """The 10 x 100 protocol in an env showing `bank`'s images (`observer` made from V and
+    this bank), plus the policy accuracy over every image of the bank."""
     env = HRIPickPlaceEnv(image_bank=bank)
     # The env shows bank images only, so the policy's action on each of them, taken once,
     # is all an episode needs: the same actions, without a network call per step.
