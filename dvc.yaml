@@ -73,11 +73,9 @@ stages:
       - wmhri/artefacts.py
       - wmhri/atomic.py
       - wmhri/checkpoints.py
-      - wmhri/controller.py
-      - wmhri/model.py
-      - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/plots.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
       - wmhri/training.py
@@ -110,11 +108,10 @@ stages:
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
-      - wmhri/model.py
-      - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/render.py
       - wmhri/rollout.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
       - wmhri/training.py
@@ -143,10 +140,10 @@ stages:
       - wmhri/controller.py
       - wmhri/env.py
       - wmhri/model.py
-      - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
       - wmhri/training.py
@@ -176,6 +173,7 @@ stages:
     deps:
       - data/images.h5
       - data/vae.h5
+      - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py
       - stages/train_controller.py
@@ -188,13 +186,14 @@ stages:
       - wmhri/imagination.py
       - wmhri/learn.py
       - wmhri/model.py
-      - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
+      - wmhri/sources.py
       - wmhri/task.py
       - wmhri/training.py
       - wmhri/vision.py
@@ -228,6 +227,7 @@ stages:
       - data/images.h5
       - data/vae.h5
       - data/mdn.h5
+      - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py
       - stages/train_controller.py
@@ -240,13 +240,14 @@ stages:
       - wmhri/imagination.py
       - wmhri/learn.py
       - wmhri/model.py
-      - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
+      - wmhri/sources.py
       - wmhri/task.py
       - wmhri/training.py
       - wmhri/vision.py
@@ -289,15 +290,14 @@ stages:
       - wmhri/controller.py
       - wmhri/env.py
       - wmhri/evaluation.py
-      - wmhri/imagination.py
-      - wmhri/model.py
-      - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
+      - wmhri/sources.py
       - wmhri/task.py
       - wmhri/training.py
       - wmhri/vision.py
@@ -319,6 +319,7 @@ stages:
       - data/mdn.h5
       - data/vae.h5
       - data/images.h5
+      - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py
       - stages/dream.py
@@ -328,10 +329,10 @@ stages:
       - wmhri/controller.py
       - wmhri/env.py
       - wmhri/model.py
-      - wmhri/modelio.py
       - wmhri/optim.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
       - wmhri/training.py
@@ -356,6 +357,7 @@ stages:
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/report.py
+      - wmhri/task.py
     params:
       - seeds
       - tuning_seeds

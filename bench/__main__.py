@@ -21,9 +21,10 @@ import torch
 from rich.console import Console
 from rich.table import Table
 
-from wmhri import artefacts, checkpoints
+from wmhri import artefacts
+from wmhri.model import load_mdn
 from wmhri.optim import Adam
-from wmhri.vision import encode, to_tensor
+from wmhri.vision import encode, load_vae, to_tensor
 
 BIN = Path(sys.executable).parent
 console = Console()
@@ -58,7 +59,7 @@ def imagination(mdn_path: Path, rounds: int = 10) -> dict:
     every batch size once, and each figure is the best over all rounds. The limit and the
     rates then come from the same quiet moments.
     """
-    model, art = checkpoints.load(mdn_path, "mdn")
+    model, art = load_mdn(mdn_path)
     gen = torch.Generator().manual_seed(0)
     x, y = torch.randn(MATMUL, MATMUL), torch.randn(MATMUL, MATMUL)
     cases = {"matmul": lambda: torch.matmul(x, y)}
@@ -119,7 +120,7 @@ def dream_training() -> dict:
 
 
 def vae(vae_path: Path, images_path: Path) -> dict:
-    v, _ = checkpoints.load(vae_path, "vae")
+    v, _ = load_vae(vae_path)
     images = artefacts.read(images_path, "images")["images"]
     x = to_tensor(images[:256])
     opt = Adam(v.parameters(), 1e-4)

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from bench.__main__ import MATMUL, dream_args, step_flops
-from wmhri import checkpoints
+from wmhri.model import load_mdn
 
 ROOT = Path.cwd()
 
@@ -43,7 +43,7 @@ def _old_model_module(tree: Path):
 
 
 def imagination(tree: Path, batch: int = 65536, rounds: int = 10) -> dict:
-    new, art = checkpoints.load(ROOT / "data/mdn.h5", "mdn")
+    new, art = load_mdn(ROOT / "data/mdn.h5")
     old_module = _old_model_module(tree)
     old = old_module.WorldModel(old_module.MDNConfig(**new.cfg.__dict__))
     old.load_state_dict(new.state_dict())

@@ -55,6 +55,8 @@ def craft(tmp: Path) -> dict[str, Path]:
     )
     (tmp / "photos" / "pointing").mkdir(parents=True)
     (tmp / "params.yaml").write_text("mdn: [unclosed\n")
+    seeds = Path("params.yaml").read_text().replace("seeds: [10, 11, 12, 13, 14]", "seeds: 10")
+    (tmp / "seeds.yaml").write_text(seeds)
     return p
 
 
@@ -83,6 +85,16 @@ def cases(t: Path, p: dict[str, Path]) -> list[tuple[str, list[str]]]:
             ["generate-images", "--from-dir", str(t / "photos")],
         ),
         ("malformed params.yaml", ["check-params", str(t / "params.yaml")]),
+        ("seeds not a list", ["check-params", str(t / "seeds.yaml")]),
+        (
+            "the test bank given to a training stage",
+            ["train-vae", "--images", "data/test-images.h5"],
+        ),
+        ("report before a seed was evaluated", ["report", "--evaluations", str(t / "none")]),
+        (
+            "evaluate --params with a --controller",
+            ["evaluate", "--params", "params.yaml", "--controller", "data/controllers/real-10.h5"],
+        ),
         (
             "success below --min-success (an untrained controller)",
             [

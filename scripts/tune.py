@@ -19,12 +19,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from stages._shared import load_mdn_for, load_vae_and_bank
+from stages._mdn import load_mdn_for
+from stages._shared import load_vae_and_bank
 from wmhri.controller import greedy_policy
 from wmhri.evaluation import evaluate_on_bank
 from wmhri.learn import Settings, from_params, learn
-from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.rollout import Observer
+from wmhri.runtime import resolve_device, seed_everything, set_threads
 
 TUNING_EVAL_SEED = 1000
 VAL = 1  # the training bank's validation split: images V did not train on

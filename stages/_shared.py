@@ -1,4 +1,5 @@
-"""Loading checks that several stages share: V with its bank, M made from that V."""
+"""Loading checks that several stages share: V with its bank, C made for that V (M's are
+in `_mdn`, so a stage that loads no M does not depend on the model code)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,13 @@ import numpy as np
 import torch
 
 from wmhri import checkpoints
+from wmhri.controller import load_controller
 from wmhri.env import ImageBank
 from wmhri.errors import WmhriError
-from wmhri.modelio import device_of
+from wmhri.runtime import device_of
 from wmhri.scenes import refuse_test_bank
 from wmhri.task import INITIAL_STATES
-from wmhri.vision import VAE, encode, state_centroids
+from wmhri.vision import VAE, encode, load_vae, state_centroids
 
 
 def load_vae_and_bank(
@@ -26,7 +28,7 @@ def load_vae_and_bank(
     """V (on `device`) and the image bank (optionally one split), refusing a bank of another
     image size, and a test bank unless `test_bank_ok` (only evaluation may show it). M and
     C loaded for this V go on V's device."""
-    model, _ = checkpoints.load(vae, "vae")
+    model, _ = load_vae(vae)
     model.to(device)
     bank = ImageBank.load(images, split)
     if not test_bank_ok:
@@ -39,22 +41,9 @@ def load_vae_and_bank(
     return model, bank
 
 
-def load_mdn_for(mdn: Path, vae: Path, v: VAE):
-    """M and its artefact, refusing an M whose latent or provenance disagrees with V."""
-    model, art = checkpoints.load(mdn, "mdn")
-    model.to(device_of(v))
-    if model.cfg.latent != v.cfg.latent:
-        raise WmhriError(
-            f"{mdn}: M works on {model.cfg.latent}-dimensional latents but {vae} "
-            f"has {v.cfg.latent}; retrain M on transitions encoded by this V"
-        )
-    checkpoints.check_made_from(art, "vae", vae, "retrain M (collect, train-mdn) with this V")
-    return model, art
-
-
 def load_controller_for(controller: Path, vae: Path, v: VAE):
     """C and its artefact, refusing a C whose input size or provenance disagrees with V."""
-    q, art = checkpoints.load(controller, "controller")
+    q, art = load_controller(controller)
     q.to(device_of(v))
     if q.cfg.obs_dim != v.cfg.latent:
         raise WmhriError(

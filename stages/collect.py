@@ -15,8 +15,8 @@ from wmhri.console import err, out, progress
 from wmhri.controller import DQN, ControllerConfig
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.errors import UsageError, check_range
-from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.rollout import Observer, oracle_chooser, random_chooser, run_episodes
+from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.task import ACTION_NAMES, STATE_NAMES
 
 POLICIES = ("random", "epsilon-greedy", "oracle-epsilon")

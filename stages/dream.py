@@ -10,13 +10,14 @@ import numpy as np
 import torch
 import typer
 
+from stages._mdn import load_mdn_for
 from stages._options import DeviceOption
-from stages._shared import load_controller_for, load_mdn_for, load_vae_and_bank
+from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err
 from wmhri.errors import check_range
-from wmhri.modelio import device_of, resolve_device, seed_everything
 from wmhri.plots import grid, save_png
+from wmhri.runtime import device_of, resolve_device, seed_everything
 from wmhri.task import INITIAL_STATES, N_ACTIONS
 from wmhri.vision import decode, encode
 

@@ -16,11 +16,11 @@ from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
 from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_on_bank
-from wmhri.imagination import SOURCES
-from wmhri.modelio import resolve_device
 from wmhri.params import load_params
 from wmhri.plots import save_json
 from wmhri.rollout import Observer
+from wmhri.runtime import resolve_device
+from wmhri.sources import SOURCES
 
 SPLITS = {"all": None, "train": 0, "val": 1}
 

@@ -9,15 +9,17 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from stages._mdn import load_mdn_for
 from stages._options import DeviceOption, on_command_line
-from stages._shared import latent_landmarks, load_mdn_for, load_vae_and_bank
+from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
-from wmhri.imagination import SOURCE_DEFAULTS, SOURCES, DreamConfig, DynaConfig
+from wmhri.imagination import DreamConfig, DynaConfig
 from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, from_params, learn
-from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
+from wmhri.runtime import resolve_device, seed_everything, set_threads
+from wmhri.sources import SOURCE_DEFAULTS, SOURCES
 
 C, DR, DY = Settings(), DreamConfig(), DynaConfig()
 SETTING_NAMES = {f.name for f in dataclasses.fields(Settings)}

@@ -21,8 +21,8 @@ from wmhri.model import (
     transition_batch,
     transition_fidelity,
 )
-from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.plots import save_csv, save_json
+from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.task import TaskConfig, transition_table
 from wmhri.training import FitConfig
 

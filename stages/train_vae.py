@@ -12,8 +12,8 @@ from stages._options import DeviceOption
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError, check_range
-from wmhri.modelio import resolve_device, seed_everything, set_threads
 from wmhri.plots import grid, save_csv, save_json, save_png
+from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.scenes import refuse_test_bank
 from wmhri.task import N_STATES
 from wmhri.training import FitConfig

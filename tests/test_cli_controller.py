@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from wmhri import artefacts, checkpoints
-from wmhri.controller import ControllerConfig, QNet
+from wmhri.controller import ControllerConfig, QNet, load_controller
 
 
 def _evaluate(cli, c, controller, out, *extra):
@@ -35,7 +35,7 @@ def _untrained_controller(path, cfg: ControllerConfig, inputs: dict):
 @pytest.mark.parametrize("source", ["real", "dream", "mixed", "baseline"])
 def test_each_source_writes_controller_curve_and_metrics(controllers, source):
     d = controllers["dir"]
-    q, art = checkpoints.load(controllers[source], "controller")
+    q, art = load_controller(controllers[source])
     assert art.attrs["source"] == source and q.cfg.obs_dim == 4
     n = len(art["curve_return"])
     assert n == art.params["episodes"]
@@ -62,20 +62,16 @@ def test_evaluate_json_and_min_success_gate(cli, controllers, tmp_path):
     assert result == json.loads(out.read_text())
     assert len(result["per_run"]) == 3
     assert result["success_rate"] == pytest.approx(np.mean(result["per_run"]))
-    gate = _evaluate(
-        cli,
-        controllers,
-        controllers["dream"],
-        out,
-        "--runs",
-        "2",
-        "--episodes",
-        "10",
-        "--min-success",
-        "1.0",
-    )
-    if result["success_rate"] < 1.0:
-        assert gate.exit_code == 1 and "below --min-success" in gate.stderr
+    # the same runs again: the measured rate passes a bar set at itself, and fails a bar
+    # just above it (a gate that compared the wrong way round, or always passed, fails here)
+    rate = result["success_rate"]
+    gate = ("--runs", "3", "--episodes", "20", "--min-success")
+    passed = _evaluate(cli, controllers, controllers["dream"], out, *gate, str(rate))
+    assert passed.exit_code == 0, passed.output
+    above = min(rate + 0.01, 1.0)
+    failed = _evaluate(cli, controllers, controllers["dream"], out, *gate, str(above))
+    assert failed.exit_code == (0 if above == rate else 1)
+    assert (above == rate) or "below --min-success" in failed.stderr
 
 
 def test_min_success_gate_fails_a_bad_controller(cli, controllers, tmp_path):

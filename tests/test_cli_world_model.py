@@ -3,6 +3,7 @@ import json
 import numpy as np
 
 from wmhri import artefacts, checkpoints
+from wmhri.model import load_mdn
 from wmhri.vision import VAE, VAEConfig
 
 
@@ -15,7 +16,7 @@ def test_chain_writes_every_artefact(chain):
     assert tr.inputs[1]["role"] == "vae"
     assert (tr["episode"][1:] >= tr["episode"][:-1]).all()
     assert not tr["terminated"][tr["truncated"]].any()
-    m, art = checkpoints.load(chain["mdn"], "mdn")
+    m, art = load_mdn(chain["mdn"])
     assert m.cfg.components == 4 and art["centroids"].shape == (12, 4)
     metrics = json.loads((d / "mdn.json").read_text())
     assert 0 <= metrics["fidelity"]["tv_mean"] <= 1 and "worst_pair" in metrics["fidelity"]

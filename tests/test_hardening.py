@@ -17,6 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from wmhri import artefacts, atomic
+from wmhri.controller import load_controller
 from wmhri.errors import WmhriError
 
 WMHRI = str(Path(sys.executable).parent / "wmhri")
@@ -381,7 +382,7 @@ def test_fuzz_model_artefacts(tmp_path, cut, flips):
         raw[int(pos * len(raw))] ^= xor
     path.write_bytes(bytes(raw[: max(1, int((1 - cut) * len(raw)))]))
     try:
-        q, _ = checkpoints.load(path, "controller")
+        q, _ = load_controller(path)
     except WmhriError as exc:
         assert str(path) in str(exc)
     else:

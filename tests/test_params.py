@@ -8,7 +8,7 @@ from typer.main import get_command
 
 from wmhri import artefacts
 from wmhri.cli import app
-from wmhri.imagination import SOURCE_DEFAULTS
+from wmhri.sources import SOURCE_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
@@ -59,7 +59,7 @@ def test_dvc_yaml_passes_every_param():
     params.yaml itself through --params) in the stage's params, so DVC reruns on a change."""
     dvc = (ROOT / "dvc.yaml").read_text()
     for section, values in PARAMS.items():
-        if section in ("controller", "report") or not isinstance(values, dict):
+        if section in ("controller", "evaluate", "report") or not isinstance(values, dict):
             continue
         for key in values:
             assert f"${{{section}.{key}}}" in dvc, f"{section}.{key} not passed in dvc.yaml"
@@ -75,7 +75,9 @@ def test_dvc_yaml_passes_every_param():
     assert set(stages["train-controller"]["matrix"]["source"]) | {"dream"} == set(
         PARAMS["controller"]["sources"]
     )
-    assert "report" in stages["report"]["params"] and "seeds" in stages["report"]["params"]
+    for name, section in (("evaluate", "evaluate"), ("report", "report")):
+        assert "--params params.yaml" in stages[name]["cmd"]
+        assert section in stages[name]["params"] and "seeds" in stages[name]["params"]
 
 
 def test_params_file_fills_every_option_not_given(cli, chain, tmp_path):
@@ -165,8 +167,19 @@ def test_every_stage_lists_the_code_it_runs_as_deps():
         body = stage.get("do", stage)
         command = body["cmd"].split()[1].replace("-", "_")
         code = _closure(ROOT / "stages" / f"{command}.py") - NO_OUTPUT_EFFECT
-        deps = {ROOT / d for d in body["deps"]}
+        deps = {ROOT / d for d in body["deps"] if d.startswith(("wmhri/", "stages/"))}
         missing = sorted(str(p.relative_to(ROOT)) for p in code - deps)
-        if missing:
-            problems.append(f"{name}: {missing}")
-    assert not problems, f"dvc.yaml stages run code they do not list as deps: {problems}"
+        extra = sorted(str(p.relative_to(ROOT)) for p in deps - code)
+        if missing or extra:
+            problems.append(f"{name}: missing {missing}, not imported {extra}")
+    assert not problems, f"dvc.yaml deps are not exactly the code each stage imports: {problems}"
+
+
+def test_a_stage_that_loads_no_model_does_not_depend_on_the_model_code():
+    """Editing M's code (wmhri/model.py) reruns train-mdn and what follows it, never the
+    image bank, V, the collected transitions or the evaluation."""
+    stages = _stages()
+    for name in ("generate-images", "generate-test-images", "train-vae", "collect", "evaluate"):
+        assert "wmhri/model.py" not in stages[name]["deps"], name
+    for name in ("train-mdn", "train-controller-dream", "dream"):
+        assert "wmhri/model.py" in stages[name]["deps"], name

@@ -8,7 +8,8 @@ import json
 import numpy as np
 import pytest
 
-from wmhri import artefacts, checkpoints
+from wmhri import artefacts
+from wmhri.controller import load_controller
 from wmhri.evaluation import policy_accuracy
 from wmhri.report import SeedRun, bootstrap_ci, check_targets, missed, summarize
 from wmhri.task import N_STATES, optimal_action
@@ -140,7 +141,7 @@ def test_evaluate_reports_the_bank_role_accuracy_and_own_bank(cli, controllers, 
     result = json.loads(out.read_text())
     assert result["bank"] == "train" and result["train_seed"] == 0
     assert result["own_bank"]["success_rate"] == result["success_rate"]  # same bank, same seed
-    q, _ = checkpoints.load(controllers["real"], "controller")
+    q, _ = load_controller(controllers["real"])
     assert 0 <= result["policy_accuracy"] <= 1
 
 
@@ -207,3 +208,14 @@ def test_targets_name_what_is_missed():
     assert "dream success_mean >= 0.98, measured 0.97" in lines[0]
     assert "real episodes_to_solve_mean <= 200, measured 210" in lines[1]
     assert "measured nothing" in lines[2]
+
+
+def test_readme_results_are_the_report_table():
+    """The README's Results table is `data/results.md` as `report` wrote it, not a copy
+    that drifted (scripts/readme_results.py splices it in)."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    readme = (root / "README.md").read_text()
+    table = (root / "data" / "results.md").read_text()
+    assert "<!-- data/results.md -->\n" + table + "<!-- end data/results.md -->" in readme

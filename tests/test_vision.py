@@ -2,7 +2,7 @@ import numpy as np
 import torch
 
 from wmhri import checkpoints
-from wmhri.vision import VAE, VAEConfig, decode, encode, nearest, state_centroids
+from wmhri.vision import VAE, VAEConfig, decode, encode, load_vae, nearest, state_centroids
 
 
 def test_weights_round_trip_bit_for_bit(tmp_path):
@@ -16,7 +16,7 @@ def test_weights_round_trip_bit_for_bit(tmp_path):
         params={},
         inputs={},
     )
-    loaded, art = checkpoints.load(path, "vae")
+    loaded, art = load_vae(path)
     assert loaded.cfg == vae.cfg
     for (k, a), (_, b) in zip(vae.state_dict().items(), loaded.state_dict().items(), strict=True):
         assert torch.equal(a, b), k

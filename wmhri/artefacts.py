@@ -1,9 +1,11 @@
 """The one module that owns the HDF5 layout of every wmhri artefact.
 
 Each kind has a schema: its datasets' names, dtypes and shapes (with named dimensions that
-must agree across datasets) and a schema version. Every file carries root attributes
-`kind`, `schema_version`, `wmhri_version`, `params` and `inputs`; all attributes are JSON
-strings or plain numbers, never pickles. No timestamp: the same inputs give the same bytes,
+must agree across datasets), the ranges of its label datasets, and a schema version. Every
+file carries root attributes `kind`, `schema_version` and `wmhri_version` as plain HDF5
+strings and integers (`h5py.File(p).attrs["kind"] == "vae"`), and `params`, `inputs` and
+any nested attribute as JSON text; never pickles. Version 1 files, whose every attribute
+was JSON, are still read. No timestamp: the same inputs give the same bytes,
 so DVC can skip the stages downstream of a rerun that changed nothing. Writes are atomic: a
 temporary file in the same folder, fsync, then `os.replace`; inside `transaction()` (every
 CLI command runs in one) all of a stage's outputs are replaced together at its end.
@@ -25,8 +27,11 @@ import numpy as np
 from wmhri import __version__
 from wmhri.atomic import atomic_path, recover
 from wmhri.errors import WmhriError
+from wmhri.task import N_ACTIONS, N_STATES
 
 WEIGHTS = "weights"  # group holding a model's parameters, one dataset per state_dict entry
+PLAIN = ("kind", "schema_version", "wmhri_version")  # stored as plain HDF5 attributes (v2)
+VERSION = 2  # every kind's schema version: 2 made the PLAIN attributes plain
 
 
 @dataclass(frozen=True)
@@ -37,6 +42,7 @@ class Dataset:
     dtype: str  # "uint8", "int64", "float32", "bool", "str"
     shape: tuple[int | str | None, ...]  # None: any size; str: a named dimension
     chunk_images: bool = False  # chunk one image per chunk and gzip-compress
+    values: int | None = None  # integer labels must lie in 0 .. values - 1
 
 
 @dataclass(frozen=True)
@@ -58,37 +64,37 @@ KINDS: dict[str, Kind] = {
     for k in (
         Kind(
             "images",
-            1,
+            VERSION,
             (
                 _images("images"),
-                Dataset("state", "int64", ("N",)),
-                Dataset("split", "uint8", ("N",)),  # 0 train, 1 validation
+                Dataset("state", "int64", ("N",), values=N_STATES),
+                Dataset("split", "uint8", ("N",), values=2),  # 0 train, 1 validation
                 Dataset("state_names", "str", ("S",)),
             ),
         ),
-        Kind("vae", 1, (Dataset("loss_curve", "float32", ("E", 3)),), has_weights=True),
+        Kind("vae", VERSION, (Dataset("loss_curve", "float32", ("E", 3)),), has_weights=True),
         Kind(
             "transitions",
-            1,
+            VERSION,
             (
                 Dataset("mu", "float32", ("T", "D")),
                 Dataset("logvar", "float32", ("T", "D")),
                 Dataset("next_mu", "float32", ("T", "D")),
                 Dataset("next_logvar", "float32", ("T", "D")),
-                Dataset("action", "int64", ("T",)),
+                Dataset("action", "int64", ("T",), values=N_ACTIONS),
                 Dataset("reward", "float32", ("T",)),
                 Dataset("terminated", "bool", ("T",)),
                 Dataset("truncated", "bool", ("T",)),
                 Dataset("episode", "int64", ("T",)),
                 Dataset("step", "int64", ("T",)),
-                Dataset("state", "int64", ("T",)),  # true states: diagnostics only
-                Dataset("next_state", "int64", ("T",)),
+                Dataset("state", "int64", ("T",), values=N_STATES),  # diagnostics only
+                Dataset("next_state", "int64", ("T",), values=N_STATES),
                 Dataset("coverage", "int64", (12, 4)),
             ),
         ),
         Kind(
             "mdn",
-            1,
+            VERSION,
             (
                 Dataset("centroids", "float32", (12, "D")),
                 Dataset("initial_latents", "float32", (None, "D")),
@@ -98,7 +104,7 @@ KINDS: dict[str, Kind] = {
         ),
         Kind(
             "controller",
-            1,
+            VERSION,
             (
                 Dataset("curve_return", "float32", ("P",)),
                 Dataset("curve_success", "bool", ("P",)),
@@ -108,7 +114,7 @@ KINDS: dict[str, Kind] = {
         ),
         Kind(
             "dreams",
-            1,
+            VERSION,
             (
                 _images("seed_images"),
                 Dataset("latents", "float32", ("R", "L", "D")),
@@ -182,7 +188,7 @@ def write(
     }
     with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
         for key, value in root.items():
-            f.attrs[key] = json.dumps(value)
+            f.attrs[key] = value if key in PLAIN else json.dumps(value)
         for d in spec.datasets:
             _write_dataset(f, d, arrays[d.name])
         if spec.has_weights:
@@ -244,6 +250,7 @@ def read(path: str | Path, kind: str | None = None) -> Artefact:
             "it may be truncated or corrupt, rerun the stage that makes it"
         ) from exc
     _check_dims(spec, data, path)
+    _check_content(spec, data, attrs, path)
     for name, a in [*data.items(), *weights.items()]:
         if a.dtype.kind == "f" and not np.isfinite(a).all():
             raise WmhriError(
@@ -272,6 +279,15 @@ def _read_array(ds: h5py.Dataset, path: Path) -> np.ndarray:
 def _decode_attr(path: Path, key: str, value: Any) -> Any:
     if isinstance(value, bytes | np.bytes_):
         value = value.decode("utf-8", "replace")
+    if key in PLAIN:  # plain since version 2; JSON text in version 1 files
+        if isinstance(value, np.integer | int) and not isinstance(value, bool):
+            return int(value)
+        if (
+            isinstance(value, str)
+            and not value.startswith(('"', "{", "["))
+            and key != ("schema_version")
+        ):
+            return value
     if not isinstance(value, str):
         raise WmhriError(f"{path}: attribute '{key}' is not JSON text; not a wmhri artefact")
     try:
@@ -280,6 +296,32 @@ def _decode_attr(path: Path, key: str, value: Any) -> Any:
         raise WmhriError(
             f"{path}: attribute '{key}' is not valid JSON; not a wmhri artefact"
         ) from None
+
+
+def _check_content(spec: Kind, data: Mapping[str, np.ndarray], attrs: dict, path: Path) -> None:
+    """Labels in range, and an image bank's images of the size its params record."""
+    for d in spec.datasets:
+        a = data[d.name]
+        if d.values is not None and a.size and (a.min() < 0 or a.max() >= d.values):
+            bad = a[(a < 0) | (a >= d.values)][0]
+            raise WmhriError(
+                f"{path}: dataset '{d.name}' holds {bad}, outside 0..{d.values - 1}; "
+                "the file is corrupt or was not written by wmhri"
+            )
+    size = attrs.get("params", {}).get("size") if isinstance(attrs.get("params"), dict) else None
+    if (
+        spec.name == "images"
+        and isinstance(size, int)
+        and data["images"].shape[1:3]
+        != (
+            size,
+            size,
+        )
+    ):
+        raise WmhriError(
+            f"{path}: dataset 'images' holds {data['images'].shape[1]}x"
+            f"{data['images'].shape[2]} images but the bank records size {size}; regenerate it"
+        )
 
 
 def _coerce(d: Dataset, data: Mapping[str, np.ndarray], path: str | Path) -> np.ndarray:

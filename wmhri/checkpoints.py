@@ -1,24 +1,63 @@
-"""Saving and loading model artefacts (V, M, C): config JSON plus weights as datasets."""
+"""Models <-> artefacts: a model's config as JSON, its weights as plain float32 datasets.
+
+No pickle anywhere: a model is rebuilt from its config dataclass, then its parameters are
+copied in from arrays whose names and shapes must match exactly. This module imports no
+model: each model module has its own loader (`vision.load_vae`, `model.load_mdn`,
+`controller.load_controller`), so a stage depends only on the models it loads.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
+import torch
+from torch import nn
 
 from wmhri import artefacts
-from wmhri.controller import ControllerConfig, QNet
 from wmhri.errors import WmhriError
-from wmhri.model import MDNConfig, WorldModel
-from wmhri.modelio import config_from_json, config_to_json, load_weights, weights_of
-from wmhri.vision import VAE, VAEConfig
 
-_MODELS = {
-    "vae": (VAEConfig, VAE),
-    "mdn": (MDNConfig, WorldModel),
-    "controller": (ControllerConfig, QNet),
-}
+C = TypeVar("C")
+
+
+def weights_of(module: nn.Module) -> dict[str, np.ndarray]:
+    """A module's state_dict as float32 numpy arrays."""
+    return {k: v.detach().cpu().numpy().astype(np.float32) for k, v in module.state_dict().items()}
+
+
+def load_weights(module: nn.Module, arrays: dict[str, np.ndarray], path: str | Path) -> None:
+    """Copy `arrays` into `module`; names and shapes must match its state_dict."""
+    expected = module.state_dict()
+    if set(arrays) != set(expected):
+        missing = sorted(set(expected) - set(arrays))
+        raise WmhriError(
+            f"{path}: weights do not match the model "
+            f"(missing {missing[:2]}); the file is from another model"
+        )
+    for name, tensor in expected.items():
+        if tuple(arrays[name].shape) != tuple(tensor.shape):
+            raise WmhriError(
+                f"{path}: weight '{name}' has shape {arrays[name].shape}, "
+                f"the config implies {tuple(tensor.shape)}"
+            )
+    module.load_state_dict({k: torch.from_numpy(np.asarray(v)) for k, v in arrays.items()})
+
+
+def config_to_json(cfg: Any) -> dict[str, Any]:
+    return dataclasses.asdict(cfg)
+
+
+def config_from_json(cls: type[C], data: Any, path: str | Path) -> C:
+    """Rebuild a config dataclass, refusing unknown or missing fields."""
+    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    if not isinstance(data, dict) or not set(data) <= names:
+        raise WmhriError(f"{path}: attribute 'config' does not describe a {cls.__name__}")
+    try:
+        return cls(**data)
+    except (TypeError, ValueError) as exc:
+        raise WmhriError(f"{path}: bad config ({exc})") from None
 
 
 def save(
@@ -43,10 +82,11 @@ def save(
     )
 
 
-def load(path: str | Path, kind: str) -> tuple[Any, artefacts.Artefact]:
-    """Rebuild a model from its artefact's config and copy its weights in."""
+def load(
+    path: str | Path, kind: str, cfg_cls: type, module_cls: type
+) -> tuple[Any, artefacts.Artefact]:
+    """Rebuild a `module_cls` from its artefact's `cfg_cls` config and copy its weights in."""
     art = artefacts.read(path, kind)
-    cfg_cls, module_cls = _MODELS[kind]
     cfg = config_from_json(cfg_cls, _tuples(art.attrs.get("config")), path)
     try:
         module = module_cls(cfg)

@@ -11,8 +11,9 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from wmhri.modelio import device_of
+from wmhri import checkpoints
 from wmhri.optim import Adam
+from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS
 
 
@@ -187,3 +188,8 @@ class DQN:
         if self.updates % self.cfg.target_every == 0:
             self.target.load_state_dict(self.q.state_dict())
         return float(loss.detach())
+
+
+def load_controller(path):
+    """C's Q-network from a `controller` artefact, and the artefact (its data and attributes)."""
+    return checkpoints.load(path, "controller", ControllerConfig, QNet)

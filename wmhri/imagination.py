@@ -17,33 +17,6 @@ from wmhri.rollout import Observer, run_episodes
 from wmhri.task import N_ACTIONS, REWARD_HANDOVER
 from wmhri.training import FitConfig, fit
 
-SOURCES = ("real", "dream", "mixed", "baseline")
-
-
-@dataclass(frozen=True)
-class SourceDefaults:
-    """Defaults that differ by source: imagined exploration is free, real is not."""
-
-    episodes: int  # training episodes (real ones for real and mixed, imagined for dream)
-    epsilon_decay: int  # episodes over which epsilon decays from 1 to its floor
-    replay_ratio: float  # gradient updates per stored transition
-    epsilon_end: float  # exploration left after the decay
-
-
-SOURCE_DEFAULTS = {
-    "real": SourceDefaults(episodes=1000, epsilon_decay=200, replay_ratio=1.0, epsilon_end=0.0),
-    # In a dream exploring costs nothing, so it never stops: a greedy dreamer can lock onto
-    # a wrong action whose untried alternative the network values below it.
-    # One update per 4 imagined transitions: imagined data is free to regenerate, so fewer,
-    # fresher updates suffice (100% on 4 seeds at 0.25, as at 0.5 and 1.0).
-    "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.25, epsilon_end=0.05),
-    "mixed": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=1.0, epsilon_end=0.0),
-    # Mixed's matched model-free baseline: its episodes and epsilon schedule, and as many
-    # gradient updates per real step as mixed takes (1 real + 6 imagined), with no model.
-    # The replay ratio was chosen by a sweep on the tuning seeds (README, Results).
-    "baseline": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=7.0, epsilon_end=0.0),
-}
-
 
 def episodes_to_solve(successes: list[bool], window: int = 20) -> int | None:
     """First episode (1-based) closing a run of `window` successes in a row, or None."""

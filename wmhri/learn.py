@@ -19,8 +19,6 @@ from wmhri.env import HRIPickPlaceEnv, ImageBank
 from wmhri.errors import UsageError, check_range
 from wmhri.evaluation import policy_accuracy
 from wmhri.imagination import (
-    SOURCE_DEFAULTS,
-    SOURCES,
     Curve,
     DreamConfig,
     DynaConfig,
@@ -32,6 +30,7 @@ from wmhri.imagination import (
 )
 from wmhri.model import MDNConfig, WorldModel
 from wmhri.rollout import Observer
+from wmhri.sources import SOURCE_DEFAULTS, SOURCES
 from wmhri.training import FitConfig
 from wmhri.vision import VAE
 

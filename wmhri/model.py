@@ -15,7 +15,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from wmhri.modelio import device_of
+from wmhri import checkpoints
+from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch, FitConfig, fit
 
@@ -388,3 +389,8 @@ def transition_fidelity(
                 floors.append(0.5 * float(np.abs(q - table[s, a]).sum()))
         report["tv_data_mean"] = float(np.mean(floors)) if floors else float("nan")
     return report
+
+
+def load_mdn(path):
+    """M from an `mdn` artefact, and the artefact (its data and attributes)."""
+    return checkpoints.load(path, "mdn", MDNConfig, WorldModel)

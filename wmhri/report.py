@@ -141,7 +141,7 @@ def markdown(results: dict[str, Any]) -> str:
         lines.append(
             f"| {name} | {_pct(r['success_mean'])} ± {100 * r['success_std']:.1f} | "
             f"[{_pct(lo)}, {_pct(hi)}] | {_pct(r['success_worst'])} | {seeds} | "
-            f"{_pct(r['own_bank_success_mean'])} | {_pct(r['policy_accuracy'])} | "
+            f"{_pct(r['own_bank_success_mean'])} | {100 * r['policy_accuracy']:.2f}% | "
             f"{r['episodes_to_solve_mean']:.0f} ({solve}) | {r['solved_fraction']:.0%} | "
             f"{r['real_steps_to_solve_mean']:.0f} |"
         )

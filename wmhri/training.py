@@ -16,8 +16,8 @@ from torch import nn
 
 from wmhri.console import progress
 from wmhri.errors import WmhriError
-from wmhri.modelio import device_of
 from wmhri.optim import Adam
+from wmhri.runtime import device_of
 
 Batch = dict[str, torch.Tensor]
 

@@ -10,7 +10,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from wmhri.modelio import device_of
+from wmhri import checkpoints
+from wmhri.runtime import device_of
 from wmhri.training import Batch, FitConfig, fit
 
 
@@ -159,3 +160,8 @@ def state_centroids(latents: np.ndarray, states: np.ndarray, n_states: int = 12)
 def nearest(latents: np.ndarray, centroids: np.ndarray) -> np.ndarray:
     """Index of the nearest centroid of each latent (N,)."""
     return ((latents[:, None, :] - centroids[None]) ** 2).sum(-1).argmin(1)
+
+
+def load_vae(path):
+    """V from a `vae` artefact, and the artefact (its data and attributes)."""
+    return checkpoints.load(path, "vae", VAEConfig, VAE)
