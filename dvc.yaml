@@ -131,6 +131,7 @@ stages:
       - data/transitions.h5
       - data/vae.h5
       - data/images.h5
+      - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py
       - stages/train_mdn.py
@@ -139,10 +140,12 @@ stages:
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
+      - wmhri/learn_model.py
       - wmhri/model.py
       - wmhri/optim.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
@@ -332,6 +335,7 @@ stages:
       - wmhri/optim.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py

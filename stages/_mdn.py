@@ -1,10 +1,12 @@
-"""Loading M for a V: the check the stages that imagine share."""
+"""Loading M, or the transitions M learns from, for a V: checks the M stages share."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from wmhri import checkpoints
+import numpy as np
+
+from wmhri import artefacts, checkpoints
 from wmhri.errors import WmhriError
 from wmhri.model import load_mdn
 from wmhri.runtime import device_of
@@ -22,3 +24,28 @@ def load_mdn_for(mdn: Path, vae: Path, v: VAE):
         )
     checkpoints.check_made_from(art, "vae", vae, "retrain M (collect, train-mdn) with this V")
     return model, art
+
+
+def load_transitions_for(transitions: Path, vae: Path, v: VAE) -> artefacts.Artefact:
+    """Recorded transitions M can learn from: encoded by this V, with a next state to learn
+    and at least two episodes (one to train on, one held out)."""
+    tr = artefacts.read(transitions, "transitions")
+    latent = tr["mu"].shape[1]
+    if latent != v.cfg.latent:
+        raise WmhriError(
+            f"{transitions}: latents have {latent} dimensions but {vae} has "
+            f"{v.cfg.latent}; recollect with this V"
+        )
+    checkpoints.check_made_from(tr, "vae", vae, "rerun collect with this V")
+    if tr["terminated"].all():
+        raise WmhriError(
+            f"{transitions}: no non-terminal transitions to learn the next state "
+            "from; collect more --episodes (or with another --policy)"
+        )
+    episodes = len(np.unique(tr["episode"]))
+    if episodes < 2:
+        raise WmhriError(
+            f"{transitions}: has {episodes} episode(s); M needs at least 2 "
+            "(one to train on, one held out): collect more --episodes"
+        )
+    return tr

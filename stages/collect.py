@@ -12,10 +12,10 @@ from stages._options import DeviceOption
 from stages._shared import load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
-from wmhri.controller import DQN, ControllerConfig
+from wmhri.controller import behaviour
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.errors import UsageError, check_range
-from wmhri.rollout import Observer, oracle_chooser, random_chooser, run_episodes
+from wmhri.rollout import Observer, run_episodes
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.task import ACTION_NAMES, STATE_NAMES
 
@@ -56,37 +56,15 @@ def command(
     set_threads()
     seed_everything(seed)
     rng = np.random.default_rng([seed, 1])  # apart from the env's stream (seeded by seed)
-    env = HRIPickPlaceEnv(image_bank=bank)
-    observer = Observer(model, bank.images)
-    on_step = on_episode = None
-    if policy == "random":
-        choose = random_chooser(rng)
-    elif policy == "oracle-epsilon":
-        choose = oracle_chooser(rng, epsilon)
-    else:
-        agent = DQN(ControllerConfig(obs_dim=observer.dim), rng, device=dev)
-        choose = lambda x, s, ep: int(agent.act(x, agent.epsilon(ep))[0])  # noqa: E731
-        on_step = lambda x, lv, a, r, x2, term: agent.observe(x, a, r, x2, term)  # noqa: E731
-    rec = run_episodes(
-        env,
-        observer,
-        choose,
-        episodes,
-        seed,
-        on_step,
-        on_episode,
-        bar=lambda it, n: progress(it, n, "collect"),
-    )
+    env, observer = HRIPickPlaceEnv(image_bank=bank), Observer(model, bank.images)
+    choose, on_step = behaviour(policy, rng, epsilon, observer.dim, dev)
+    bar = lambda it, n: progress(it, n, "collect")  # noqa: E731
+    rec = run_episodes(env, observer, choose, episodes, seed, on_step, bar=bar)
     data = {**rec.arrays(), "coverage": rec.coverage()}
     params = {"episodes": episodes, "policy": policy, "epsilon": epsilon, "seed": seed}
-    artefacts.write(
-        out_path,
-        "transitions",
-        data,
-        params=params,
-        inputs=artefacts.provenance({"images": images, "vae": vae}),
-        attrs={"success_rate": float(np.mean(rec.successes))},
-    )
+    inputs = artefacts.provenance({"images": images, "vae": vae})
+    attrs = {"success_rate": float(np.mean(rec.successes))}
+    artefacts.write(out_path, "transitions", data, params=params, inputs=inputs, attrs=attrs)
     _print_coverage(data["coverage"])
     err.print(
         f"wrote {out_path}: {len(data['action'])} transitions, "

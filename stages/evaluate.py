@@ -76,26 +76,16 @@ def command(
 ) -> None:
     """Run controllers greedily in the real env, as the paper did: success per run on the
     test bank (and on the training bank beside it), and the exact policy accuracy."""
+    opts = {"runs": runs, "episodes": episodes, "split": split, "seed": seed}
     if params is not None:
         if controller is not None or out_path is not None:
             raise UsageError("--params evaluates at the default paths; drop --controller/--out")
         p = load_params(params)
-        given = {k: v for k, v in p["evaluate"].items() if not on_command_line(ctx, k)}
-        runs, episodes = given.get("runs", runs), given.get("episodes", episodes)
-        split, seed = given.get("split", split), given.get("seed", seed)
+        opts |= {k: v for k, v in p["evaluate"].items() if not on_command_line(ctx, k)}
         jobs = [(src, s) for src in p["controller"]["sources"] for s in p["seeds"]]
     else:
         jobs = [(source, train_seed)]
-    for src, _ in jobs:
-        if src not in SOURCES:
-            raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
-    if split not in SPLITS:
-        raise UsageError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
-    check_range("--runs", runs, 1)
-    check_range("--seed", seed, 0, 2**32 - 1 - runs)
-    check_range("--episodes", episodes, 1)
-    if min_success is not None:
-        check_range("--min-success", min_success, 0.0, 1.0)
+    runs, episodes, split, seed = _checked(jobs, min_success, **opts)
     paths = [
         (
             controller or Path(f"data/controllers/{src}-{s}.h5"),
@@ -121,18 +111,25 @@ def command(
         results.append(result)
         if min_success is not None and result["success_rate"] < min_success:
             below.append(f"{ctrl}: success rate {result['success_rate']:.1%}")
-    if json_out:
-        typer.echo(json.dumps(results[0] if params is None else results))
-    elif params is None:
-        _table(results[0], paths[0][0])
-    else:
-        for (ctrl, _), r in zip(paths, results, strict=True):
-            out.print(
-                f"{ctrl}: success {r['success_rate']:.1%}, accuracy {r['policy_accuracy']:.1%}"
-            )
+    _show(results, paths, json_out, single=params is None)
     if below:
         err.print(f"wrote {', '.join(str(o) for _, o in paths)}")
         raise GateFailure(f"{'; '.join(below)}: below --min-success {min_success:.1%}")
+
+
+def _checked(jobs, min_success, runs: int, episodes: int, split: str, seed: int):
+    """The options' values, each checked (a `UsageError` names the first bad one)."""
+    for src, _ in jobs:
+        if src not in SOURCES:
+            raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
+    if split not in SPLITS:
+        raise UsageError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
+    check_range("--runs", runs, 1)
+    check_range("--seed", seed, 0, 2**32 - 1 - runs)
+    check_range("--episodes", episodes, 1)
+    if min_success is not None:
+        check_range("--min-success", min_success, 0.0, 1.0)
+    return runs, episodes, split, seed
 
 
 def _evaluate(policy, banks, runs: int, episodes: int, seed: int, bar=None) -> dict:
@@ -145,6 +142,17 @@ def _evaluate(policy, banks, runs: int, episodes: int, seed: int, bar=None) -> d
         keep = ("success_rate", "success_std", "policy_accuracy")
         result["own_bank"] = {k: own[k] for k in keep} | {"images": str(other_images)}
     return result
+
+
+def _show(results: list[dict], paths: list, json_out: bool, single: bool) -> None:
+    if json_out:
+        typer.echo(json.dumps(results[0] if single else results))
+    elif single:
+        _table(results[0], paths[0][0])
+    else:
+        for (ctrl, _), r in zip(paths, results, strict=True):
+            accuracy = r["policy_accuracy"]
+            out.print(f"{ctrl}: success {r['success_rate']:.1%}, accuracy {accuracy:.1%}")
 
 
 def _table(result: dict, controller: Path) -> None:

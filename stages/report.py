@@ -14,7 +14,7 @@ from wmhri.console import err, out
 from wmhri.errors import GateFailure, WmhriError
 from wmhri.params import load_params
 from wmhri.plots import line_chart, save_json, save_png, save_text
-from wmhri.report import SeedRun, compare, curve_bands, markdown, missed, summarize
+from wmhri.report import SeedRun, build, curve_bands, markdown
 
 REPORT_SEED = 0  # the bootstrap's resampling; fixed, so a rerun writes the same bytes
 
@@ -56,22 +56,8 @@ def command(
         source: [_seed_run(source, s, evaluations, controllers, curves) for s in p["seeds"]]
         for source in p["controller"]["sources"]
     }
-    sources = {name: summarize(r, rng) for name, r in runs.items()}
-    ratio = compare(sources, "mixed", "baseline")
-    results = {
-        "task": "pickplace",
-        "bank": next(iter(sources.values()))["bank"],
-        "seeds": p["seeds"],
-        "tuning_seeds": p["tuning_seeds"],
-        "collect_policy": p["collect"]["policy"],
-        "protocol": f"{p['evaluate']['runs']} runs x {p['evaluate']['episodes']} episodes",
-        "evaluation_seed": p["evaluate"]["seed"],
-        "sources": sources,
-        "comparisons": {} if ratio is None else {"mixed": {"episodes_to_solve_vs_baseline": ratio}},
-        "targets": p["report"]["targets"],
-    }
-    failures = missed(results, results["targets"])
-    results["missed"] = failures
+    results = build(p, runs, rng)
+    failures = results["missed"]
     save_json(out_path, results)
     text = markdown(results)
     save_text(table, text)

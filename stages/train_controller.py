@@ -138,18 +138,9 @@ def command(
     if s.train_model:
         _save_online_model(run.online, v, bank, model_out, inputs, s.seed)
     summary = run.summary(s)
+    attrs, params = {"source": s.source, "summary": summary}, dataclasses.asdict(s)
     checkpoints.save(
-        out,
-        "controller",
-        run.agent.q,
-        {
-            "curve_return": np.array(run.curve.returns, np.float32),
-            "curve_success": np.array(run.curve.successes),
-            "curve_real_steps": np.array(run.curve.real_steps, np.int64),
-        },
-        params=dataclasses.asdict(s),
-        inputs=inputs,
-        attrs={"source": s.source, "summary": summary},
+        out, "controller", run.agent.q, run.arrays(), params=params, inputs=inputs, attrs=attrs
     )
     save_json(metrics, summary)
     columns = ["episode", "return", "success", "success_rate20", "real_steps"]

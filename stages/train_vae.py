@@ -47,20 +47,9 @@ def command(
     check_range("--lr", lr, 0.0, low_open=True)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv")
-    bank = artefacts.read(images, "images")
-    refuse_test_bank(bank.attrs.get("role", "train"), images)
+    bank = _training_bank(images)
     size = bank["images"].shape[1]
-    if size % 16 or bank["images"].shape[2] != size:
-        raise WmhriError(
-            f"{images}: images are {bank['images'].shape[1:3]}, V needs square "
-            "images with a side divisible by 16 (e.g. --size 64)"
-        )
     train, val = bank["split"] == 0, bank["split"] == 1
-    if not val.any() or not train.any():
-        raise WmhriError(
-            f"{images}: needs both training and validation images; "
-            "regenerate with --val-fraction between 0 and 1"
-        )
     set_threads()
     gen = seed_everything(seed)
     cfg = VAEConfig(latent=latent, size=size, beta=beta)
@@ -85,6 +74,25 @@ def command(
         f"wrote {out}: val recon MSE {report['recon_mse']:.4f}, "
         f"state probe {report['probe_accuracy']:.1%}"
     )
+
+
+def _training_bank(images: Path) -> artefacts.Artefact:
+    """A training bank V can learn from: square images of a side divisible by 16, and both
+    training and validation images."""
+    bank = artefacts.read(images, "images")
+    refuse_test_bank(bank.attrs.get("role", "train"), images)
+    size = bank["images"].shape[1]
+    if size % 16 or bank["images"].shape[2] != size:
+        raise WmhriError(
+            f"{images}: images are {bank['images'].shape[1:3]}, V needs square "
+            "images with a side divisible by 16 (e.g. --size 64)"
+        )
+    if not (bank["split"] == 1).any() or not (bank["split"] == 0).any():
+        raise WmhriError(
+            f"{images}: needs both training and validation images; "
+            "regenerate with --val-fraction between 0 and 1"
+        )
+    return bank
 
 
 def _recon_sheet(vae, images: np.ndarray, states: np.ndarray) -> np.ndarray:

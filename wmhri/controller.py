@@ -13,6 +13,7 @@ from torch.nn import functional as F
 
 from wmhri import checkpoints
 from wmhri.optim import Adam
+from wmhri.rollout import oracle_chooser, random_chooser
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS
 
@@ -193,3 +194,22 @@ class DQN:
 def load_controller(path):
     """C's Q-network from a `controller` artefact, and the artefact (its data and attributes)."""
     return checkpoints.load(path, "controller", ControllerConfig, QNet)
+
+
+def behaviour(policy: str, rng: np.random.Generator, epsilon: float, obs_dim: int, device):
+    """`collect`'s behaviour policy, as (choose, on_step) for `rollout.run_episodes`:
+    `epsilon-greedy` is a DQN learning as it acts (label-free), `random` acts uniformly,
+    `oracle-epsilon` acts optimally from the true state with `epsilon` random actions."""
+    if policy == "random":
+        return random_chooser(rng), None
+    if policy == "oracle-epsilon":
+        return oracle_chooser(rng, epsilon), None
+    agent = DQN(ControllerConfig(obs_dim=obs_dim), rng, device=device)
+
+    def choose(x: np.ndarray, state: int, episode: int) -> int:
+        return int(agent.act(x, agent.epsilon(episode))[0])
+
+    def on_step(x, logvar, a, r, x2, terminated) -> None:
+        agent.observe(x, a, r, x2, terminated)
+
+    return choose, on_step

@@ -145,6 +145,14 @@ class Learnt:
             "final_policy_accuracy": c.probe_values[-1] if c.probe_values else None,
         }
 
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The learning curve as a controller artefact stores it."""
+        return {
+            "curve_return": np.array(self.curve.returns, np.float32),
+            "curve_success": np.array(self.curve.successes),
+            "curve_real_steps": np.array(self.curve.real_steps, np.int64),
+        }
+
     def curve_rows(self) -> np.ndarray:
         """Per episode: episode, return, success, 20-episode success rate, real steps."""
         s = np.array(self.curve.successes, np.float64)

@@ -69,6 +69,28 @@ def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
     }
 
 
+def build(params: dict[str, Any], runs: dict[str, list[SeedRun]], rng) -> dict[str, Any]:
+    """`results.json`: every source summed up over its seeds, the comparisons, the targets
+    (from a validated params file) and the lines naming those missed."""
+    sources = {name: summarize(r, rng) for name, r in runs.items()}
+    ratio = compare(sources, "mixed", "baseline")
+    e = params["evaluate"]
+    results = {
+        "task": "pickplace",
+        "bank": next(iter(sources.values()))["bank"],
+        "seeds": params["seeds"],
+        "tuning_seeds": params["tuning_seeds"],
+        "collect_policy": params["collect"]["policy"],
+        "protocol": f"{e['runs']} runs x {e['episodes']} episodes",
+        "evaluation_seed": e["seed"],
+        "sources": sources,
+        "comparisons": {} if ratio is None else {"mixed": {"episodes_to_solve_vs_baseline": ratio}},
+        "targets": params["report"]["targets"],
+    }
+    results["missed"] = missed(results, results["targets"])
+    return results
+
+
 def compare(results: dict[str, dict[str, Any]], model: str, baseline: str) -> float | None:
     """`model`'s mean episodes to solve as a fraction of `baseline`'s (lower is better)."""
     if model not in results or baseline not in results:
