@@ -28,6 +28,7 @@ stages:
       - stages/generate_images.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/scenes.py
@@ -51,6 +52,7 @@ stages:
       - stages/generate_images.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/scenes.py
@@ -74,6 +76,7 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/optim.py
+      - wmhri/params.py
       - wmhri/plots.py
       - wmhri/runtime.py
       - wmhri/scenes.py
@@ -109,6 +112,7 @@ stages:
       - wmhri/controller.py
       - wmhri/env.py
       - wmhri/optim.py
+      - wmhri/params.py
       - wmhri/render.py
       - wmhri/rollout.py
       - wmhri/runtime.py
@@ -143,6 +147,7 @@ stages:
       - wmhri/learn_model.py
       - wmhri/model.py
       - wmhri/optim.py
+      - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py
@@ -333,6 +338,7 @@ stages:
       - wmhri/env.py
       - wmhri/model.py
       - wmhri/optim.py
+      - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py

@@ -14,12 +14,12 @@ from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import behaviour
 from wmhri.env import HRIPickPlaceEnv
-from wmhri.errors import UsageError, check_range
+from wmhri.params import check_options, rule_of
 from wmhri.rollout import Observer, run_episodes
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.task import ACTION_NAMES, STATE_NAMES
 
-POLICIES = ("random", "epsilon-greedy", "oracle-epsilon")
+POLICIES = rule_of("collect", "policy")[1]  # one list, params.py's
 
 
 def command(
@@ -46,10 +46,8 @@ def command(
     device: DeviceOption = "auto",
 ) -> None:
     """Record real transitions, each observation encoded by V, for M to learn from."""
-    check_range("--episodes", episodes, 1)
-    check_range("--epsilon", epsilon, 0.0, 1.0)
-    if policy not in POLICIES:
-        raise UsageError(f"--policy must be one of {', '.join(POLICIES)}, got {policy!r}")
+    check_options("collect", episodes=episodes, epsilon=epsilon, policy=policy)
+    check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out_path)
     model, bank = load_vae_and_bank(vae, images, device=dev)

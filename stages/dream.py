@@ -15,7 +15,7 @@ from stages._options import DeviceOption
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err
-from wmhri.errors import check_range
+from wmhri.params import check_options
 from wmhri.plots import grid, save_png
 from wmhri.runtime import device_of, resolve_device, seed_everything
 from wmhri.task import INITIAL_STATES, N_ACTIONS
@@ -45,9 +45,8 @@ def command(
     device: DeviceOption = "auto",
 ) -> None:
     """Roll M forward from real images and decode every imagined latent with V."""
-    check_range("--rollouts", rollouts, 1)
-    check_range("--steps", steps, 1)
-    check_range("--temperature", temperature, 0.0, low_open=True)
+    check_options("dream", rollouts=rollouts, steps=steps, temperature=temperature)
+    check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, plot)
     v, bank = load_vae_and_bank(vae, images, device=dev)

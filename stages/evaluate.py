@@ -16,7 +16,7 @@ from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
 from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_on_bank
-from wmhri.params import load_params
+from wmhri.params import check_options, load_params
 from wmhri.plots import save_json
 from wmhri.rollout import Observer
 from wmhri.runtime import resolve_device
@@ -122,11 +122,8 @@ def _checked(jobs, min_success, runs: int, episodes: int, split: str, seed: int)
     for src, _ in jobs:
         if src not in SOURCES:
             raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
-    if split not in SPLITS:
-        raise UsageError(f"--split must be one of {', '.join(SPLITS)}, got {split!r}")
-    check_range("--runs", runs, 1)
-    check_range("--seed", seed, 0, 2**32 - 1 - runs)
-    check_range("--episodes", episodes, 1)
+    check_options("evaluate", split=split, runs=runs, episodes=episodes, seed=seed)
+    check_range("--seed", seed, 0, 2**32 - 1 - runs)  # run r is seeded seed + r
     if min_success is not None:
         check_range("--min-success", min_success, 0.0, 1.0)
     return runs, episodes, split, seed

@@ -10,7 +10,8 @@ import typer
 
 from wmhri import artefacts
 from wmhri.console import err, progress
-from wmhri.errors import UsageError, check_range
+from wmhri.errors import UsageError
+from wmhri.params import check_options
 from wmhri.plots import grid, save_png
 from wmhri.render import RenderConfig, Renderer
 from wmhri.scenes import ROLES, contact_rows, import_folder, split_per_state
@@ -43,10 +44,8 @@ def command(
     plot: Annotated[Path, typer.Option(help="Contact sheet PNG.")] = Path("data/plots/images.png"),
 ) -> None:
     """Render randomised scenes of the 12 task states (or import photos) into an image bank."""
-    check_range("--per-state", per_state, 1)
-    check_range("--size", size, 16, 512)
-    check_range("--val-fraction", val_fraction, 0.0, 0.9)
-    check_range("--seed", seed, 0, 2**32 - 1)
+    check_options("images", per_state=per_state, size=size, val_fraction=val_fraction)
+    check_options("", seed=seed)
     if role not in ROLES:
         raise UsageError(f"--role must be one of {', '.join(ROLES)}, got {role!r}")
     artefacts.prepare_outputs(out, plot)

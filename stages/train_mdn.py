@@ -13,9 +13,9 @@ from stages._options import DeviceOption
 from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
-from wmhri.errors import check_range
 from wmhri.learn_model import learn_world_model
 from wmhri.model import MDNConfig
+from wmhri.params import check_options
 from wmhri.plots import save_csv, save_json
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.training import FitConfig
@@ -50,12 +50,9 @@ def command(
     device: DeviceOption = "auto",
 ) -> None:
     """Train the world model M: P(z' | z, a) as a Gaussian mixture, reward and termination."""
-    check_range("--components", components, 1)
-    check_range("--hidden", hidden, 1)
-    check_range("--epochs", epochs, 1)
-    check_range("--batch-size", batch_size, 1)
-    check_range("--lr", lr, 0.0, low_open=True)
-    check_range("--val-fraction", val_fraction, 0.0, 0.9, low_open=True)
+    sizes = {"components": components, "hidden": hidden, "batch_size": batch_size}
+    check_options("mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction)
+    check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
     v, bank = load_vae_and_bank(vae, images, device=dev)

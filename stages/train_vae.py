@@ -11,7 +11,8 @@ import typer
 from stages._options import DeviceOption
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
-from wmhri.errors import WmhriError, check_range
+from wmhri.errors import WmhriError
+from wmhri.params import check_options
 from wmhri.plots import grid, save_csv, save_json, save_png
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.scenes import refuse_test_bank
@@ -40,11 +41,8 @@ def command(
     device: DeviceOption = "auto",
 ) -> None:
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
-    check_range("--latent", latent, 1, 64)
-    check_range("--beta", beta, 0.0)
-    check_range("--epochs", epochs, 1)
-    check_range("--batch-size", batch_size, 1)
-    check_range("--lr", lr, 0.0, low_open=True)
+    check_options("vae", latent=latent, beta=beta, epochs=epochs, batch_size=batch_size, lr=lr)
+    check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv")
     bank = _training_bank(images)

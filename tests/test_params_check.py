@@ -54,3 +54,27 @@ def test_cli_reports_one_line(cli, tmp_path):
     r = cli("check-params", path)
     assert r.exit_code == 1
     assert r.stderr.strip() == f"error: {path}: 'dream.steps' must be >= 1, got 0"
+
+
+@pytest.mark.parametrize(
+    "command, section, key, bad",
+    [
+        ("generate-images", "images", "val_fraction", "0"),
+        ("train-mdn", "mdn", "components", "0"),
+        ("train-vae", "vae", "lr", "0"),
+        ("collect", "collect", "epsilon", "1.5"),
+        ("evaluate", "evaluate", "runs", "0"),
+    ],
+)
+def test_cli_and_params_file_refuse_the_same_values(cli, tmp_path, command, section, key, bad):
+    """One rule per parameter: a value the params file may not hold, the option refuses."""
+    flag = "--" + key.replace("_", "-")
+    r = cli(command, flag, bad, "--out", tmp_path / "never.h5")
+    assert r.exit_code == 2 and f"error: {flag} must be" in r.stderr, r.output
+    assert not (tmp_path / "never.h5").exists()
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params[section][key] = yaml.safe_load(bad)
+    path = tmp_path / "params.yaml"
+    path.write_text(yaml.safe_dump(params))
+    with pytest.raises(WmhriError, match=f"'{section}.{key}' must be"):
+        load_params(path)

@@ -16,7 +16,7 @@ import torch
 
 from wmhri.controller import DQN, ControllerConfig
 from wmhri.env import HRIPickPlaceEnv, ImageBank
-from wmhri.errors import UsageError, check_range
+from wmhri.errors import UsageError
 from wmhri.evaluation import policy_accuracy
 from wmhri.imagination import (
     Curve,
@@ -29,6 +29,7 @@ from wmhri.imagination import (
     train_real,
 )
 from wmhri.model import MDNConfig, WorldModel
+from wmhri.params import check_options
 from wmhri.rollout import Observer
 from wmhri.sources import SOURCE_DEFAULTS, SOURCES
 from wmhri.training import FitConfig
@@ -72,23 +73,12 @@ class Settings:
             )
         d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
         s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
-        for name, low in [
-            ("episodes", 1),
-            ("epsilon_decay", 0),
-            ("hidden", 1),
-            ("batch_size", 1),
-            ("target_every", 1),
-            ("parallel", 1),
-            ("imagined_per_real", 0),
-            ("model_epochs", 1),
-            ("probe_every", 1),
-        ]:
-            check_range(_flag(name), getattr(s, name), low)
-        for name in ("gamma", "imagine_until", "epsilon_end"):
-            check_range(_flag(name), getattr(s, name), 0.0, 1.0)
-        for name in ("lr", "replay_ratio", "temperature"):
-            check_range(_flag(name), getattr(s, name), 0.0, low_open=True)
-        check_range("--seed", s.seed, 0, 2**32 - 1)
+        per_source = ("episodes", "epsilon_decay", "replay_ratio", "epsilon_end")
+        check_options("source", **{k: getattr(s, k) for k in per_source})
+        skip = {*per_source, "source", "seed", "train_model"}
+        shared = [f.name for f in dataclasses.fields(s) if f.name not in skip]
+        check_options("controller", **{k: getattr(s, k) for k in shared})
+        check_options("", seed=s.seed)
         return s
 
     def controller_config(self, obs_dim: int) -> ControllerConfig:
@@ -103,10 +93,6 @@ class Settings:
             epsilon_decay=self.epsilon_decay,
             epsilon_end=self.epsilon_end,
         )
-
-
-def _flag(name: str) -> str:
-    return "--" + name.replace("_", "-")
 
 
 def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:

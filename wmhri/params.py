@@ -1,4 +1,6 @@
-"""Validation of `params.yaml` before any stage runs: every key, its type and its range."""
+"""Every parameter's type and range, in one place: `load_params` checks a params file with
+it before any stage runs, and `check_options` checks a stage's command-line options with
+the same rules, so the two can never disagree."""
 
 from __future__ import annotations
 
@@ -7,35 +9,38 @@ from typing import Any
 
 import yaml
 
-from wmhri.errors import WmhriError
+from wmhri.errors import UsageError, WmhriError, check_range
 
-# (type, low, high); None: unbounded. Strings list their allowed values instead.
-Rule = tuple[type, float | None, float | None] | tuple[type, tuple[str, ...]]
+# (type, low, high[, OPEN]); None: unbounded; OPEN: the low bound itself is excluded.
+# Strings list their allowed values instead.
+OPEN = "open"
+Rule = tuple
+SEED_MAX = 2**32 - 1
 _SOURCE: dict[str, Rule] = {
     "episodes": (int, 1, None),
     "epsilon_decay": (int, 0, None),
-    "replay_ratio": (float, 1e-12, None),
+    "replay_ratio": (float, 0.0, None, OPEN),
     "epsilon_end": (float, 0.0, 1.0),
     "needs": (str, ()),
 }
 SEEDS = "seeds"  # a non-empty list of distinct seeds, each an int >= 0: checked below
 TARGETS = "targets"  # a list of {source, metric, min | max}: checked below
 SCHEMA: dict[str, Any] = {
-    "seed": (int, 0, None),
+    "seed": (int, 0, SEED_MAX),
     "seeds": SEEDS,
     "tuning_seeds": SEEDS,
     "images": {
         "test_seed": (int, 0, 2**32 - 1),
         "per_state": (int, 1, None),
         "size": (int, 16, 512),  # and a multiple of 16, for V: checked below
-        "val_fraction": (float, 1e-9, 0.9),  # V needs validation images
+        "val_fraction": (float, 0.0, 0.9, OPEN),  # V needs validation images
     },
     "vae": {
         "latent": (int, 1, 64),
         "beta": (float, 0.0, None),
         "epochs": (int, 1, None),
         "batch_size": (int, 1, None),
-        "lr": (float, 1e-12, None),
+        "lr": (float, 0.0, None, OPEN),
     },
     "collect": {
         "episodes": (int, 1, None),
@@ -47,16 +52,16 @@ SCHEMA: dict[str, Any] = {
         "hidden": (int, 1, None),
         "epochs": (int, 1, None),
         "batch_size": (int, 1, None),
-        "lr": (float, 1e-12, None),
-        "val_fraction": (float, 1e-9, 0.9),
+        "lr": (float, 0.0, None, OPEN),
+        "val_fraction": (float, 0.0, 0.9, OPEN),
     },
     "controller": {
         "hidden": (int, 1, None),
         "gamma": (float, 0.0, 1.0),
-        "lr": (float, 1e-12, None),
+        "lr": (float, 0.0, None, OPEN),
         "batch_size": (int, 1, None),
         "target_every": (int, 1, None),
-        "temperature": (float, 1e-12, None),
+        "temperature": (float, 0.0, None, OPEN),
         "parallel": (int, 1, None),
         "imagined_per_real": (int, 0, None),
         "imagine_until": (float, 0.0, 1.0),
@@ -67,13 +72,13 @@ SCHEMA: dict[str, Any] = {
     "dream": {
         "rollouts": (int, 1, None),
         "steps": (int, 1, None),
-        "temperature": (float, 1e-12, None),
+        "temperature": (float, 0.0, None, OPEN),
     },
     "evaluate": {
         "runs": (int, 1, None),
         "episodes": (int, 1, None),
         "split": (str, ("all", "train", "val")),
-        "seed": (int, 0, None),
+        "seed": (int, 0, SEED_MAX),
     },
     "report": {"targets": TARGETS},
 }
@@ -133,10 +138,34 @@ def _check_value(path: Path, name: str, value: Any, rule: Rule) -> None:
         if allowed and value not in allowed:
             raise WmhriError(f"{path}: '{name}' must be one of {', '.join(allowed)}, got {value!r}")
         return
-    low, high = rule[1], rule[2]
-    if (low is not None and value < low) or (high is not None and value > high):
-        bounds = [f">= {low}"] * (low is not None) + [f"<= {high}"] * (high is not None)
-        raise WmhriError(f"{path}: '{name}' must be {' and '.join(bounds)}, got {value!r}")
+    try:
+        _in_range(f"'{name}'", value, rule)
+    except UsageError as exc:
+        raise WmhriError(f"{path}: {exc}") from None
+
+
+def _in_range(name: str, value: Any, rule: Rule) -> None:
+    """Raise a `UsageError` naming `name` unless `value` obeys `rule` (numbers or choices)."""
+    if rule[0] is str:
+        if rule[1] and value not in rule[1]:
+            raise UsageError(f"{name} must be one of {', '.join(rule[1])}, got {value!r}")
+        return
+    check_range(name, value, rule[1], rule[2], low_open=len(rule) > 3 and rule[3] == OPEN)
+
+
+def rule_of(section: str, key: str) -> Rule:
+    """The rule of `section.key` (`section` "" for a top-level key, "source" for a key of
+    `controller.sources.<source>`)."""
+    if section == "source":
+        return _SOURCE[key]
+    return SCHEMA[key] if not section else SCHEMA[section][key]
+
+
+def check_options(section: str, **values: Any) -> None:
+    """Check command-line options against params.yaml's rules: `check_options("mdn",
+    components=0)` raises `UsageError("--components must be >= 1, got 0")`."""
+    for key, value in values.items():
+        _in_range("--" + key.replace("_", "-"), value, rule_of(section, key))
 
 
 def _check_seeds(path: Path, name: str, value: Any) -> None:
