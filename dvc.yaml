@@ -336,6 +336,7 @@ stages:
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
+      - wmhri/imagination.py
       - wmhri/model.py
       - wmhri/optim.py
       - wmhri/params.py

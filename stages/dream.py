@@ -15,6 +15,7 @@ from stages._options import DeviceOption
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err
+from wmhri.imagination import rollout
 from wmhri.params import check_options
 from wmhri.plots import grid, save_png
 from wmhri.runtime import device_of, resolve_device, seed_everything
@@ -90,24 +91,26 @@ def command(
 def _roll(model, policy, z0: np.ndarray, steps: int, temperature: float, gen, rng):
     """Latents (R, steps+1, D) from the seed on; the action, reward and done taken at each."""
     r = len(z0)
-    z = torch.from_numpy(z0)
-    latents = [z]
+    latents = [torch.from_numpy(z0)]
     actions = np.full((r, steps + 1), -1, np.int64)
     rewards = np.zeros((r, steps + 1), np.float32)
     dones = np.zeros((r, steps + 1), bool)
     alive = np.ones(r, bool)
-    for t in range(steps):
+
+    def choose(z: torch.Tensor) -> torch.Tensor:
         if policy is not None:
-            a = policy(z.to(device_of(policy))).argmax(-1).cpu().numpy()
-        else:
-            a = rng.integers(0, N_ACTIONS, r)
-        out = model.step(z, torch.from_numpy(a), temperature, gen)
-        actions[alive, t] = a[alive]
+            return policy(z.to(device_of(policy))).argmax(-1).cpu()
+        return torch.from_numpy(rng.integers(0, N_ACTIONS, r))
+
+    def on_step(z: torch.Tensor, a: torch.Tensor, out) -> None:
+        t = len(latents) - 1
+        actions[alive, t] = a.numpy()[alive]
         rewards[alive, t] = out.reward.numpy()[alive]
         dones[:, t] = ~alive | out.done.numpy()
-        alive &= ~out.done.numpy()
-        z = out.z
-        latents.append(z)
+        alive[:] = alive & ~out.done.numpy()
+        latents.append(out.z)
+
+    rollout(model, latents[0], choose, temperature, gen, on_step, steps=steps)
     dones[:, steps] = True
     return torch.stack(latents, 1).numpy(), actions, rewards, dones
 

@@ -76,6 +76,34 @@ class DreamConfig:
     temperature: float = 1.0  # M's sampling temperature
 
 
+def rollout(
+    model: Dynamics,
+    z: torch.Tensor,
+    choose: Callable[[torch.Tensor], torch.Tensor],
+    temperature: float,
+    gen: torch.Generator | None,
+    on_step: Callable[[torch.Tensor, torch.Tensor, Step], bool | None],
+    restart: Callable[[int, Step], torch.Tensor] | None = None,
+    steps: int | None = None,
+) -> torch.Tensor:
+    """The one loop that steps M, for dream training, Dyna and the dream pictures.
+
+    From latents z (B, D), each step: `choose(z)` -> actions (B,), M's batched `step`, then
+    `on_step(z, a, out)` (return False to stop), then the next latents: `restart(t, out)`
+    (which may start some rows afresh) or M's own `out.z`. Stops after `steps` if given.
+    """
+    t = 0
+    while steps is None or t < steps:
+        a = choose(z)
+        out = model.step(z, a, temperature, gen)
+        go_on = on_step(z, a, out)
+        z = out.z if restart is None else restart(t, out)
+        t += 1
+        if go_on is False:
+            break
+    return z
+
+
 def train_in_dream(
     agent: DQN,
     model: Dynamics,
@@ -93,18 +121,20 @@ def train_in_dream(
     episode seeded from a real initial-state latent, until `episodes` have finished.
     """
     rng, b = agent.rng, cfg.parallel
-    z = initial[rng.integers(0, len(initial), b)]  # (B, D)
-    ret, t = np.zeros(b), np.zeros(b, np.int64)
-    curve, imagined = Curve(), 0
+    z0 = initial[rng.integers(0, len(initial), b)]  # (B, D)
+    ret, t, finished = np.zeros(b), np.zeros(b, np.int64), np.zeros(b, bool)
+    curve, imagined = Curve(), [0]
     ticker = bar(range(episodes), episodes) if bar else None
-    while len(curve.returns) < episodes:
-        a = agent.act(z, agent.epsilon(len(curve.returns)))
-        out = model.step(torch.from_numpy(z), torch.from_numpy(a), cfg.temperature, gen)
+
+    def choose(z: torch.Tensor) -> torch.Tensor:
+        return torch.from_numpy(agent.act(z.numpy(), agent.epsilon(len(curve.returns))))
+
+    def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> bool:
         z_next, r, done = out.z.numpy(), out.reward.numpy(), out.done.numpy()
-        agent.observe(z, a, r, z_next, done.astype(np.float32))
-        imagined += b
-        ret, t = ret + r, t + 1
-        finished = done | (t >= cfg.max_steps)
+        agent.observe(z.numpy(), a.numpy(), r, z_next, done.astype(np.float32))
+        imagined[0] += b
+        ret[:], t[:] = ret + r, t + 1
+        finished[:] = done | (t >= cfg.max_steps)
         for i in np.flatnonzero(finished)[: episodes - len(curve.returns)]:
             curve.returns.append(float(ret[i]))
             curve.successes.append(bool(done[i] and r[i] == REWARD_HANDOVER))
@@ -112,9 +142,15 @@ def train_in_dream(
             curve.check(agent, probe, probe_every, len(curve.returns))
             if ticker is not None:
                 next(ticker, None)
-        z = np.where(finished[:, None], initial[rng.integers(0, len(initial), b)], z_next)
+        return len(curve.returns) < episodes
+
+    def restart(step: int, out: Step) -> torch.Tensor:
+        fresh = initial[rng.integers(0, len(initial), b)]
         ret[finished], t[finished] = 0.0, 0
-    return curve, imagined
+        return torch.from_numpy(np.where(finished[:, None], fresh, out.z.numpy()))
+
+    rollout(model, torch.from_numpy(z0), choose, cfg.temperature, gen, on_step, restart)
+    return curve, imagined[0]
 
 
 class OnlineModel:
@@ -220,15 +256,21 @@ def _imagine(agent: DQN, model: WorldModel, dyna: DynaConfig) -> int:
     buffer, with random actions, each step one DQN update. Rolling on past the first step
     reaches states that real experience rarely shows (those after rarer gestures).
     """
-    n = agent.cfg.batch_size
-    for i in range(dyna.imagined_per_real):
-        if i % dyna.horizon == 0:
-            z = agent.buffer.sample(n, agent.rng).obs
-        a = torch.from_numpy(agent.rng.integers(0, N_ACTIONS, n))
-        out = model.step(z, a, dyna.temperature)
+    n, k = agent.cfg.batch_size, dyna.imagined_per_real
+
+    def choose(z: torch.Tensor) -> torch.Tensor:
+        return torch.from_numpy(agent.rng.integers(0, N_ACTIONS, n))
+
+    def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> None:
         # clone: tensors made under inference mode cannot enter autograd
-        z_next, done = out.z.clone(), out.done.float()
-        agent.update(Transitions(z, a, out.reward.clone(), z_next, done))
-        restart = torch.from_numpy(agent.buffer.sample(n, agent.rng).obs.numpy())
-        z = torch.where(out.done[:, None], restart, z_next)
-    return n * dyna.imagined_per_real
+        agent.update(Transitions(z, a, out.reward.clone(), out.z.clone(), out.done.float()))
+
+    def restart(i: int, out: Step) -> torch.Tensor:
+        fresh = torch.from_numpy(agent.buffer.sample(n, agent.rng).obs.numpy())
+        if (i + 1) % dyna.horizon == 0 and i + 1 < k:  # a new rollout from real latents
+            return agent.buffer.sample(n, agent.rng).obs
+        return torch.where(out.done[:, None], fresh, out.z.clone())
+
+    z0 = agent.buffer.sample(n, agent.rng).obs
+    rollout(model, z0, choose, dyna.temperature, None, on_step, restart, steps=k)
+    return n * k
