@@ -113,6 +113,7 @@ stages:
       - wmhri/env.py
       - wmhri/optim.py
       - wmhri/params.py
+      - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py
       - wmhri/runtime.py
@@ -125,6 +126,9 @@ stages:
       - collect
     outs:
       - data/transitions.h5
+    metrics:
+      - data/metrics/collect.json:
+          cache: false
 
   train-mdn:
     cmd: >-
@@ -359,6 +363,7 @@ stages:
   report:  # last: every seed's evaluation and curve -> results.json, results.md, results.png
     cmd: wmhri report --params params.yaml
     deps:
+      - data/metrics/collect.json
       - data/metrics/evaluate
       - data/metrics/controllers
       - data/plots/controllers

@@ -15,6 +15,7 @@ from wmhri.console import err, out, progress
 from wmhri.controller import behaviour
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.params import check_options, rule_of
+from wmhri.plots import save_json
 from wmhri.rollout import Observer, run_episodes
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.task import ACTION_NAMES, STATE_NAMES
@@ -43,13 +44,16 @@ def command(
     out_path: Annotated[Path, typer.Option("--out", help="Output transitions.")] = Path(
         "data/transitions.h5"
     ),
+    metrics: Annotated[
+        Path, typer.Option(help="Metrics JSON: the real episodes and steps M's data cost.")
+    ] = Path("data/metrics/collect.json"),
     device: DeviceOption = "auto",
 ) -> None:
     """Record real transitions, each observation encoded by V, for M to learn from."""
     check_options("collect", episodes=episodes, epsilon=epsilon, policy=policy)
     check_options("", seed=seed)
     dev = resolve_device(device)
-    artefacts.prepare_outputs(out_path)
+    artefacts.prepare_outputs(out_path, metrics)
     model, bank = load_vae_and_bank(vae, images, device=dev)
     set_threads()
     seed_everything(seed)
@@ -63,6 +67,9 @@ def command(
     inputs = artefacts.provenance({"images": images, "vae": vae})
     attrs = {"success_rate": float(np.mean(rec.successes))}
     artefacts.write(out_path, "transitions", data, params=params, inputs=inputs, attrs=attrs)
+    seen = int((data["coverage"] > 0).sum())
+    summary = {"episodes": episodes, "real_steps": len(data["action"]), "pairs_seen": seen}
+    save_json(metrics, {**summary, "policy": policy, **attrs})
     _print_coverage(data["coverage"])
     err.print(
         f"wrote {out_path}: {len(data['action'])} transitions, "

@@ -29,6 +29,9 @@ def command(
     controllers: Annotated[
         Path, typer.Option(help="Folder of train-controller's <source>-<seed>.json.")
     ] = Path("data/metrics/controllers"),
+    collect_metrics: Annotated[
+        Path, typer.Option(help="collect's metrics: the real data M learnt from.")
+    ] = Path("data/metrics/collect.json"),
     curves: Annotated[
         Path, typer.Option(help="Folder of the learning curves <source>-<seed>.csv.")
     ] = Path("data/plots/controllers"),
@@ -56,7 +59,8 @@ def command(
         source: [_seed_run(source, s, evaluations, controllers, curves) for s in p["seeds"]]
         for source in p["controller"]["sources"]
     }
-    results = build(p, runs, rng)
+    collect = _json(collect_metrics)
+    results = build(p, runs, rng, collect)
     failures = results["missed"]
     save_json(out_path, results)
     text = markdown(results)
@@ -77,6 +81,15 @@ def command(
         for line in failures:
             err.print(line)
         raise GateFailure(f"{len(failures)} target(s) missed (see above); results written")
+
+
+def _json(path: Path) -> dict:
+    if not path.is_file():
+        raise WmhriError(f"{path}: missing; run collect first (dvc repro)")
+    try:
+        return json.loads(path.read_text())
+    except ValueError:
+        raise WmhriError(f"{path}: not valid JSON; rerun collect") from None
 
 
 def _seed_run(source: str, seed: int, evaluations: Path, controllers: Path, curves: Path):

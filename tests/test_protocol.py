@@ -7,12 +7,15 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from wmhri import artefacts
 from wmhri.controller import load_controller
+from wmhri.env import HRIPickPlaceEnv, ImageBank
 from wmhri.evaluation import policy_accuracy
-from wmhri.report import SeedRun, bootstrap_ci, check_targets, missed, summarize
+from wmhri.report import SeedRun, bootstrap_ci, check_targets, missed, summarize, t_interval
 from wmhri.task import N_STATES, optimal_action
+from wmhri.vision import encode, load_vae
 
 
 def _permuted_labels(src, dest, rng):
@@ -141,8 +144,14 @@ def test_evaluate_reports_the_bank_role_accuracy_and_own_bank(cli, controllers, 
     result = json.loads(out.read_text())
     assert result["bank"] == "train" and result["train_seed"] == 0
     assert result["own_bank"]["success_rate"] == result["success_rate"]  # same bank, same seed
+    # policy accuracy is the greedy action against the optimal one, image by image
     q, _ = load_controller(controllers["real"])
-    assert 0 <= result["policy_accuracy"] <= 1
+    v, _ = load_vae(controllers["vae"])
+    bank = ImageBank.load(controllers["images"])
+    with torch.no_grad():
+        greedy = q(torch.from_numpy(encode(v, bank.images)[0])).argmax(1).numpy()
+    optimal = np.array([optimal_action(int(s)) for s in bank.states])
+    assert result["policy_accuracy"] == pytest.approx(np.mean(greedy == optimal))
 
 
 def test_policy_accuracy_counts_optimal_actions():
@@ -219,3 +228,41 @@ def test_readme_results_are_the_report_table():
     readme = (root / "README.md").read_text()
     table = (root / "data" / "results.md").read_text()
     assert "<!-- data/results.md -->\n" + table + "<!-- end data/results.md -->" in readme
+
+
+def test_t_interval_is_wider_than_the_bootstrap_at_five_seeds():
+    values = np.array([0.53, 0.33, 0.35, 0.46, 0.49])
+    lo, hi = t_interval(values)
+    assert (lo + hi) / 2 == pytest.approx(values.mean())
+    assert hi - lo == pytest.approx(2 * 2.776 * values.std(ddof=1) / np.sqrt(5), rel=1e-3)
+    blo, bhi = bootstrap_ci(values, np.random.default_rng(0))
+    assert hi - lo > bhi - blo
+
+
+@pytest.mark.parametrize("source", ["real", "mixed", "baseline"])
+def test_controllers_in_the_env_do_not_read_the_true_state(chain, monkeypatch, source):
+    """The env's info carries the true state for diagnostics; a learner that read it would
+    train differently when it lies. Every source acting in the env trains bit for bit the
+    same with info["state"] scrambled (the env's own dynamics untouched)."""
+    from wmhri.learn import Settings, learn
+    from wmhri.runtime import seed_everything
+
+    v, _ = load_vae(chain["vae"])
+    bank = ImageBank.load(chain["images"])
+    s = Settings(source=source, episodes=100, imagined_per_real=2, model_epochs=1).resolved()
+
+    def train():
+        agent = learn(s, v, bank, seed_everything(0), torch.device("cpu")).agent
+        assert agent.updates > 20  # enough learning for a state-reading chooser to show
+        return agent.q.state_dict()
+
+    honest = train()
+    liar = np.random.default_rng(5)
+    info = HRIPickPlaceEnv._info
+    monkeypatch.setattr(
+        HRIPickPlaceEnv,
+        "_info",
+        lambda self: {**info(self), "state": int(liar.integers(N_STATES))},
+    )
+    lied = train()
+    assert all(torch.equal(honest[k], lied[k]) for k in honest)

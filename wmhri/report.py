@@ -14,6 +14,39 @@ from typing import Any
 import numpy as np
 
 BOOTSTRAP = 10_000  # resamples of the seeds for each interval
+# Student's t at 0.975 for 1..30 degrees of freedom: the t interval beside the bootstrap one
+T975 = (
+    12.706,
+    4.303,
+    3.182,
+    2.776,
+    2.571,
+    2.447,
+    2.365,
+    2.306,
+    2.262,
+    2.228,
+    2.201,
+    2.179,
+    2.160,
+    2.145,
+    2.131,
+    2.120,
+    2.110,
+    2.101,
+    2.093,
+    2.086,
+    2.080,
+    2.074,
+    2.069,
+    2.064,
+    2.060,
+    2.056,
+    2.052,
+    2.048,
+    2.045,
+    2.042,
+)
 WINDOW = 20  # the learning curve is the success rate over the last 20 episodes
 
 
@@ -35,6 +68,17 @@ def bootstrap_ci(values: np.ndarray, rng: np.random.Generator, level: float = 0.
     return [float(lo), float(hi)]
 
 
+def t_interval(values: np.ndarray) -> list:
+    """Student-t 95% interval of the mean (wider than the percentile bootstrap at few
+    seeds, whose coverage at 5 seeds is nearer 85% than 95%)."""
+    values = np.asarray(values, np.float64)
+    n = len(values)
+    if n < 2:
+        return [float(values.mean())] * 2
+    half = T975[min(n - 1, len(T975)) - 1] * values.std(ddof=1) / np.sqrt(n)
+    return [float(values.mean() - half), float(values.mean() + half)]
+
+
 def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
     """One source's figures over its seeds (success on the bank that evaluate showed)."""
     success = np.array([r.evaluation["success_rate"] for r in runs])
@@ -54,6 +98,7 @@ def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
         "success_mean": float(success.mean()),
         "success_std": float(success.std(ddof=1)) if len(runs) > 1 else 0.0,
         "success_ci95": bootstrap_ci(success, rng),
+        "success_ci95_t": t_interval(success),
         "success_worst": float(success.min()),
         "per_seed": [float(x) for x in success],
         "episodes_to_solve_mean": float(np.mean(to_solve)),
@@ -69,10 +114,16 @@ def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
     }
 
 
-def build(params: dict[str, Any], runs: dict[str, list[SeedRun]], rng) -> dict[str, Any]:
+def build(
+    params: dict[str, Any], runs: dict[str, list[SeedRun]], rng, collect: dict[str, Any]
+) -> dict[str, Any]:
     """`results.json`: every source summed up over its seeds, the comparisons, the targets
-    (from a validated params file) and the lines naming those missed."""
+    (from a validated params file) and the lines naming those missed. `collect` (its
+    metrics) is the real data M learnt from: the dream source's real cost."""
     sources = {name: summarize(r, rng) for name, r in runs.items()}
+    if "dream" in sources:  # C never acts in the env, but its M learnt from real episodes
+        sources["dream"]["model_data_real_steps"] = collect["real_steps"]
+        sources["dream"]["model_data_real_episodes"] = collect["episodes"]
     ratio = compare(sources, "mixed", "baseline")
     e = params["evaluate"]
     results = {
@@ -81,6 +132,7 @@ def build(params: dict[str, Any], runs: dict[str, list[SeedRun]], rng) -> dict[s
         "seeds": params["seeds"],
         "tuning_seeds": params["tuning_seeds"],
         "collect_policy": params["collect"]["policy"],
+        "collect_real_steps": collect["real_steps"],
         "protocol": f"{e['runs']} runs x {e['episodes']} episodes",
         "evaluation_seed": e["seed"],
         "sources": sources,
@@ -147,31 +199,38 @@ def _pct(x: float | None) -> str:
 def markdown(results: dict[str, Any]) -> str:
     """The README's Results table, one row per source, and the targets met or missed."""
     lines = [
-        f"Controllers over seeds {results['seeds']} (mean ± std over seeds, bootstrap 95% "
-        f"interval); each evaluated with the paper's protocol ({results['protocol']}) on the "
-        f"**{results['bank']} bank**, images no stage trained on. M's data: "
-        f"`collect --policy {results['collect_policy']}`.",
+        f"Controllers over seeds {results['seeds']} (mean ± std over seeds; 95% intervals "
+        f"over seeds, percentile bootstrap and Student t); each evaluated with the paper's "
+        f"protocol ({results['protocol']}) on the **{results['bank']} bank**, images no stage "
+        f"trained on. M's data: `collect --policy {results['collect_policy']}`, "
+        f"{results['collect_real_steps']} real steps.",
         "",
-        "| source | success | 95% interval | worst seed | per seed | own bank | "
-        "policy accuracy | episodes to solve¹ | solved | real steps to solve¹ |",
-        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+        "| source | success | 95% bootstrap | 95% t | worst seed | per seed | own bank | "
+        "policy accuracy | episodes to solve¹ | solved | real steps to solve² |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, r in results["sources"].items():
-        lo, hi = r["success_ci95"]
+        (lo, hi), (tlo, thi) = r["success_ci95"], r["success_ci95_t"]
         seeds = ", ".join(f"{100 * x:.1f}" for x in r["per_seed"])
         solve = ", ".join("never" if e is None else str(e) for e in r["episodes_to_solve_per_seed"])
+        steps = f"{r['real_steps_to_solve_mean']:.0f}"
+        if "model_data_real_steps" in r:
+            steps = f"0 + {r['model_data_real_steps']} (M's data)"
         lines.append(
             f"| {name} | {_pct(r['success_mean'])} ± {100 * r['success_std']:.1f} | "
-            f"[{_pct(lo)}, {_pct(hi)}] | {_pct(r['success_worst'])} | {seeds} | "
+            f"[{_pct(lo)}, {_pct(hi)}] | [{_pct(max(tlo, 0))}, {_pct(min(thi, 1))}] | "
+            f"{_pct(r['success_worst'])} | {seeds} | "
             f"{_pct(r['own_bank_success_mean'])} | {100 * r['policy_accuracy']:.2f}% | "
             f"{r['episodes_to_solve_mean']:.0f} ({solve}) | {r['solved_fraction']:.0%} | "
-            f"{r['real_steps_to_solve_mean']:.0f} |"
+            f"{steps} |"
         )
     lines += [
         "",
         "¹ The training episode that closes the first run of 20 successes in a row (behaviour "
         "policy, with its exploration; imagined episodes for dream); a seed that never gets "
-        "there counts as its whole budget.",
+        "there counts as its whole budget. ² Real env steps up to that episode (a seed that "
+        "never solves: all its steps); the dream source takes none itself, but its M learnt "
+        "from collect's.",
     ]
     for name, c in results["comparisons"].items():
         for metric, value in c.items():
