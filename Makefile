@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 	$(BIN)/pip install -q $(TORCH_ARGS) '$(TORCH)'
-	$(BIN)/pip install -q -e '.[pipeline,test]'
+	$(BIN)/pip install -q -e '.[pipeline,test,minari]'
 	touch $(STAMP)
 
 repro: $(STAMP)

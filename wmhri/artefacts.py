@@ -43,6 +43,7 @@ class Dataset:
     shape: tuple[int | str | None, ...]  # None: any size; str: a named dimension
     chunk_images: bool = False  # chunk one image per chunk and gzip-compress
     values: int | None = None  # integer labels must lie in 0 .. values - 1
+    optional: bool = False  # older files may lack it: read as -1 over its first dimension
 
 
 @dataclass(frozen=True)
@@ -89,6 +90,9 @@ KINDS: dict[str, Kind] = {
                 Dataset("step", "int64", ("T",)),
                 Dataset("state", "int64", ("T",), values=N_STATES),  # diagnostics only
                 Dataset("next_state", "int64", ("T",), values=N_STATES),
+                # the bank images shown (-1: not a bank image); older files lack them
+                Dataset("image_index", "int64", ("T",), optional=True),
+                Dataset("next_image_index", "int64", ("T",), optional=True),
                 Dataset("coverage", "int64", (12, 4)),
             ),
         ),
@@ -230,7 +234,15 @@ def read(path: str | Path, kind: str | None = None) -> Artefact:
                     f"{path}: schema_version {version} is newer than this wmhri "
                     f"({__version__}) reads ({spec.version}); upgrade wmhri"
                 )
-            data = {d.name: _read_dataset(f, d, path) for d in spec.datasets}
+            data = {
+                d.name: _read_dataset(f, d, path)
+                for d in spec.datasets
+                if not (d.optional and d.name not in f)
+            }
+            for d in spec.datasets:
+                if d.name not in data:  # an optional dataset an older file lacks
+                    size = next(data[o.name].shape[0] for o in spec.datasets if o.name in data)
+                    data[d.name] = np.full(size, -1, np.int64)
             weights = {}
             if spec.has_weights:
                 if WEIGHTS not in f or not isinstance(f[WEIGHTS], h5py.Group):

@@ -111,6 +111,7 @@ def _register() -> None:
         collect,
         dream,
         evaluate,
+        export,
         generate_images,
         inspect,
         report,
@@ -127,6 +128,7 @@ def _register() -> None:
     app.command("dream")(dream.command)
     app.command("evaluate")(evaluate.command)
     app.command("report")(report.command)
+    app.command("export")(export.command)
     app.command("inspect")(inspect.command)
     app.command("check-params")(check_params.command)
 

@@ -67,6 +67,8 @@ class Record:
                 "step",
                 "state",
                 "next_state",
+                "image_index",
+                "next_image_index",
             )
         }
     )
@@ -84,6 +86,8 @@ class Record:
             "step": np.int64,
             "state": np.int64,
             "next_state": np.int64,
+            "image_index": np.int64,
+            "next_image_index": np.int64,
         }
         return {k: np.asarray(v, dtypes.get(k, np.float32)) for k, v in self.columns.items()}
 
@@ -118,7 +122,10 @@ def run_episodes(
             x2, lv2 = observer(obs, info2)
             for key, v in zip(
                 rec.columns,
-                (x, lv, x2, lv2, a, r, term, trunc, ep, t, info["state"], info2["state"]),
+                (
+                    *(x, lv, x2, lv2, a, r, term, trunc, ep, t, info["state"], info2["state"]),
+                    *(info.get("image_index", -1), info2.get("image_index", -1)),
+                ),
                 strict=True,
             ):
                 rec.columns[key].append(v)
