@@ -6,22 +6,19 @@ from pathlib import Path
 
 import numpy as np
 
+from stages._shared import made_for
 from wmhri import artefacts, checkpoints
 from wmhri.errors import WmhriError
 from wmhri.model import load_mdn
-from wmhri.runtime import device_of
 from wmhri.vision import VAE
 
 
 def load_mdn_for(mdn: Path, vae: Path, v: VAE):
     """M and its artefact, refusing an M whose latent or provenance disagrees with V."""
     model, art = load_mdn(mdn)
-    model.to(device_of(v))
-    if model.cfg.latent != v.cfg.latent:
-        raise WmhriError(
-            f"{mdn}: M works on {model.cfg.latent}-dimensional latents but {vae} "
-            f"has {v.cfg.latent}; retrain M on transitions encoded by this V"
-        )
+    d = model.cfg.latent
+    hint = "retrain M on transitions encoded by this V"
+    made_for(v, vae, mdn, (model, art), d, f"M works on {d}-dimensional latents", hint)
     checkpoints.check_made_from(art, "vae", vae, "retrain M (collect, train-mdn) with this V")
     return model, art
 

@@ -41,16 +41,30 @@ def load_vae_and_bank(
     return model, bank
 
 
+def made_for(v: VAE, vae: Path, path: Path, loaded, dim: int, mismatch: str, hint: str):
+    """A model loaded for V (M or C): moved to V's device, refused when its input size
+    (`dim`) or its provenance disagrees with V. `mismatch` says what its size is."""
+    model, art = loaded
+    model.to(device_of(v))
+    if dim != v.cfg.latent:
+        raise WmhriError(f"{path}: {mismatch} but {vae} has {v.cfg.latent}; {hint}")
+    return model, art
+
+
 def load_controller_for(controller: Path, vae: Path, v: VAE):
     """C and its artefact, refusing a C whose input size or provenance disagrees with V."""
+    hint = "train the controller on this V"
     q, art = load_controller(controller)
-    q.to(device_of(v))
-    if q.cfg.obs_dim != v.cfg.latent:
-        raise WmhriError(
-            f"{controller}: C takes {q.cfg.obs_dim}-dimensional inputs but {vae} "
-            f"has {v.cfg.latent}; train the controller on this V"
-        )
-    checkpoints.check_made_from(art, "vae", vae, "train the controller on this V")
+    made_for(
+        v,
+        vae,
+        controller,
+        (q, art),
+        q.cfg.obs_dim,
+        f"C takes {q.cfg.obs_dim}-dimensional inputs",
+        hint,
+    )
+    checkpoints.check_made_from(art, "vae", vae, hint)
     return q, art
 
 

@@ -45,14 +45,22 @@ def command(
         "data/transitions.h5"
     ),
     metrics: Annotated[
-        Path, typer.Option(help="Metrics JSON: the real episodes and steps M's data cost.")
-    ] = Path("data/metrics/collect.json"),
+        Path | None,
+        typer.Option(
+            help="Metrics JSON: the real episodes and steps M's data cost [default: "
+            "data/metrics/collect.json, or beside --out as <out>.json when --out is given]."
+        ),
+    ] = None,
     device: DeviceOption = "auto",
 ) -> None:
     """Record real transitions, each observation encoded by V, for M to learn from."""
     check_options("collect", episodes=episodes, epsilon=epsilon, policy=policy)
     check_options("", seed=seed)
     dev = resolve_device(device)
+    default_out = out_path == Path("data/transitions.h5")
+    metrics = metrics or (
+        Path("data/metrics/collect.json") if default_out else out_path.with_suffix(".json")
+    )
     artefacts.prepare_outputs(out_path, metrics)
     model, bank = load_vae_and_bank(vae, images, device=dev)
     set_threads()

@@ -180,6 +180,10 @@ def write(
 ) -> Path:
     """Validate `data` against the kind's schema and write it atomically to `path`."""
     spec = _kind(kind, path)
+    data = dict(data)
+    for d in spec.datasets:  # an optional dataset not given is written as -1 throughout
+        if d.optional and d.name not in data:
+            data[d.name] = np.full(len(data[spec.datasets[0].name]), -1, np.int64)
     arrays = {d.name: _coerce(d, data, path) for d in spec.datasets}
     _check_dims(spec, arrays, path)
     root = {
