@@ -88,42 +88,34 @@ def test_params_file_fills_every_option_not_given(cli, chain, tmp_path):
     params["controller"]["hidden"] = 8
     path = tmp_path / "params.yaml"
     path.write_text(yaml.safe_dump(params))
-    common = ["--images", chain["images"], "--vae", chain["vae"], "--plots", tmp_path]
-    r = cli(
-        "train-controller",
-        "--params",
-        path,
-        "--source",
-        "real",
-        "--seed",
-        "3",
-        "--out",
-        tmp_path / "a.h5",
-        "--metrics",
-        tmp_path / "a.json",
-        *common,
-    )
-    assert r.exit_code == 0, r.output
-    art = artefacts.read(tmp_path / "a.h5", "controller")
-    assert art.params["episodes"] == 7 and art.params["hidden"] == 8
-    assert art.params["epsilon_decay"] == params["controller"]["sources"]["real"]["epsilon_decay"]
-    r = cli(
-        "train-controller",
-        "--params",
-        path,
-        "--source",
-        "real",
-        "--episodes",
-        "5",
-        "--out",
-        tmp_path / "b.h5",
-        "--metrics",
-        tmp_path / "b.json",
-        *common,
-    )
-    assert r.exit_code == 0, r.output
-    art = artefacts.read(tmp_path / "b.h5", "controller")
-    assert art.params["episodes"] == 5 and art.params["hidden"] == 8
+
+    def train(name: str, *extra: str):
+        r = cli(
+            "train-controller",
+            "--params",
+            path,
+            "--source",
+            "real",
+            *extra,
+            "--images",
+            chain["images"],
+            "--vae",
+            chain["vae"],
+            "--plots",
+            tmp_path,
+            "--out",
+            tmp_path / f"{name}.h5",
+            "--metrics",
+            tmp_path / f"{name}.json",
+        )
+        assert r.exit_code == 0, r.output
+        return artefacts.read(tmp_path / f"{name}.h5", "controller").params
+
+    got = train("a", "--seed", "3")
+    assert got["episodes"] == 7 and got["hidden"] == 8
+    assert got["epsilon_decay"] == params["controller"]["sources"]["real"]["epsilon_decay"]
+    got = train("b", "--episodes", "5")  # an option on the command line wins
+    assert got["episodes"] == 5 and got["hidden"] == 8
 
 
 def _imports(path: Path) -> set[Path]:
