@@ -14,14 +14,13 @@ from stages._options import DeviceOption, on_command_line
 from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
-from wmhri.imagination import DreamConfig, DynaConfig
 from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, from_params, learn
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.sources import SOURCE_DEFAULTS, SOURCES
 
-C, DR, DY = Settings(), DreamConfig(), DynaConfig()
+S = Settings()  # the defaults, in one place
 SETTING_NAMES = {f.name for f in dataclasses.fields(Settings)}
 
 
@@ -46,10 +45,10 @@ def command(
             help=f"Episodes over which epsilon decays to its floor {_per_source('epsilon_decay')}."
         ),
     ] = None,
-    hidden: Annotated[int, typer.Option(help="Hidden units of the Q-network.")] = C.hidden,
-    gamma: Annotated[float, typer.Option(help="Discount.")] = C.gamma,
-    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = C.lr,
-    batch_size: Annotated[int, typer.Option(help="DQN minibatch.")] = C.batch_size,
+    hidden: Annotated[int, typer.Option(help="Hidden units of the Q-network.")] = S.hidden,
+    gamma: Annotated[float, typer.Option(help="Discount.")] = S.gamma,
+    lr: Annotated[float, typer.Option(help="Adam learning rate.")] = S.lr,
+    batch_size: Annotated[int, typer.Option(help="DQN minibatch.")] = S.batch_size,
     epsilon_end: Annotated[
         float | None,
         typer.Option(help=f"Exploration left after the decay {_per_source('epsilon_end')}."),
@@ -60,21 +59,21 @@ def command(
     ] = None,
     target_every: Annotated[
         int, typer.Option(help="Updates between target-network syncs.")
-    ] = C.target_every,
-    temperature: Annotated[float, typer.Option(help="M's sampling temperature.")] = DR.temperature,
+    ] = S.target_every,
+    temperature: Annotated[float, typer.Option(help="M's sampling temperature.")] = S.temperature,
     parallel: Annotated[
         int, typer.Option(help="Dream: imagined episodes stepped in one batch.")
-    ] = DR.parallel,
+    ] = S.parallel,
     imagined_per_real: Annotated[
         int, typer.Option(help="Mixed: imagined DQN updates after each real step.")
-    ] = DY.imagined_per_real,
+    ] = S.imagined_per_real,
     imagine_until: Annotated[
         float,
         typer.Option(help="Mixed: fraction of the episodes after which C learns from real only."),
-    ] = DY.imagine_until,
+    ] = S.imagine_until,
     model_epochs: Annotated[
         int, typer.Option(help="Mixed: epochs of M on all real data after each real episode.")
-    ] = DY.model_epochs,
+    ] = S.model_epochs,
     model_out: Annotated[
         Path, typer.Option(help="Real with --train-model: where M is written.")
     ] = Path("data/mdn-online.h5"),
@@ -97,7 +96,7 @@ def command(
             help="Episodes between checks of the greedy action on every bank image against "
             "the optimal one (a diagnostic: only the check reads the labels)."
         ),
-    ] = Settings.probe_every,
+    ] = S.probe_every,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
     mdn: Annotated[Path, typer.Option(help="Trained M (dream source).")] = Path("data/mdn.h5"),

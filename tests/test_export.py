@@ -12,16 +12,8 @@ from wmhri.env import ImageBank
 def test_minari_round_trip(cli, chain, tmp_path, monkeypatch):
     minari = pytest.importorskip("minari")
     root = tmp_path / "datasets"
-    r = cli(
-        "export",
-        root,
-        "--transitions",
-        chain["transitions"],
-        "--images",
-        chain["images"],
-        "--dataset-id",
-        "wmhri/tiny-v0",
-    )
+    args = ("export", root, "--transitions", chain["transitions"], "--images", chain["images"])
+    r = cli(*args, "--dataset-id", "wmhri/tiny-v0")
     assert r.exit_code == 0, r.output
     monkeypatch.setenv("MINARI_DATASETS_PATH", str(root))
     ds = minari.load_dataset("wmhri/tiny-v0")
@@ -37,16 +29,7 @@ def test_minari_round_trip(cli, chain, tmp_path, monkeypatch):
         shown = np.append(tr["image_index"][rows], tr["next_image_index"][rows[-1]])
         assert np.array_equal(ep.observations, bank.images[shown])  # steps + 1 images
         assert np.allclose(ep.infos["latent"][:-1], tr["mu"][rows])
-    again = cli(
-        "export",
-        root,
-        "--transitions",
-        chain["transitions"],
-        "--images",
-        chain["images"],
-        "--dataset-id",
-        "wmhri/tiny-v0",
-    )
+    again = cli(*args, "--dataset-id", "wmhri/tiny-v0")  # never over an existing dataset
     assert again.exit_code == 1 and "exists already" in again.stderr
 
 

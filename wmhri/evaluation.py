@@ -10,6 +10,8 @@ from wmhri.env import HRIPickPlaceEnv, ImageBank
 from wmhri.rollout import Observer, run_episodes
 from wmhri.task import N_STATES, optimal_action
 
+OPTIMAL = np.array([optimal_action(s) for s in range(N_STATES)])  # state -> the right action
+
 Policy = Callable[[np.ndarray], int]  # latent -> action
 
 
@@ -46,8 +48,7 @@ def policy_accuracy(
     """Fraction of images (latents (N, D), true states (N,)) on which the greedy action is
     the optimal one: an exact, noise-free check over a finite observation set. The labels
     are read here only, as a diagnostic; no learner sees them."""
-    optimal = np.array([optimal_action(int(s)) for s in range(N_STATES)])
-    return float(np.mean(greedy(latents) == optimal[states]))
+    return float(np.mean(greedy(latents) == OPTIMAL[states]))
 
 
 def evaluate_on_bank(
