@@ -148,6 +148,7 @@ stages:
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
+      - wmhri/fast_step.py
       - wmhri/learn_model.py
       - wmhri/model.py
       - wmhri/optim.py
@@ -195,6 +196,7 @@ stages:
       - wmhri/controller.py
       - wmhri/env.py
       - wmhri/evaluation.py
+      - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/learn.py
       - wmhri/model.py
@@ -220,6 +222,8 @@ stages:
         - controller.imagined_per_real
         - controller.imagine_until
         - controller.model_epochs
+        - controller.model_batch_size
+        - controller.model_lr
         - controller.probe_every
         - controller.sources.${item.source}
     outs:
@@ -249,6 +253,7 @@ stages:
       - wmhri/controller.py
       - wmhri/env.py
       - wmhri/evaluation.py
+      - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/learn.py
       - wmhri/model.py
@@ -274,6 +279,8 @@ stages:
       - controller.imagined_per_real
       - controller.imagine_until
       - controller.model_epochs
+      - controller.model_batch_size
+      - controller.model_lr
       - controller.probe_every
       - controller.sources.dream
     outs:
@@ -340,6 +347,7 @@ stages:
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
+      - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/model.py
       - wmhri/optim.py

@@ -43,6 +43,8 @@ controller:  # train-controller (C), shared by the sources
   imagined_per_real: 2
   imagine_until: 0.6  # mixed: after this fraction of the episodes, real steps only
   model_epochs: 1
+  model_batch_size: 64  # M online (mixed, real --train-model): minibatch
+  model_lr: 0.002  # M online: Adam learning rate
   probe_every: 5
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:

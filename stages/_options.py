@@ -2,12 +2,23 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from collections.abc import Iterable
+from typing import Annotated, Any, Literal
 
 import typer
 
+from wmhri.runtime import DEVICES
+
+
+def choice(values: Iterable[str]) -> Any:
+    """An option type that takes one of `values`: `--help` lists them, and any other
+    value is a usage error naming them (typer turns a `Literal` into a click choice)."""
+    return Literal[tuple(values)]
+
+
 DeviceOption = Annotated[
-    str, typer.Option(help="Where the networks run: auto (CUDA when present), cpu or cuda.")
+    choice(DEVICES),
+    typer.Option(help="Where the networks run: auto (CUDA when present), cpu or cuda."),
 ]
 
 

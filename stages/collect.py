@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._options import DeviceOption
+from stages._options import DeviceOption, choice
 from stages._shared import load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
@@ -30,9 +30,9 @@ def command(
     vae: Annotated[Path, typer.Option(help="Trained V (train-vae).")] = Path("data/vae.h5"),
     episodes: Annotated[int, typer.Option(help="Episodes to run.")] = 1000,
     policy: Annotated[
-        str,
+        choice(POLICIES),
         typer.Option(
-            help=f"One of: {', '.join(POLICIES)}. epsilon-greedy is a DQN learning as it "
+            help="epsilon-greedy is a DQN learning as it "
             "collects (the paper's recipe, label-free); random acts uniformly; oracle-epsilon "
             "acts optimally from the TRUE STATE, a labelled reference only."
         ),

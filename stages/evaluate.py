@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from stages._options import DeviceOption, on_command_line
+from stages._options import DeviceOption, choice, on_command_line
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
@@ -28,16 +28,14 @@ SPLITS = {"all": None, "train": 0, "val": 1}
 def command(
     ctx: typer.Context,
     source: Annotated[
-        str, typer.Option(help=f"Which controller, for the default paths: {', '.join(SOURCES)}.")
+        choice(SOURCES), typer.Option(help="Which controller, for the default paths.")
     ] = "real",
     train_seed: Annotated[
         int, typer.Option(help="The controller's training seed, for the default paths.")
     ] = 0,
     runs: Annotated[int, typer.Option(help="Independent runs.")] = 10,
     episodes: Annotated[int, typer.Option(help="Episodes per run.")] = 100,
-    split: Annotated[
-        str, typer.Option(help="Images of --images to show: all, train or val.")
-    ] = "all",
+    split: Annotated[choice(SPLITS), typer.Option(help="Images of --images to show.")] = "all",
     seed: Annotated[int, typer.Option(help="Seed of the first run.")] = 5000,
     params: Annotated[
         Path | None,

@@ -7,10 +7,11 @@ from typing import Annotated
 
 import typer
 
+from stages._options import choice
 from wmhri import artefacts
 from wmhri.console import err
 from wmhri.env import ImageBank
-from wmhri.errors import UsageError, WmhriError
+from wmhri.errors import WmhriError
 from wmhri.export import export_minari
 
 FORMATS = ("minari",)
@@ -18,7 +19,7 @@ FORMATS = ("minari",)
 
 def command(
     folder: Annotated[Path, typer.Argument(help="Datasets root folder to write into.")],
-    format: Annotated[str, typer.Option(help=f"Dataset format: {', '.join(FORMATS)}.")] = "minari",
+    format: Annotated[choice(FORMATS), typer.Option(help="Dataset format.")] = "minari",
     dataset_id: Annotated[
         str, typer.Option(help="Minari dataset id, namespace/name-vN.")
     ] = "wmhri/pickplace-v0",
@@ -31,8 +32,6 @@ def command(
 ) -> None:
     """Export recorded transitions (images, actions, rewards, terminations, truncations;
     V's latents and the bank's image indices as infos) for offline-RL tools."""
-    if format not in FORMATS:
-        raise UsageError(f"--format must be one of {', '.join(FORMATS)}, got {format!r}")
     target = folder / dataset_id
     if target.exists():
         raise WmhriError(f"{target}: exists already; remove it or give another --dataset-id")

@@ -8,9 +8,9 @@ from typing import Annotated
 import numpy as np
 import typer
 
+from stages._options import choice
 from wmhri import artefacts
 from wmhri.console import err, progress
-from wmhri.errors import UsageError
 from wmhri.params import check_options
 from wmhri.plots import grid, save_png
 from wmhri.render import RenderConfig, Renderer
@@ -34,9 +34,9 @@ def command(
         ),
     ] = None,
     role: Annotated[
-        str,
+        choice(ROLES),
         typer.Option(
-            help="train, or test: a bank rendered with a seed of its own that only evaluate "
+            help="test: a bank rendered with a seed of its own that only evaluate "
             "may read (the training stages refuse it)."
         ),
     ] = "train",
@@ -46,8 +46,6 @@ def command(
     """Render randomised scenes of the 12 task states (or import photos) into an image bank."""
     check_options("images", per_state=per_state, size=size, val_fraction=val_fraction)
     check_options("", seed=seed)
-    if role not in ROLES:
-        raise UsageError(f"--role must be one of {', '.join(ROLES)}, got {role!r}")
     artefacts.prepare_outputs(out, plot)
     rng = np.random.default_rng(seed)
     if from_dir is not None:

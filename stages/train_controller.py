@@ -6,11 +6,10 @@ import dataclasses
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
 from stages._mdn import load_mdn_for
-from stages._options import DeviceOption, on_command_line
+from stages._options import DeviceOption, choice, on_command_line
 from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
@@ -32,9 +31,7 @@ def _per_source(name: str) -> str:
 
 def command(
     ctx: typer.Context,
-    source: Annotated[
-        str, typer.Option(help=f"Experience to learn from: {', '.join(SOURCES)}.")
-    ] = "real",
+    source: Annotated[choice(SOURCES), typer.Option(help="Experience to learn from.")] = "real",
     episodes: Annotated[
         int | None,
         typer.Option(help=f"Training episodes {_per_source('episodes')}."),
@@ -74,6 +71,12 @@ def command(
     model_epochs: Annotated[
         int, typer.Option(help="Mixed: epochs of M on all real data after each real episode.")
     ] = S.model_epochs,
+    model_batch_size: Annotated[
+        int, typer.Option(help="Mixed, and real with --train-model: M's online minibatch.")
+    ] = S.model_batch_size,
+    model_lr: Annotated[
+        float, typer.Option(help="Mixed, and real with --train-model: M's online Adam rate.")
+    ] = S.model_lr,
     model_out: Annotated[
         Path, typer.Option(help="Real with --train-model: where M is written.")
     ] = Path("data/mdn-online.h5"),
@@ -161,7 +164,7 @@ def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> 
         {
             "centroids": centroids,
             "initial_latents": initial,
-            "loss_curve": np.zeros((0, 3), np.float32),
+            "loss_curve": online.loss_curve,
         },
         params={"online": True, "epochs_per_episode": ONLINE_EPOCHS_REAL, "seed": seed},
         inputs=inputs,

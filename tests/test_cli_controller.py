@@ -124,7 +124,7 @@ def test_dream_writes_decoded_rollouts(cli, controllers, tmp_path):
 
 def test_unknown_source_and_zero_runs(cli, controllers, tmp_path):
     r = cli("train-controller", "--source", "imagined", "--out", tmp_path / "c.h5")
-    assert r.exit_code == 2 and "--source must be one of real, dream, mixed" in r.stderr
+    assert r.exit_code == 2 and "'--source': 'imagined' is not one of 'real'" in r.stderr
     r = _evaluate(cli, controllers, controllers["real"], tmp_path / "e.json", "--runs", "0")
     assert r.exit_code == 2 and r.stderr.startswith("error: --runs")
     assert not (tmp_path / "c.h5").exists() and not (tmp_path / "e.json").exists()
@@ -168,3 +168,29 @@ def test_mdn_from_another_vae_is_refused(cli, controllers, tmp_path):
 def test_train_model_is_for_the_real_source_only(cli, controllers, tmp_path):
     r = cli("train-controller", "--source", "dream", "--train-model", "--out", tmp_path / "c.h5")
     assert r.exit_code == 2 and "--train-model applies to --source real" in r.stderr
+
+
+def test_train_model_writes_the_online_m_with_its_loss_curve(cli, controllers, tmp_path):
+    """Real with --train-model stores the M it grew: 4 epochs after each of its episodes,
+    on a curve that falls, and an artefact that the dream stage can load."""
+    from wmhri.model import load_mdn
+
+    out, model_out = tmp_path / "c.h5", tmp_path / "online.h5"
+    r = cli(
+        "train-controller",
+        *("--source", "real", "--episodes", "6", "--train-model", "--model-out", model_out),
+        *("--images", controllers["images"], "--vae", controllers["vae"], "--out", out),
+        *("--metrics", tmp_path / "m.json", "--plots", tmp_path),
+    )
+    assert r.exit_code == 0, r.output
+    model, art = load_mdn(model_out)
+    curve = art["loss_curve"]
+    assert curve.shape == (6 * 4, 3) and (curve[:, 0] == np.arange(1, 25)).all()
+    assert np.isfinite(curve[:, 1]).all() and curve[-4:, 1].mean() < curve[:4, 1].mean()
+    assert art.params["online"] and model.cfg.latent == 4
+    dream = cli(
+        "dream",
+        *("--mdn", model_out, "--vae", controllers["vae"], "--images", controllers["images"]),
+        *("--random-actions", "--out", tmp_path / "d.h5", "--plot", tmp_path / "d.png"),
+    )
+    assert dream.exit_code == 0, dream.output

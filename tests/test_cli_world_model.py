@@ -1,6 +1,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from wmhri import artefacts, checkpoints
 from wmhri.model import load_mdn
@@ -126,12 +127,33 @@ def test_options_out_of_range(cli, chain, tmp_path):
     for args, needle in [
         (("train-mdn", "--components", "0"), "--components"),
         (("train-vae", "--latent", "-1"), "--latent"),
-        (("collect", "--policy", "greedy"), "--policy"),
         (("collect", "--episodes", "-1"), "--episodes"),
     ]:
         r = cli(*args, "--out", tmp_path / "x.h5")
         assert r.exit_code == 2 and r.stderr.startswith(f"error: {needle}"), r.stderr
         assert not (tmp_path / "x.h5").exists()
+
+
+CHOICES = [
+    ("collect", "--policy", ("random", "epsilon-greedy", "oracle-epsilon")),
+    ("train-controller", "--source", ("real", "dream", "mixed", "baseline")),
+    ("evaluate", "--source", ("real", "dream", "mixed", "baseline")),
+    ("evaluate", "--split", ("all", "train", "val")),
+    ("generate-images", "--role", ("train", "test")),
+    ("train-mdn", "--device", ("auto", "cpu", "cuda")),
+]
+
+
+@pytest.mark.parametrize(("stage", "option", "values"), CHOICES)
+def test_choice_options_list_their_values_and_refuse_others(cli, tmp_path, stage, option, values):
+    """--help lists every allowed value; any other is one usage line naming the option."""
+    help_text = " ".join(cli(stage, "--help").stdout.split())
+    assert f"{option} <{'|'.join(values)}>" in help_text
+    r = cli(stage, option, "nonsense", "--out", tmp_path / "x.h5")
+    listed = ", ".join(f"'{v}'" for v in values)
+    assert r.exit_code == 2 and len(r.stderr.strip().splitlines()) == 1
+    assert f"'{option}': 'nonsense' is not one of {listed}." in r.stderr
+    assert not (tmp_path / "x.h5").exists()
 
 
 def test_collect_policies(cli, chain, tmp_path):

@@ -7,7 +7,7 @@ import torch
 from wmhri.controller import DQN, ControllerConfig, ReplayBuffer, Transitions
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
-from wmhri.imagination import DreamConfig, episodes_to_solve, train_in_dream, train_real
+from wmhri.imagination import DreamConfig, episodes_to_solve, train_in_dream, train_in_env
 from wmhri.model import Step
 from wmhri.rollout import Observer
 from wmhri.task import (
@@ -67,7 +67,9 @@ def _success(agent, seed=123, episodes=200):
 def test_dqn_solves_the_state_env():
     torch.manual_seed(0)
     agent = DQN(STATE_CFG, np.random.default_rng(0))
-    curve, imagined = train_real(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 450, seed=0)
+    curve, imagined = train_in_env(
+        agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 450, seed=0
+    )
     assert imagined == 0 and curve.real_steps[-1] > 450
     assert _success(agent) == 1.0
     assert episodes_to_solve(curve.successes) is not None
@@ -168,7 +170,7 @@ def test_mixed_learning_imagines_only_until_its_cutoff():
         MDNConfig(latent=N_STATES, components=2, hidden=8), FitConfig(1, 16, 1e-3), gen
     )
     dyna = DynaConfig(imagined_per_real=2, warmup_episodes=1, imagine_until=0.5)
-    curve, imagined = train_real(
+    curve, imagined = train_in_env(
         agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 10, 0, online, dyna
     )
     steps = curve.real_steps

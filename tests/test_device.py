@@ -20,7 +20,10 @@ def test_unknown_device_is_a_usage_error_and_writes_nothing(cli, chain, tmp_path
     out = tmp_path / "m.h5"
     r = cli("train-mdn", "--transitions", chain["transitions"], "--device", "tpu", "--out", out)
     assert r.exit_code == 2
-    assert r.stderr.strip() == "error: --device must be auto, cpu or cuda, got 'tpu'"
+    assert r.stderr.strip() == (
+        "error: Invalid value for '--device': 'tpu' is not one of 'auto', 'cpu', 'cuda'. "
+        "(see --help)"
+    )
     assert not out.exists()
 
 

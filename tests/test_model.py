@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from wmhri import fast_step
 from wmhri.model import MDNConfig, Mixture, WorldModel, mixture_nll, train_world_model
 from wmhri.training import FitConfig
 
@@ -111,7 +112,7 @@ def test_fused_inference_equals_the_three_mlps_and_follows_training():
     opt = torch.optim.Adam(model.parameters(), lr=0.1)
     for _ in range(2):  # before and after the weights change: the fused copy is rebuilt
         with torch.no_grad():
-            out, reward_logits, done_logit = model._fused_forward(z, a)
+            out, reward_logits, done_logit = fast_step.fused_forward(model, z, a)
             x = model._input(z, a)
             assert torch.allclose(out, model.mdn(x), atol=1e-5)
             assert torch.allclose(reward_logits, model.reward(x), atol=1e-5)
@@ -123,13 +124,31 @@ def test_fused_inference_equals_the_three_mlps_and_follows_training():
 
 
 def test_step_does_not_depend_on_how_the_batch_is_split(monkeypatch):
-    import wmhri.model
-
     model = WorldModel(MDNConfig(latent=4, components=6, hidden=16))
     z, a = _inputs(5000, 4)
     threads, runs = torch.get_num_threads(), []
     for block in (256, 10_000):  # threaded blocks, then one block
-        monkeypatch.setattr(wmhri.model, "STEP_BLOCK", block)
+        monkeypatch.setattr(fast_step, "STEP_BLOCK", block)
         runs.append(model.step(z, a, 1.3, torch.Generator().manual_seed(7)))
     assert all(torch.equal(x, y) for x, y in zip(*runs, strict=True))
     assert torch.get_num_threads() == threads  # the block pool gives torch its threads back
+
+
+@pytest.mark.parametrize("temperature", [1.0, 0.6, 1.7])
+@pytest.mark.parametrize("n", [300, 5000])  # one block, and threaded blocks
+def test_fast_step_computes_the_readable_sample(n, temperature, monkeypatch):
+    """The fast path (fused weights, one gather, block threads) is `sample`, row for row."""
+    monkeypatch.setattr(fast_step, "STEP_BLOCK", 1024)
+    model = WorldModel(MDNConfig(latent=3, components=7, hidden=12))
+    with torch.no_grad():  # weights of unit scale: mixtures, rewards and ends that vary
+        for p in model.parameters():
+            p.normal_(generator=torch.Generator().manual_seed(p.numel()))
+    z, a = _inputs(n, 3, seed=1)
+    fast = model.step(z, a, temperature, torch.Generator().manual_seed(3))
+    gen = torch.Generator().manual_seed(3)  # the same draws, in step's order
+    u, noise = torch.rand((n, 1), generator=gen), torch.randn((n, 3), generator=gen)
+    with torch.no_grad():
+        slow = model.sample(z, a, u, noise, temperature)
+    assert torch.allclose(fast.z, slow.z, atol=1e-5)
+    assert torch.equal(fast.reward, slow.reward) and torch.equal(fast.done, slow.done)
+    assert fast.reward.unique().numel() > 1 and 0 < fast.done.float().mean() < 1

@@ -52,7 +52,7 @@ class WmhriGroup(TyperGroup):
             if type(exc).__name__ == "NoArgsIsHelpError":  # bare `wmhri`: show the help
                 print(exc.format_message(), file=sys.stderr)
                 sys.exit(2)
-            return _fail(exc, f"{exc.format_message()} (see --help)", 2)
+            return _fail(exc, f"{_usage_message(exc)} (see --help)", 2)
         except CLICK_ERRORS as exc:
             return _fail(exc, exc.format_message(), exc.exit_code)
         except ABORTS as exc:
@@ -70,6 +70,11 @@ class WmhriGroup(TyperGroup):
         if standalone_mode:
             sys.exit(code)
         return code
+
+
+def _usage_message(exc: Exception) -> str:
+    """Click's message, less the "Value error, " that typer puts before a bad choice."""
+    return exc.format_message().replace("Value error, ", "")
 
 
 def _interrupted(tx: Transaction | None) -> str:

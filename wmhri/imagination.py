@@ -15,7 +15,7 @@ from wmhri.model import MDNConfig, Step, WorldModel, world_model_loss
 from wmhri.optim import Adam
 from wmhri.rollout import Observer, run_episodes
 from wmhri.task import N_ACTIONS, REWARD_HANDOVER
-from wmhri.training import FitConfig, fit
+from wmhri.training import FitConfig, evaluate, fit
 
 
 def episodes_to_solve(successes: list[bool], window: int = 20) -> int | None:
@@ -169,10 +169,22 @@ class OnlineModel:
         self.data: dict[str, list] = {
             k: [] for k in ("z", "z_logvar", "a", "reward", "z_next", "terminated")
         }
+        self.curves: list[np.ndarray] = []  # one (epochs, 3) curve per call of `train`
+        self.seen = 0  # transitions M had been trained on at the last call
 
     def add(self, x, lv, a, r, x2, term) -> None:
         for key, v in zip(self.data, (x, lv, a, r, x2, term), strict=True):
             self.data[key].append(v)
+
+    @property
+    def loss_curve(self) -> np.ndarray:
+        """(epochs, 3): epoch counted over all calls, train loss, and as held-out loss
+        the loss on the transitions new since the last call, before M trained on them."""
+        if not self.curves:
+            return np.zeros((0, 3), np.float32)
+        curve = np.concatenate(self.curves)
+        curve[:, 0] = np.arange(1, len(curve) + 1)
+        return curve
 
     def train(self) -> None:
         dtypes = {"a": torch.int64, "terminated": torch.bool}
@@ -180,9 +192,13 @@ class OnlineModel:
             k: torch.as_tensor(np.asarray(v), dtype=dtypes.get(k, torch.float32))
             for k, v in self.data.items()
         }
-        fit(
+        loss = lambda b: world_model_loss(self.model, b)  # noqa: E731
+        new = {k: v[self.seen :] for k, v in batch.items()}
+        unseen = evaluate(self.model, loss, new, self.fit_cfg)  # eval mode: draws nothing
+        self.seen = len(batch["a"])
+        curve = fit(
             self.model,
-            lambda b: world_model_loss(self.model, b),
+            loss,
             batch,
             None,
             self.fit_cfg,
@@ -191,6 +207,8 @@ class OnlineModel:
             show_progress=False,
             opt=self.opt,
         )
+        curve[:, 2] = unseen
+        self.curves.append(curve)
 
 
 @dataclass(frozen=True)
@@ -200,6 +218,8 @@ class DynaConfig:
     imagined_per_real: int = 6  # imagined DQN updates after each real step
     horizon: int = 3  # imagined steps rolled from each real latent before restarting
     model_epochs: int = 10  # epochs of M on all real data after each real episode (paper: 4)
+    model_batch_size: int = 64  # M's online minibatch
+    model_lr: float = 2e-3  # M's online Adam learning rate
     warmup_episodes: int = 5  # real episodes before imagination starts
     # Fraction of the episodes after which C learns from real steps only: imagination from
     # a young M speeds up early learning, but its mistakes in rare states linger in C.
@@ -207,7 +227,7 @@ class DynaConfig:
     temperature: float = 1.0
 
 
-def train_real(
+def train_in_env(
     agent: DQN,
     env: HRIPickPlaceEnv,
     observer: Observer,
@@ -219,36 +239,62 @@ def train_real(
     probe: Probe | None = None,
     probe_every: int = 5,
 ) -> tuple[Curve, int]:
-    """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M.
+    """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M
+    (the mixed source; without either it is the real or baseline source).
 
     Returns the curve and the number of imagined transitions used.
     """
-    imagined, trained, episode = [0], [False], [0]
-    curve = Curve()
+    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every)
+    rec = run_episodes(
+        env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar
+    )
+    curve = learner.curve
+    curve.returns, curve.successes, curve.real_steps = rec.returns, rec.successes, rec.real_steps
+    return curve, learner.imagined
 
-    def on_step(x, lv, a, r, x2, term):
-        agent.observe(x, a, r, x2, float(term))
-        if online is not None:
-            online.add(x, lv, a, r, x2, term)
-        if dyna is not None and trained[0] and episode[0] < dyna.imagine_until * episodes:
-            imagined[0] += _imagine(agent, online.model, dyna)
 
-    def on_episode(ep: int) -> None:
-        episode[0] = ep + 1
-        curve.check(agent, probe, probe_every, ep + 1)
+@dataclass
+class _EnvLearner:
+    """What `train_in_env` does on each real step and after each real episode."""
+
+    agent: DQN
+    online: OnlineModel | None
+    dyna: DynaConfig | None
+    episodes: int
+    curve: Curve
+    probe: Probe | None
+    probe_every: int
+    episode: int = 0  # real episodes finished
+    model_ready: bool = False  # M has been trained at least once
+    imagined: int = 0  # imagined transitions learnt from
+
+    def imagining(self, episode: int) -> bool:
+        """Mixed learning imagines until `imagine_until` of the episodes have passed."""
+        return self.dyna is not None and episode < self.dyna.imagine_until * self.episodes
+
+    def choose(self, x, state, ep: int) -> int:
+        return int(self.agent.act(x, self.agent.epsilon(ep))[0])
+
+    def on_step(self, x, lv, a, r, x2, term) -> None:
+        self.agent.observe(x, a, r, x2, float(term))
+        if self.online is not None:
+            self.online.add(x, lv, a, r, x2, term)
+        if self.model_ready and self.imagining(self.episode):
+            self.imagined += _imagine(self.agent, self.online.model, self.dyna)
+
+    def on_episode(self, ep: int) -> None:
+        self.episode = ep + 1
+        self.curve.check(self.agent, self.probe, self.probe_every, ep + 1)
+        if self.online is None:
+            return
+        if self.dyna is None:  # real with --train-model: M grows after every episode
+            self.online.train()
+            self.model_ready = True
         # M trained after episode ep first serves episode ep + 1; once imagination has
         # stopped no M is needed any more (mixed does not keep it), so none is trained
-        needed = dyna is None or ep + 1 < dyna.imagine_until * episodes
-        if online is not None and needed and (dyna is None or ep + 1 >= dyna.warmup_episodes):
-            online.train()
-            trained[0] = True
-
-    def choose(x, state, ep):
-        return int(agent.act(x, agent.epsilon(ep))[0])
-
-    rec = run_episodes(env, observer, choose, episodes, seed, on_step, on_episode, bar)
-    curve.returns, curve.successes, curve.real_steps = rec.returns, rec.successes, rec.real_steps
-    return curve, imagined[0]
+        elif self.imagining(ep + 1) and ep + 1 >= self.dyna.warmup_episodes:
+            self.online.train()
+            self.model_ready = True
 
 
 def _imagine(agent: DQN, model: WorldModel, dyna: DynaConfig) -> int:

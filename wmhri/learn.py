@@ -26,7 +26,7 @@ from wmhri.imagination import (
     episodes_to_solve,
     first_perfect,
     train_in_dream,
-    train_real,
+    train_in_env,
 )
 from wmhri.model import MDNConfig, WorldModel
 from wmhri.params import check_options
@@ -58,6 +58,8 @@ class Settings:
     imagined_per_real: int = DynaConfig.imagined_per_real  # mixed: imagined updates per step
     imagine_until: float = DynaConfig.imagine_until  # mixed: imagination stops after this
     model_epochs: int = DynaConfig.model_epochs  # mixed: epochs of M after each episode
+    model_batch_size: int = DynaConfig.model_batch_size  # M online: minibatch
+    model_lr: float = DynaConfig.model_lr  # M online: Adam learning rate
     train_model: bool = False  # real: also grow M online, as the paper did
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
@@ -176,7 +178,7 @@ def learn(
     online = None
     if s.source == "mixed" or s.train_model:
         epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
-        fit_cfg = FitConfig(epochs, 64, 2e-3)
+        fit_cfg = FitConfig(epochs, s.model_batch_size, s.model_lr)
         online = OnlineModel(MDNConfig(latent=v.cfg.latent), fit_cfg, gen, device)
     dyna = None
     if s.source == "mixed":
@@ -186,7 +188,7 @@ def learn(
             temperature=s.temperature,
         )
     env = HRIPickPlaceEnv(image_bank=bank)
-    curve, imagined = train_real(
+    curve, imagined = train_in_env(
         agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every
     )
     return Learnt(agent, curve, imagined, online)

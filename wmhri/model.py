@@ -1,12 +1,13 @@
-"""M: a mixture density network for P(z' | z, a), with reward and termination heads."""
+"""M: a mixture density network for P(z' | z, a), with reward and termination heads.
+
+This module is the readable model: `WorldModel.mixture`, `heads` and `sample` define M.
+`WorldModel.step`, which imagination calls, runs the same function on the fast path in
+`wmhri/fast_step.py` (tested equal to `sample`).
+"""
 
 from __future__ import annotations
 
-import contextlib
 import math
-import threading
-from collections.abc import Iterator
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -15,38 +16,13 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from wmhri import checkpoints
+from wmhri import checkpoints, fast_step
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch, FitConfig, fit
 
 REWARDS = torch.tensor(REWARD_VALUES)
 LOG_2PI = math.log(2 * math.pi)
-STEP_BLOCK = 2048  # rows per block of a batched imagined step (fits a core's L2 cache)
-_POOL: tuple[int, ThreadPoolExecutor] | None = None  # (threads, pool), made on first use
-_POOL_LOCK = threading.Lock()  # torch's thread count is process-wide: one caller at a time
-
-
-@contextlib.contextmanager
-def _block_pool() -> Iterator[ThreadPoolExecutor]:
-    """Threads that each run whole blocks, with torch's own intra-op threading off.
-
-    For matrices this small one core per block beats splitting every op across cores:
-    no fork-join per op, and each block stays in one core's cache (about 10% faster on
-    2 cores). Torch ops release the GIL, so the threads run in parallel.
-    """
-    global _POOL
-    with _POOL_LOCK:
-        threads = torch.get_num_threads()
-        if _POOL is None or _POOL[0] != threads:
-            if _POOL is not None:
-                _POOL[1].shutdown()
-            _POOL = (threads, ThreadPoolExecutor(threads, thread_name_prefix="wmhri-step"))
-        torch.set_num_threads(1)
-        try:
-            yield _POOL[1]
-        finally:
-            torch.set_num_threads(threads)
 
 
 @dataclass(frozen=True)
@@ -92,7 +68,6 @@ class WorldModel(nn.Module):
         self.mdn = mlp(inp, cfg.hidden, k * (1 + 2 * d))
         self.reward = mlp(inp, cfg.hidden, len(REWARD_VALUES))
         self.done = mlp(inp, cfg.hidden, 1)
-        self._param_list = list(self.parameters())  # walked on every step, so kept
 
     @staticmethod
     def _input(z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
@@ -126,126 +101,39 @@ class WorldModel(nn.Module):
     ) -> Step:
         """One imagined transition for a batch: z (B, D), a (B,) -> z', reward, done.
 
-        Temperature as in World Models: mixing logits divided by tau, scales times sqrt(tau).
-        The random numbers are drawn first, so the result does not depend on how the batch
-        is split: batches over `STEP_BLOCK` rows run in blocks that stay in a core's cache,
-        one block per core at a time.
+        Computes `sample` (the definition) on `wmhri.fast_step`'s fast path. The random
+        numbers are drawn first, on the CPU as `generator` is, so a seed gives the same
+        draws on any device and however the fast path splits the batch.
         """
-        n, d = len(z), self.cfg.latent
-        # Drawn on the CPU (as `generator` is), so a seed gives the same draws on any device.
-        u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
-        noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
-        if temperature != 1.0:
-            noise *= math.sqrt(temperature)
-        a, device, back = a.long(), self._param_list[0].device, z.device
-        if device.type != "cpu":  # one block: a GPU wants the whole batch at once
-            u, noise, z, a = (t.to(device) for t in (u, noise, z, a))
-            return Step(*(t.to(back) for t in self._step_block(z, a, u, noise, temperature)))
-        if n <= STEP_BLOCK:
-            return self._step_block(z, a, u, noise, temperature)
-        self._fused()  # build the shared weights once, before the threads read them
+        u = torch.rand((len(z), 1), generator=generator, dtype=z.dtype)
+        noise = torch.randn((len(z), self.cfg.latent), generator=generator, dtype=z.dtype)
+        return fast_step.step(self, z, a, u, noise, temperature)
 
-        def block(i: int) -> Step:
-            rows = slice(i, i + STEP_BLOCK)
-            with torch.inference_mode():  # inference mode is per thread
-                return self._step_block(z[rows], a[rows], u[rows], noise[rows], temperature)
-
-        with _block_pool() as pool:
-            parts = list(pool.map(block, range(0, n, STEP_BLOCK)))
-        return Step(*(torch.cat(t) for t in zip(*parts, strict=True)))
-
-    def _step_block(
+    def sample(
         self,
         z: torch.Tensor,
         a: torch.Tensor,
         u: torch.Tensor,
         noise: torch.Tensor,
-        temperature: float,
+        temperature: float = 1.0,
     ) -> Step:
-        """`step` on one block, given its uniforms u (B, 1) and scaled noise (B, D)."""
-        k, d = self.cfg.components, self.cfg.latent
-        out, reward_logits, done_logit = self._fused_forward(z, a)
-        # Inverse-CDF draw of each row's component: one uniform per row and a binary
-        # search; several times cheaper than torch.multinomial's B*K exponentials.
-        logits = out[:, :k] if temperature == 1.0 else out[:, :k] / temperature
-        cdf = torch.softmax(logits, -1).cumsum_(-1)  # (B, K)
-        pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp_max_(k - 1)  # (B, 1)
-        # Only the picked component's mean and scale are gathered (one gather) and squashed.
-        cols = k + pick * d + torch.arange(d, device=z.device)  # (B, D): mu_k's columns
-        mu, raw = out.gather(1, torch.cat([cols, cols + k * d], 1)).split(d, 1)
-        lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
-        sigma = (lo + (hi - lo) * raw.sigmoid()).exp_()
+        """The imagined step given its random numbers: uniforms u (B, 1), noise (B, D).
+
+        Temperature as in World Models: mixing logits divided by tau, scales times
+        sqrt(tau). The component is the first whose cumulative mixing weight exceeds u.
+        """
+        mix = self.mixture(z, a)
+        weights = torch.softmax(mix.logits / temperature, -1)  # (B, K)
+        cdf = weights.cumsum(-1)
+        pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp(max=len(cdf[0]) - 1)
+        rows = torch.arange(len(z), device=z.device)[:, None]
+        mu, log_sigma = mix.mu[rows, pick, :][:, 0], mix.log_sigma[rows, pick, :][:, 0]  # (B, D)
+        reward_logits, done_logit = self.heads(z, a)
         return Step(
-            torch.addcmul(mu, sigma, noise),
+            mu + log_sigma.exp() * math.sqrt(temperature) * noise,
             REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)],
             done_logit > 0,
         )
-
-    def _fused_forward(
-        self, z: torch.Tensor, a: torch.Tensor
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """The three MLPs at inference in four bias-free matmuls per block (see `_fused`).
-
-        Returns the MDN's raw output (B, K(1+2D)), reward logits (B, 4) and the
-        termination logit (B,).
-        """
-        fused, d = self._fused(), self.cfg.latent
-        x = torch.zeros(len(z), d + N_ACTIONS, dtype=z.dtype, device=z.device)  # (B, D + A)
-        x[:, :d] = z
-        x.scatter_(1, d + a[:, None], 1.0)
-        hidden = torch.mm(x, fused.first).relu_()  # (B, 3P)
-        p = fused.width
-        outs = []
-        for i, (second, third) in enumerate(zip(fused.second, fused.third, strict=True)):
-            h = torch.mm(hidden[:, i * p : (i + 1) * p], second).relu_()  # (B, P)
-            outs.append(torch.mm(h, third))
-        return outs[0], outs[1], outs[2].squeeze(-1)
-
-    def _fused(self) -> FusedWeights:
-        """The fused inference weights, rebuilt only when a parameter has changed."""
-        # Every in-place update (optimiser step, load_state_dict) bumps a tensor's _version.
-        key = tuple((p.data_ptr(), p._version) for p in self._param_list)
-        if getattr(self, "_fused_cache", (None,))[0] != key:
-            self._fused_cache = (key, fuse(self))
-        return self._fused_cache[1]
-
-
-class FusedWeights(NamedTuple):
-    """M's three MLPs laid out for inference.
-
-    Each MLP's hidden layer gets a block of `width` = H + 1, rounded up to a multiple of 4,
-    units: its H units, one unit that is always 1, and zero padding. The constant unit
-    carries each next layer's bias, so no matmul needs a separate bias pass over its
-    output; the one-hot action input carries the first layer's bias. The first layers of
-    the three MLPs run as one matmul.
-    """
-
-    width: int
-    first: torch.Tensor  # (D + A, 3 * width)
-    second: tuple[torch.Tensor, ...]  # 3 x (width, width)
-    third: tuple[torch.Tensor, ...]  # (width, K(1+2D)), (width, 4), (width, 1)
-
-
-@torch.no_grad()
-def fuse(model: WorldModel) -> FusedWeights:
-    """Lay out M's weights as `FusedWeights` (exactly the same function as the MLPs)."""
-    d, h = model.cfg.latent, model.cfg.hidden
-    p = -(-(h + 1) // 4) * 4
-    nets = (model.mdn, model.reward, model.done)
-    first = torch.zeros(d + N_ACTIONS, 3 * p, device=device_of(model))
-    second, third = [], []
-    for i, net in enumerate(nets):
-        w1, b1 = net[0].weight, net[0].bias  # (H, D + A), (H,)
-        first[:, i * p : i * p + h] = w1.t()
-        first[d:, i * p : i * p + h] += b1  # exactly one action input is 1
-        first[d:, i * p + h] = 1.0  # the constant unit
-        w2 = first.new_zeros(p, p)
-        w2[:h, :h], w2[h, :h], w2[h, h] = net[2].weight.t(), net[2].bias, 1.0
-        w3 = first.new_zeros(p, net[4].out_features)
-        w3[:h], w3[h] = net[4].weight.t(), net[4].bias
-        second.append(w2)
-        third.append(w3)
-    return FusedWeights(p, first, tuple(second), tuple(third))
 
 
 def mixture_nll(mix: Mixture, x: torch.Tensor) -> torch.Tensor:

@@ -66,6 +66,8 @@ SCHEMA: dict[str, Any] = {
         "imagined_per_real": (int, 0, None),
         "imagine_until": (float, 0.0, 1.0),
         "model_epochs": (int, 1, None),
+        "model_batch_size": (int, 1, None),
+        "model_lr": (float, 0.0, None, OPEN),
         "probe_every": (int, 1, None),
         "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
     },
