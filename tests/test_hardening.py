@@ -559,3 +559,14 @@ def test_a_journal_with_our_own_pid_is_a_dead_namesakes(tmp_path):
     )
     atomic.recover([tmp_path])  # a container's earlier run had our pid and was killed
     assert final.read_text() == "new" and not list(tmp_path.glob(".wmhri-*"))
+
+
+def test_outputs_get_the_umasks_permissions_not_mkstemps_private_ones(tmp_path):
+    """Other users (a DVC cache shared by a team) can read what a stage writes."""
+    umask = os.umask(0o022)
+    try:
+        with atomic.atomic_path(tmp_path / "a.h5") as tmp:
+            tmp.write_text("new")
+    finally:
+        os.umask(umask)
+    assert (tmp_path / "a.h5").stat().st_mode & 0o777 == 0o644

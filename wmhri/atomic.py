@@ -1,14 +1,24 @@
-"""Atomic file writes, and a stage's outputs replaced all together or not at all.
+"""A stage's outputs replaced all together or not at all.
 
-A file is written under a temporary name beside its final path, fsynced, then renamed over
-it. Inside `transaction()` (every CLI command runs in one) the renames wait for the end of
-the stage and happen together, so an error, Ctrl-C or SIGTERM never leaves a new model
-beside old metrics. The commit first writes a journal (`.wmhri-journal-*`) into every
-output folder; if SIGKILL cuts the commit short, the next stage writing to any of those
-folders settles it from the journal: it finishes the renames when every journal of the
-commit is there (renaming may have begun), and undoes the commit when one is missing
-(renaming had not begun). Temporary and journal names carry the writer's pid, so files of
-a process that is still running are never touched.
+Guaranteed (tests/test_hardening.py kills stages to check each):
+
+- A file is written under a temporary name (`.wmhri-tmp-<pid>-*`) beside its final path,
+  fsynced, then renamed over it: a reader sees the old file or the whole new one.
+- Inside `transaction()` (every CLI command runs in one) the renames wait for the end of
+  the stage and happen together. An error, Ctrl-C or SIGTERM before the end replaces
+  nothing; Ctrl-C or SIGTERM during the renames waits for them to finish.
+- SIGKILL at any moment leaves the previous outputs, or (mid-commit) a set that the next
+  stage writing to any of the same folders settles before it starts: the commit first
+  writes a journal (`.wmhri-journal-<pid>-*`) into every output folder, and settling
+  finishes the renames when every journal of the commit is there (renaming may have
+  begun) and undoes the commit when one is missing (renaming had not begun). Journals
+  hold relative paths, so a moved project still settles.
+- The temporary files and journals of a process that is still running are never touched.
+
+Not guaranteed: pids mean nothing across pid namespaces, so a writer in another container
+sharing the folder looks dead (only the minute's age rule protects its temporary files);
+two stages writing the same output at once each replace it whole, the last one winning;
+a temporary file left by SIGKILL outside a commit stays until a stage next writes there.
 """
 
 from __future__ import annotations
@@ -52,16 +62,14 @@ def atomic_path(final: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside `final`; on success fsync it and move it into place.
 
     Inside `transaction()` the move waits for the commit. On any exception, Ctrl-C or
-    SIGTERM the temporary file is removed and `final` is left as it was. After SIGKILL a
-    `.wmhri-tmp-*` file may remain; `clean_stale_temps` removes it.
+    SIGTERM the temporary file is removed and `final` is left as it was.
     """
     final = Path(final)
     final.parent.mkdir(parents=True, exist_ok=True)
-    clean_stale_temps(final.parent)
-    prefix = f"{TMP_PREFIX}{os.getpid()}-"
-    fd, tmp_name = tempfile.mkstemp(prefix=prefix, suffix=final.suffix, dir=final.parent)
+    recover([final.parent])
+    fd, name = tempfile.mkstemp(f"{final.suffix}", f"{TMP_PREFIX}{os.getpid()}-", final.parent)
     os.close(fd)
-    tmp = Path(tmp_name)
+    tmp = Path(name)
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file normal permissions
@@ -110,6 +118,7 @@ def transaction() -> Iterator[Transaction]:
 
 
 def _commit(tx: Transaction) -> None:
+    """Journals into every folder, then the renames, then the journals go."""
     folders = sorted({final.parent for _, final in tx.pending})
     name = f"{JOURNAL_PREFIX}{os.getpid()}-{os.urandom(4).hex()}.json"
     journals = [d / name for d in folders]
@@ -130,8 +139,7 @@ def _commit(tx: Transaction) -> None:
 
 
 def _journal_text(folder: Path, pending: list[tuple[Path, Path]], journals: list[Path]) -> str:
-    """The journal for `folder`: paths relative to it (a moved project still settles, and
-    no symlink is followed), as lexical paths, never resolved."""
+    """Paths relative to `folder` (lexical, never resolved, so no symlink is followed)."""
 
     def rel(p: Path) -> str:
         return os.path.relpath(os.path.abspath(p), os.path.abspath(folder))
@@ -142,20 +150,17 @@ def _journal_text(folder: Path, pending: list[tuple[Path, Path]], journals: list
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """Record Ctrl-C and SIGTERM instead of acting on them; re-send them once the block is
-    done, to whatever handlers were there before.
+    """Record Ctrl-C and SIGTERM instead of acting on them; re-send them after the block.
 
     Python runs signal handlers in the main thread whichever thread the signal hits, so
-    swapping the handlers holds the signal back for the whole process (a signal mask would
-    hold it only for the thread that set it). Off the main thread nothing can be swapped.
+    swapping the handlers holds the signal back for the whole process. Off the main
+    thread nothing can be swapped.
     """
     caught: list[int] = []
     previous: dict[int, Any] = {}
-    try:
-        for s in _HELD:  # one at a time: a signal between two swaps restores what was set
+    with contextlib.suppress(ValueError):  # ValueError: not the main thread
+        for s in _HELD:
             previous[s] = signal.signal(s, lambda n, f: caught.append(n))
-    except ValueError:  # not the main thread
-        pass
     try:
         yield
     finally:
@@ -177,14 +182,12 @@ def recover(folders: list[Path]) -> None:
 
 
 def clean_stale_temps(folder: Path) -> None:
-    """Settle cut-short commits in `folder`, then remove temporary files of writers that
-    are gone (and older than a minute, in case the pid is another machine's)."""
-    for journal in sorted(folder.glob(f"{JOURNAL_PREFIX}*.json")):
-        _settle(journal)
+    """Remove temporary files of writers that are gone and that are over a minute old
+    (in case the pid is another machine's); this transaction's waiting ones stay."""
     now = time.time()
     waiting = {tmp for tmp, _ in _current.pending} if _current is not None else set()
     for p in folder.glob(f"{TMP_PREFIX}*"):
-        if p in waiting or _writer_alive(p.name, TMP_PREFIX, own=False):
+        if p in waiting or _writer_alive(p.name, TMP_PREFIX):
             continue
         with contextlib.suppress(OSError):
             if now - p.stat().st_mtime > STALE_AFTER_S:
@@ -192,11 +195,8 @@ def clean_stale_temps(folder: Path) -> None:
 
 
 def _settle(journal: Path) -> None:
-    """Finish or undo the commit `journal` describes, unless its writer still runs.
-
-    A journal with this process's own pid is a dead namesake's (a container's earlier run):
-    this process never settles while it commits."""
-    if _writer_alive(journal.name, JOURNAL_PREFIX, own=False):
+    """Finish or undo the commit `journal` describes, unless its writer still runs."""
+    if _writer_alive(journal.name, JOURNAL_PREFIX):
         return
     try:
         entry = json.loads(journal.read_text())
@@ -217,20 +217,17 @@ def _settle(journal: Path) -> None:
         j.unlink(missing_ok=True)
 
 
-def _writer_alive(name: str, prefix: str, own: bool) -> bool:
-    """Whether the process whose pid follows `prefix` in a file name is running; a file
-    with this process's own pid counts as alive only if `own`.
+def _writer_alive(name: str, prefix: str) -> bool:
+    """Whether the process whose pid follows `prefix` in a file name is still running.
 
-    Pids say nothing across pid namespaces: a writer in another container sharing the folder
-    looks dead, and only the minute's age rule protects its temporary files."""
+    A file with this process's own pid is a dead namesake's (a container's earlier run):
+    this process settles nothing of its own while it commits."""
     try:
         pid = int(name[len(prefix) :].split("-", 1)[0])
     except ValueError:
         return False
-    if pid <= 0:
+    if pid <= 0 or pid == os.getpid():
         return False
-    if pid == os.getpid():
-        return own
     try:
         os.kill(pid, 0)
     except ProcessLookupError:
@@ -255,6 +252,7 @@ def sigterm_interrupts():
 
 
 def _write_synced(path: Path, text: str) -> None:
+    """Write `path` whole or not at all (a journal is either complete or absent)."""
     tmp = path.with_name(f"{TMP_PREFIX}{os.getpid()}-{path.name}")  # a temp if cut off
     with open(tmp, "w") as f:
         f.write(text)
@@ -269,9 +267,10 @@ def _fsync(path: Path) -> None:
 
 
 def _fsync_dir(folder: Path) -> None:
+    """Flush a folder's entries (renames) to disk, where the OS allows it."""
     with contextlib.suppress(OSError):
-        dir_fd = os.open(folder, os.O_RDONLY)
+        fd = os.open(folder, os.O_RDONLY)
         try:
-            os.fsync(dir_fd)
+            os.fsync(fd)
         finally:
-            os.close(dir_fd)
+            os.close(fd)
