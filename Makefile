@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 TORCH ?= torch==2.13.0
 TORCH_ARGS ?=
 
-.PHONY: setup repro smoke test lint bench clean
+.PHONY: setup repro smoke test lint bench mutate clean
 
 setup: $(STAMP)
 
@@ -40,6 +40,14 @@ test: $(STAMP) lint
 # Benchmarks (not tests): run after `make repro`; writes bench-results.json.
 bench: $(STAMP)
 	PATH="$(CURDIR)/$(BIN):$$PATH" $(BIN)/python -m bench --pipeline
+
+# Mutation testing of the core modules (pyproject's [tool.mutmut]; not in CI's budget,
+# about an hour on 2 cores): writes mutants/ and prints the score and the survivors.
+mutate: $(STAMP)
+	$(BIN)/pip install -q -e '.[dev]'
+	rm -rf mutants
+	OMP_NUM_THREADS=1 $(BIN)/mutmut run --max-children 2 > mutants.log 2>&1 || true
+	$(BIN)/python scripts/mutation_score.py
 
 # Removes the venv and the untracked artefacts; the metrics and tables git tracks stay
 # (`git checkout data` restores any that a run changed).

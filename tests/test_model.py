@@ -1,4 +1,5 @@
 import math
+import time
 
 import numpy as np
 import pytest
@@ -152,3 +153,27 @@ def test_fast_step_computes_the_readable_sample(n, temperature, monkeypatch):
     assert torch.allclose(fast.z, slow.z, atol=1e-5)
     assert torch.equal(fast.reward, slow.reward) and torch.equal(fast.done, slow.done)
     assert fast.reward.unique().numel() > 1 and 0 < fast.done.float().mean() < 1
+
+
+def test_a_forked_child_steps_large_batches_with_its_own_threads():
+    """The block pool's threads do not survive fork(): a child (a DataLoader worker, a
+    mutation tester) must make its own pool, not wait on the parent's forever."""
+    import os
+
+    model = WorldModel(MDNConfig(latent=2, components=3, hidden=8))
+    z, a = _inputs(3 * fast_step.STEP_BLOCK, 2)
+    expected = model.step(z, a, 1.0, torch.Generator().manual_seed(1)).z  # the parent's pool
+    pid = os.fork()
+    if pid == 0:  # the child: exit 0 only if its threaded step gives the parent's answer
+        got = model.step(z, a, 1.0, torch.Generator().manual_seed(1)).z
+        os._exit(0 if torch.equal(got, expected) else 1)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            assert os.waitstatus_to_exitcode(status) == 0
+            return
+        time.sleep(0.05)
+    os.kill(pid, 9)
+    os.waitpid(pid, 0)
+    pytest.fail("the forked child hung on the parent's thread pool")

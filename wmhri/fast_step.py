@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import math
+import os
 import threading
 import weakref
 from collections.abc import Iterator
@@ -30,6 +31,15 @@ REWARDS = torch.tensor(REWARD_VALUES)
 STEP_BLOCK = 2048  # rows per block of a batched imagined step (fits a core's L2 cache)
 _POOL: tuple[int, ThreadPoolExecutor] | None = None  # (threads, pool), made on first use
 _POOL_LOCK = threading.Lock()  # torch's thread count is process-wide: one caller at a time
+
+
+def _forget_pool() -> None:
+    """A forked child has none of the pool's threads: it makes its own on first use."""
+    global _POOL
+    _POOL = None
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 class FusedWeights(NamedTuple):
