@@ -25,12 +25,14 @@ stages:
       wmhri generate-images --per-state ${images.per_state} --size ${images.size}
       --val-fraction ${images.val_fraction} --seed ${seed}
     deps:
+      - stages/_options.py
       - stages/generate_images.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
     params:
@@ -49,12 +51,14 @@ stages:
       --val-fraction ${images.val_fraction} --seed ${images.test_seed} --role test
       --out data/test-images.h5 --plot data/plots/test-images.png
     deps:
+      - stages/_options.py
       - stages/generate_images.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
     params:
@@ -134,7 +138,7 @@ stages:
     cmd: >-
       wmhri train-mdn --components ${mdn.components} --hidden ${mdn.hidden}
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
-      --val-fraction ${mdn.val_fraction} --seed ${seed}
+      --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble} --seed ${seed}
     deps:
       - data/transitions.h5
       - data/vae.h5
@@ -147,6 +151,7 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/fast_step.py
       - wmhri/learn_model.py
@@ -194,6 +199,7 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
       - wmhri/fast_step.py
@@ -251,6 +257,7 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
       - wmhri/fast_step.py
@@ -346,6 +353,7 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/fast_step.py
       - wmhri/imagination.py

@@ -31,6 +31,7 @@ mdn:  # train-mdn
   batch_size: 64
   lr: 0.002
   val_fraction: 0.2
+  ensemble: 1  # members; > 1 trains an ensemble on bootstrap resamples
 
 controller:  # train-controller (C), shared by the sources
   hidden: 32

@@ -43,6 +43,13 @@ def command(
     val_fraction: Annotated[
         float, typer.Option(help="Fraction of episodes held out for the metrics.")
     ] = 0.2,
+    ensemble: Annotated[
+        int,
+        typer.Option(
+            help="Members: 1 trains one M; more train an ensemble, each on its own bootstrap "
+            "resample, whose disagreement `step` returns (held-out calibration in the metrics)."
+        ),
+    ] = D.ensemble,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     out: Annotated[Path, typer.Option(help="Output world model.")] = Path("data/mdn.h5"),
     metrics: Annotated[Path, typer.Option(help="Metrics JSON.")] = Path("data/metrics/mdn.json"),
@@ -51,7 +58,9 @@ def command(
 ) -> None:
     """Train the world model M: P(z' | z, a) as a Gaussian mixture, reward and termination."""
     sizes = {"components": components, "hidden": hidden, "batch_size": batch_size}
-    check_options("mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction)
+    check_options(
+        "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
+    )
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
@@ -59,7 +68,7 @@ def command(
     tr = load_transitions_for(transitions, vae, v)
     set_threads()
     gen, rng = seed_everything(seed), np.random.default_rng(seed)
-    cfg = MDNConfig(latent=v.cfg.latent, components=components, hidden=hidden)
+    cfg = MDNConfig(latent=v.cfg.latent, components=components, hidden=hidden, ensemble=ensemble)
     centroids = latent_landmarks(v, bank.images, bank.states)[0]  # for the diagnostic only
     m = learn_world_model(
         tr.data, cfg, FitConfig(epochs, batch_size, lr), val_fraction, centroids, gen, rng, dev
@@ -71,6 +80,7 @@ def command(
         "batch_size": batch_size,
         "lr": lr,
         "val_fraction": val_fraction,
+        "ensemble": ensemble,
         "seed": seed,
     }
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}

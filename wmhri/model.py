@@ -34,6 +34,7 @@ class MDNConfig:
     hidden: int = 128  # hidden units of each MLP
     min_log_sigma: float = -4.0  # bounds on each component's log scale, so the NLL stays
     max_log_sigma: float = 1.0  # finite and cannot run off to -inf on repeated latents
+    ensemble: int = 1  # members: 1 is the single M; more, an ensemble (wmhri/ensemble.py)
 
 
 def mlp(inp: int, hidden: int, out: int) -> nn.Sequential:
@@ -179,6 +180,15 @@ def transition_batch(
     }
 
 
+def build_world_model(cfg: MDNConfig) -> nn.Module:
+    """The single M, or an ensemble of `cfg.ensemble` members."""
+    if cfg.ensemble > 1:
+        from wmhri.ensemble import EnsembleWorldModel
+
+        return EnsembleWorldModel(cfg)
+    return WorldModel(cfg)
+
+
 def train_world_model(
     cfg: MDNConfig,
     fit_cfg: FitConfig,
@@ -189,11 +199,20 @@ def train_world_model(
     show_progress: bool = True,
     device: torch.device | str = "cpu",
 ) -> tuple[WorldModel, np.ndarray]:
-    """Fit M (new, or `model` further) on transitions; returns it and its loss curve."""
-    model = model or WorldModel(cfg).to(device)
+    """Fit M (new, or `model` further) on transitions; returns it and its loss curve.
+
+    An ensemble's members each fit their own bootstrap resample of `train` (drawn from
+    `gen`) and are all scored on the whole of `val`."""
+    model = model or build_world_model(cfg).to(device)
+    loss = lambda b: world_model_loss(model, b)  # noqa: E731
+    if cfg.ensemble > 1:
+        from wmhri.ensemble import bootstrap, ensemble_loss, repeat_members
+
+        train, val = bootstrap(train, cfg.ensemble, gen), repeat_members(val, cfg.ensemble)
+        loss = lambda b: ensemble_loss(model, b)  # noqa: E731
     curve = fit(
         model,
-        lambda b: world_model_loss(model, b),
+        loss,
         train,
         val,
         fit_cfg,
@@ -207,7 +226,13 @@ def train_world_model(
 
 @torch.no_grad()
 def heldout_metrics(model: WorldModel, val: Batch) -> dict[str, float]:
-    """Held-out NLL per latent dimension and reward / termination accuracy."""
+    """Held-out NLL per latent dimension and reward / termination accuracy (for an
+    ensemble: of the uniform mixture of its members, and of their mean probabilities, with
+    the calibration of its disagreement)."""
+    if model.cfg.ensemble > 1:
+        from wmhri.ensemble import ensemble_heldout_metrics
+
+        return ensemble_heldout_metrics(model, val)
     model.eval()
     val = {k: v.to(device_of(model)) for k, v in val.items()}
     live = ~val["terminated"]
@@ -244,15 +269,18 @@ def transition_fidelity(
     from wmhri.task import ACTION_NAMES, STATE_NAMES
     from wmhri.vision import nearest
 
-    per_pair = {}
+    per_pair, spread = {}, {}
     for s, a in sorted({(int(s), int(a)) for s, a in zip(state, action, strict=True)}):
         if table[s, a].sum() == 0:
             continue
         z = torch.from_numpy(mu[(state == s) & (action == a)])
         z = z[torch.randint(len(z), (samples,), generator=gen)]
-        nxt = model.step(z, torch.full((samples,), a), 1.0, gen).z.numpy()
-        q = np.bincount(nearest(nxt, centroids), minlength=len(table)) / samples
-        per_pair[f"{STATE_NAMES[s]}/{ACTION_NAMES[a]}"] = 0.5 * float(np.abs(q - table[s, a]).sum())
+        out = model.step(z, torch.full((samples,), a), 1.0, gen)
+        q = np.bincount(nearest(out.z.numpy(), centroids), minlength=len(table)) / samples
+        name = f"{STATE_NAMES[s]}/{ACTION_NAMES[a]}"
+        per_pair[name] = 0.5 * float(np.abs(q - table[s, a]).sum())
+        if hasattr(out, "latent_spread"):  # an ensemble: how much its members disagreed
+            spread[name] = float(out.latent_spread.mean())
     if not per_pair:
         return {
             "tv_mean": float("nan"),
@@ -267,6 +295,13 @@ def transition_fidelity(
         "worst_pair": worst,
         "tv_per_pair": per_pair,
     }
+    if spread:  # does the disagreement rank the pairs by how wrong M is about them?
+        from wmhri.ensemble import spearman
+
+        names = list(per_pair)
+        report["spread_tv_spearman"] = spearman(
+            np.array([spread[k] for k in names]), np.array([per_pair[k] for k in names])
+        )
     if data_next is not None:
         ds, da, dn = data_next
         floors = []
@@ -281,4 +316,4 @@ def transition_fidelity(
 
 def load_mdn(path):
     """M from an `mdn` artefact, and the artefact (its data and attributes)."""
-    return checkpoints.load(path, "mdn", MDNConfig, WorldModel)
+    return checkpoints.load(path, "mdn", MDNConfig, build_world_model)

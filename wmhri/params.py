@@ -54,6 +54,7 @@ SCHEMA: dict[str, Any] = {
         "batch_size": (int, 1, None),
         "lr": (float, 0.0, None, OPEN),
         "val_fraction": (float, 0.0, 0.9, OPEN),
+        "ensemble": (int, 1, 64),
     },
     "controller": {
         "hidden": (int, 1, None),

@@ -1,0 +1,65 @@
+"""Decision-time planning: milliseconds per expectimax decision in a default-size M.
+
+Run `.venv/bin/python -m bench.planning` from the project root; needs no artefacts (M and
+C are randomly initialised: the cost does not depend on their weights). Each decision plans
+from one latent, as `planning_policy` does inside an episode; a greedy decision (one call of
+C) is timed beside it for scale.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import statistics
+import time
+
+import numpy as np
+import torch
+
+from wmhri.controller import ControllerConfig, QNet, greedy_policy
+from wmhri.model import MDNConfig, WorldModel
+from wmhri.planning import PlanConfig, planning_policy
+from wmhri.runtime import set_threads
+from wmhri.task import N_ACTIONS
+
+DECISIONS = 200  # timed decisions per policy, after as many warm-up ones
+
+
+def ms_per_decision(policy, latents: np.ndarray) -> float:
+    """Median wall time of one decision, in milliseconds, over `latents` (N, D)."""
+    for x in latents:  # warm-up: the fused weights, the allocator, the caches
+        policy(x)
+    times = []
+    for x in latents:
+        start = time.perf_counter()
+        policy(x)
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)
+
+
+def rows_per_decision(cfg: PlanConfig) -> int:
+    """Rows M steps in one decision: 4K + (4K)^2 + ... + (4K)^depth."""
+    return sum((N_ACTIONS * cfg.samples) ** level for level in range(1, cfg.depth + 1))
+
+
+def main() -> None:
+    set_threads()
+    torch.manual_seed(0)
+    model, q = WorldModel(MDNConfig(latent=4)), QNet(ControllerConfig(obs_dim=4))
+    cfg, gen = PlanConfig(depth=2, samples=8), torch.Generator().manual_seed(0)
+    latents = torch.randn(DECISIONS, 4, generator=gen).numpy()
+    plan = ms_per_decision(planning_policy(model, q, cfg, gen), latents)
+    greedy = ms_per_decision(greedy_policy(q), latents)
+    rows = rows_per_decision(cfg)
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"{torch.get_num_threads()} torch threads, torch {torch.__version__}"
+    )
+    print(f"expectimax depth {cfg.depth}, K = {cfg.samples}: {plan:.2f} ms per decision")
+    leaves = (N_ACTIONS * cfg.samples) ** cfg.depth
+    print(f"  M rows stepped per decision: {rows:,}; leaves: {leaves:,}")
+    print(f"  {rows / plan * 1e3:,.0f} rows/s; greedy C alone: {greedy:.3f} ms per decision")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,117 @@
+"""The ensemble M: stacked members that each fit, step together, and disagree honestly."""
+
+import numpy as np
+import pytest
+import torch
+
+from wmhri import checkpoints
+from wmhri.ensemble import EnsembleWorldModel, bootstrap, member, spearman
+from wmhri.model import MDNConfig, load_mdn, train_world_model
+from wmhri.training import FitConfig
+
+CFG = MDNConfig(latent=2, components=3, hidden=16, ensemble=4)
+
+
+def _bimodal(n: int, seed: int = 0):
+    """z ~ N(0, 0.1); z' at (+2, 0) with probability 0.7, else (-2, 0); reward 1, never ends."""
+    gen = torch.Generator().manual_seed(seed)
+    z = torch.randn(n, 2, generator=gen) * 0.1
+    upper = torch.rand(n, generator=gen) < 0.7
+    z_next = torch.where(upper[:, None], torch.tensor([2.0, 0.0]), torch.tensor([-2.0, 0.0]))
+    return {
+        "z": z,
+        "a": torch.zeros(n, dtype=torch.long),
+        "reward": torch.ones(n),
+        "z_next": z_next + 0.05 * torch.randn(n, 2, generator=gen),
+        "terminated": torch.zeros(n, dtype=torch.bool),
+    }
+
+
+def test_bootstrap_gives_each_member_its_own_resample():
+    data = {"a": torch.arange(1000)}
+    cols = bootstrap(data, 5, torch.Generator().manual_seed(0))["a"]  # (N, E)
+    assert cols.shape == (1000, 5)
+    unique = [len(torch.unique(cols[:, e])) for e in range(5)]
+    assert all(550 < u < 720 for u in unique)  # ~63% of the points, with repeats
+    assert not torch.equal(cols[:, 0], cols[:, 1])
+
+
+def test_every_member_learns_both_modes_and_the_members_differ():
+    gen = torch.Generator().manual_seed(0)
+    data = _bimodal(3000)
+    val = {k: v[:300] for k, v in _bimodal(300, seed=1).items()}
+    model, curve = train_world_model(
+        MDNConfig(latent=2, components=5, hidden=32, ensemble=3),
+        FitConfig(40, 128, 3e-3),
+        data,
+        val,
+        gen,
+        show_progress=False,
+    )
+    assert curve[-1, 1] < curve[0, 1] and np.isfinite(curve[:, 2]).all()
+    z, a = data["z"][:4000], data["a"][:4000]
+    for e in range(3):  # each member on its own is a fitted M
+        s = member(model, e).step(z, a, 1.0, gen)
+        assert (s.z[:, 0] > 0).float().mean().item() == pytest.approx(0.7, abs=0.06)
+        assert s.reward.eq(1.0).all() and not s.done.any()
+    w = model.mdn[0].weight
+    assert not torch.allclose(w[0], w[1])  # own initialisation, own data
+
+
+@pytest.mark.parametrize("temperature", [1.0, 0.5])
+def test_the_stacked_step_is_each_members_own_step(temperature):
+    """Row i of the batched step is member m_i's `sample` with row i's draws."""
+    model = EnsembleWorldModel(MDNConfig(latent=3, components=5, hidden=12, ensemble=4))
+    with torch.no_grad():
+        for p in model.parameters():
+            p.normal_(generator=torch.Generator().manual_seed(p.numel()))
+    n, gen = 500, torch.Generator().manual_seed(2)
+    z, a = torch.randn(n, 3, generator=gen), torch.randint(0, 4, (n,), generator=gen)
+    out = model.step(z, a, temperature, torch.Generator().manual_seed(5))
+    draws = torch.Generator().manual_seed(5)  # the step's draws, in its order
+    m = torch.randint(4, (n,), generator=draws)
+    u, noise = torch.rand((n, 1), generator=draws), torch.randn((n, 3), generator=draws)
+    assert len(torch.unique(m)) == 4
+    for e in range(4):
+        rows = m == e
+        with torch.no_grad():
+            own = member(model, e).sample(z[rows], a[rows], u[rows], noise[rows], temperature)
+        assert torch.allclose(out.z[rows], own.z, atol=1e-5)
+        assert torch.equal(out.reward[rows], own.reward) and torch.equal(out.done[rows], own.done)
+
+
+def test_members_that_agree_have_no_spread_and_members_that_differ_do():
+    model = EnsembleWorldModel(CFG)
+    z, a = torch.randn(64, 2), torch.randint(0, 4, (64,))
+    assert (model.step(z, a).latent_spread > 0).all()  # independent initialisations
+    with torch.no_grad():
+        for p in model.parameters():
+            p.copy_(p[:1].expand_as(p))  # every member = member 0
+    same = model.step(z, a)
+    assert torch.allclose(same.latent_spread, torch.zeros(64), atol=1e-6)
+    assert torch.allclose(same.reward_spread, torch.zeros(64), atol=1e-6)
+
+
+def test_an_ensemble_artefact_loads_back_as_the_same_ensemble(tmp_path):
+    model = EnsembleWorldModel(CFG)
+    data = {
+        "centroids": np.zeros((12, 2), np.float32),
+        "initial_latents": np.zeros((3, 2), np.float32),
+        "loss_curve": np.zeros((1, 3), np.float32),
+    }
+    checkpoints.save(tmp_path / "m.h5", "mdn", model, data, params={}, inputs={})
+    back, _ = load_mdn(tmp_path / "m.h5")
+    assert isinstance(back, EnsembleWorldModel) and back.cfg == CFG
+    z, a = torch.randn(50, 2), torch.randint(0, 4, (50,))
+    one = model.step(z, a, 1.0, torch.Generator().manual_seed(0))
+    two = back.step(z, a, 1.0, torch.Generator().manual_seed(0))
+    assert all(torch.equal(x, y) for x, y in zip(one, two, strict=True))
+
+
+def test_spearman_is_the_rank_correlation_with_average_ranks_for_ties():
+    x = np.array([1.0, 2.0, 2.0, 3.0, 5.0])
+    y = np.array([10.0, 20.0, 25.0, 30.0, 1.0])
+    rx, ry = np.array([0, 1.5, 1.5, 3, 4]), np.array([1, 2, 3, 4, 0])
+    assert spearman(x, y) == pytest.approx(np.corrcoef(rx, ry)[0, 1])
+    assert spearman(x, 2 * x + 1) == pytest.approx(1.0)
+    assert np.isnan(spearman(x[:2], y[:2]))

@@ -1,0 +1,260 @@
+"""An ensemble M: E world models with stacked weights, and how much they disagree.
+
+Each member is the MDN of `wmhri/model.py` (mixture over next latents, reward classes,
+termination) trained on its own bootstrap resample of the transitions, from its own
+initialisation. Every layer of every member runs as one batched matmul (`torch.baddbmm`
+over stacked (E, in, out) weights), never a Python loop over members.
+
+`step` samples each row's next latent, reward and end from one member drawn at random
+per row (as PETS and MBPO do) and returns the members' disagreement beside it: the
+spread of their predicted next-latent means, and of their reward-class and termination
+probabilities. Where the data were thick the members agree; where M is guessing they
+do not, and imagination can be told to stop there (gated Dyna).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from wmhri.model import LOG_2PI, REWARDS, MDNConfig, Mixture, reward_class
+from wmhri.task import N_ACTIONS, REWARD_VALUES
+from wmhri.training import Batch
+
+
+class EnsembleStep(NamedTuple):
+    z: torch.Tensor  # (B, D) next latent, from the row's drawn member
+    reward: torch.Tensor  # (B,) float
+    done: torch.Tensor  # (B,) bool
+    latent_spread: torch.Tensor  # (B,) RMS over dims of the members' next-latent-mean std
+    reward_spread: torch.Tensor  # (B,) largest std over members of a reward / end probability
+
+
+class StackedLinear(nn.Module):
+    """E independent linear layers, applied to (E, B, in) in one batched matmul."""
+
+    def __init__(self, members: int, inp: int, out: int) -> None:
+        super().__init__()
+        bound = 1 / math.sqrt(inp)  # nn.Linear's default initialisation, per member
+        self.weight = nn.Parameter(torch.empty(members, inp, out).uniform_(-bound, bound))
+        self.bias = nn.Parameter(torch.empty(members, 1, out).uniform_(-bound, bound))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return torch.baddbmm(self.bias, x, self.weight)  # (E, B, out)
+
+
+def stacked_mlp(members: int, inp: int, hidden: int, out: int) -> nn.Sequential:
+    return nn.Sequential(
+        StackedLinear(members, inp, hidden),
+        nn.ReLU(),
+        StackedLinear(members, hidden, hidden),
+        nn.ReLU(),
+        StackedLinear(members, hidden, out),
+    )
+
+
+class EnsembleWorldModel(nn.Module):
+    """`cfg.ensemble` MDN world models in stacked weights."""
+
+    def __init__(self, cfg: MDNConfig) -> None:
+        super().__init__()
+        if cfg.ensemble < 2:
+            raise ValueError("an ensemble needs at least 2 members")
+        self.cfg = cfg
+        e, inp, k, d = cfg.ensemble, cfg.latent + N_ACTIONS, cfg.components, cfg.latent
+        self.mdn = stacked_mlp(e, inp, cfg.hidden, k * (1 + 2 * d))
+        self.reward = stacked_mlp(e, inp, cfg.hidden, len(REWARD_VALUES))
+        self.done = stacked_mlp(e, inp, cfg.hidden, 1)
+
+    def _input(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """(E, B, D + A) from z (E, B, D) or (B, D) and a (E, B) or (B,)."""
+        x = torch.cat([z, F.one_hot(a.long(), N_ACTIONS).to(z.dtype)], dim=-1)
+        return x if x.dim() == 3 else x.expand(self.cfg.ensemble, *x.shape)
+
+    def forward(
+        self, z: torch.Tensor, a: torch.Tensor
+    ) -> tuple[Mixture, torch.Tensor, torch.Tensor]:
+        """Every member's mixture (logits (E, B, K), mu and log_sigma (E, B, K, D)),
+        reward-class logits (E, B, 4) and termination logit (E, B)."""
+        e, k, d = self.cfg.ensemble, self.cfg.components, self.cfg.latent
+        x = self._input(z, a)
+        logits, mu, raw = self.mdn(x).split([k, k * d, k * d], dim=-1)
+        lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
+        log_sigma = lo + (hi - lo) * torch.sigmoid(raw)
+        n = x.shape[1]
+        mix = Mixture(logits, mu.view(e, n, k, d), log_sigma.view(e, n, k, d))
+        return mix, self.reward(x), self.done(x).squeeze(-1)
+
+    @torch.inference_mode()
+    def step(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> EnsembleStep:
+        """One imagined transition for a batch, z (B, D), a (B,), with the disagreement.
+
+        Each row's member, its component (inverse CDF of one uniform) and its noise are
+        drawn first, on the CPU, so a seed gives the same draws on any device.
+        """
+        n, d, e = len(z), self.cfg.latent, self.cfg.ensemble
+        member = torch.randint(e, (n,), generator=generator)
+        u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
+        noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
+        device = self.reward[0].weight.device
+        member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
+        mix, reward_logits, done_logit = self(zd, ad)
+        weights = torch.softmax(mix.logits / temperature, -1)  # (E, B, K)
+        rows = torch.arange(n, device=device)
+        cdf = weights[member, rows].cumsum(-1)  # (B, K): each row's own member
+        pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp(max=cdf.shape[1] - 1)
+        mu = mix.mu[member, rows, pick[:, 0]]  # (B, D)
+        sigma = mix.log_sigma[member, rows, pick[:, 0]].exp()
+        own_reward = reward_logits[member, rows].argmax(-1)  # (B,)
+        mean = (torch.softmax(mix.logits, -1).unsqueeze(-1) * mix.mu).sum(-2)  # (E, B, D)
+        probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
+        out = EnsembleStep(
+            mu + sigma * math.sqrt(temperature) * noise,
+            REWARDS.to(device, z.dtype)[own_reward],
+            done_logit[member, rows] > 0,
+            mean.var(0, unbiased=False).mean(-1).sqrt(),  # (B,)
+            probs.std(0, unbiased=False).amax(-1),  # (B,)
+        )
+        return EnsembleStep(*(t.to(z.device) for t in out))
+
+
+def member(model: EnsembleWorldModel, e: int):
+    """Member `e` as a single `WorldModel` (the same function, its own weights)."""
+    from wmhri.model import WorldModel
+
+    single = WorldModel(dataclasses.replace(model.cfg, ensemble=1))
+    with torch.no_grad():
+        for name in ("mdn", "reward", "done"):
+            for mine, theirs in zip(getattr(single, name), getattr(model, name), strict=True):
+                if isinstance(mine, nn.Linear):
+                    mine.weight.copy_(theirs.weight[e].t())
+                    mine.bias.copy_(theirs.bias[e, 0])
+    return single.to(model.reward[0].weight.device).eval()
+
+
+def bootstrap(batch: Batch, members: int, gen: torch.Generator) -> Batch:
+    """(N, E, ...) tensors: column e is member e's resample of `batch`, with replacement."""
+    n = len(batch["a"])
+    idx = torch.randint(n, (n, members), generator=gen)  # (N, E)
+    return {k: v[idx] for k, v in batch.items()}
+
+
+def repeat_members(batch: Batch, members: int) -> Batch:
+    """(N, E, ...) tensors with every member seeing all of `batch` (held-out data)."""
+    return {k: v.unsqueeze(1).expand(-1, members, *v.shape[1:]) for k, v in batch.items()}
+
+
+def ensemble_loss(model: EnsembleWorldModel, batch: Batch) -> torch.Tensor:
+    """`world_model_loss` of every member on its own column of (B, E, ...) data, averaged
+    over members (each member's gradient is its own loss's, over E)."""
+    cols = {k: v.transpose(0, 1) for k, v in batch.items()}  # (E, B, ...)
+    z, a, live = cols["z"], cols["a"], ~cols["terminated"]
+    if model.training and "z_logvar" in cols:  # inputs drawn from V's posterior
+        z = z + torch.randn_like(z) * (0.5 * cols["z_logvar"]).exp()
+    mix, reward_logits, done_logit = model(z, a)
+    nll = member_nll(mix, cols["z_next"])  # (E, B)
+    e = model.cfg.ensemble
+    ce = F.cross_entropy(
+        reward_logits.reshape(-1, len(REWARD_VALUES)),
+        reward_class(cols["reward"]).reshape(-1),
+        reduction="none",
+    ).view(e, -1)
+    bce = F.binary_cross_entropy_with_logits(
+        done_logit, cols["terminated"].float(), reduction="none"
+    )
+    live_nll = (nll * live).sum(-1) / live.sum(-1).clamp(min=1) / model.cfg.latent
+    return (ce.mean(-1) + bce.mean(-1) + live_nll).mean()
+
+
+def member_nll(mix: Mixture, x: torch.Tensor) -> torch.Tensor:
+    """-log p(x) under every member's mixture: x (E, B, D) -> (E, B)."""
+    zs = (x.unsqueeze(-2) - mix.mu) / mix.log_sigma.exp()  # (E, B, K, D)
+    log_n = -0.5 * (zs**2 + LOG_2PI).sum(-1) - mix.log_sigma.sum(-1)  # (E, B, K)
+    return -torch.logsumexp(torch.log_softmax(mix.logits, -1) + log_n, dim=-1)
+
+
+def mixture_of_members_nll(mix: Mixture, x: torch.Tensor) -> torch.Tensor:
+    """-log p(x) under the uniform mixture of the members: x (B, D) -> (B,)."""
+    e = mix.mu.shape[0]
+    log_p = -member_nll(mix, x.expand(e, *x.shape))  # (E, B)
+    return -(torch.logsumexp(log_p, 0) - math.log(e))
+
+
+@torch.no_grad()
+def calibration(model: EnsembleWorldModel, val: Batch, bins: int = 10) -> dict[str, float]:
+    """How well the disagreement predicts M's actual error on held-out transitions.
+
+    `spread_nll_spearman`: rank correlation, over live held-out transitions, between the
+    members' latent spread and M's error there, the ensemble's NLL of the true next latent
+    (which also carries the task's own randomness: a spread that measures only what M does
+    not know need not rank it well). `reward_ece`: expected calibration error
+    of the ensemble's mean reward-class probabilities (confidence of the top class against
+    how often it is right, in `bins` equal-width bins).
+    """
+    model.eval()
+    mix, reward_logits, _ = model(val["z"], val["a"])
+    mean = (torch.softmax(mix.logits, -1).unsqueeze(-1) * mix.mu).sum(-2)  # (E, B, D)
+    spread = mean.var(0, unbiased=False).mean(-1).sqrt()  # (B,)
+    error = mixture_of_members_nll(mix, val["z_next"])  # (B,)
+    live = ~val["terminated"]
+    probs = reward_logits.softmax(-1).mean(0)  # (B, 4)
+    conf, guess = probs.max(-1)
+    right = (guess == reward_class(val["reward"])).float()
+    edges = torch.linspace(0, 1, bins + 1)
+    ece = 0.0
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        inside = (conf > lo) & (conf <= hi)
+        if inside.any():
+            ece += float(inside.float().mean() * (conf[inside].mean() - right[inside].mean()).abs())
+    return {
+        "spread_nll_spearman": spearman(spread[live].cpu().numpy(), error[live].cpu().numpy()),
+        "reward_ece": ece,
+    }
+
+
+def spearman(x: np.ndarray, y: np.ndarray) -> float:
+    """Spearman's rank correlation (average ranks for ties); NaN under 3 points."""
+    if len(x) < 3:
+        return float("nan")
+    rx, ry = _ranks(x), _ranks(y)
+    if rx.std() == 0 or ry.std() == 0:
+        return float("nan")
+    return float(np.corrcoef(rx, ry)[0, 1])
+
+
+def _ranks(x: np.ndarray) -> np.ndarray:
+    """0-based ranks of x, ties sharing their average rank."""
+    _, inverse, counts = np.unique(x, return_inverse=True, return_counts=True)
+    last = np.cumsum(counts) - 1  # each distinct value's last rank
+    return (last - (counts - 1) / 2)[inverse]
+
+
+@torch.no_grad()
+def ensemble_heldout_metrics(model: EnsembleWorldModel, val: Batch) -> dict[str, float]:
+    """`model.heldout_metrics` for an ensemble, with the calibration of its disagreement."""
+    model.eval()
+    val = {k: v.to(model.reward[0].weight.device) for k, v in val.items()}
+    mix, reward_logits, done_logit = model(val["z"], val["a"])
+    live = ~val["terminated"]
+    nll = mixture_of_members_nll(mix, val["z_next"])  # (B,)
+    probs = reward_logits.softmax(-1).mean(0)
+    return {
+        "nll_per_dim": float(nll[live].mean()) / model.cfg.latent if live.any() else float("nan"),
+        "reward_accuracy": float((probs.argmax(-1) == reward_class(val["reward"])).float().mean()),
+        "termination_accuracy": float(
+            ((done_logit.sigmoid().mean(0) > 0.5) == val["terminated"]).float().mean()
+        ),
+        **calibration(model, val),
+    }

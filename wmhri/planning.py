@@ -1,0 +1,97 @@
+"""Decision-time planning in M: an expectimax lookahead, bootstrapped from C's Q-values.
+
+For latents z, action a and depth d >= 1,
+
+    Q_plan(z, a, d) = mean over K samples z' ~ M(z, a) of [r + gamma (1 - done) V(z', d - 1)]
+    V(z, d) = max_a Q_plan(z, a, d) for d > 0;  V(z, 0) = max_a q(z), or 0 without a q.
+
+The tree is expanded breadth-first: one batched `step` of M per depth level over every
+(node, action, sample) row, then the leaves are valued and backed up level by level. A
+decision therefore costs (4K)^depth leaf evaluations, and M steps 4K + (4K)^2 + ... +
+(4K)^depth rows (1,056 at the default depth 2, K = 8). Branches that M ends are still
+expanded, so that every level stays one rectangular batch; their values are masked out.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+from wmhri.imagination import Dynamics
+from wmhri.runtime import device_of
+from wmhri.task import N_ACTIONS
+
+QFunction = Callable[[torch.Tensor], torch.Tensor]  # latents (B, D) -> Q-values (B, 4)
+
+
+@dataclass(frozen=True)
+class PlanConfig:
+    """The expectimax lookahead."""
+
+    depth: int = 2  # M steps looked ahead before the leaves take C's values
+    samples: int = 8  # K next latents drawn from M per (node, action) branch
+    gamma: float = 0.9  # discount, as C's
+    temperature: float = 1.0  # M's sampling temperature
+
+    def __post_init__(self) -> None:
+        if self.depth < 1 or self.samples < 1:
+            raise ValueError(f"depth and samples must be >= 1, got {self.depth}, {self.samples}")
+
+
+@torch.inference_mode()
+def expectimax_values(
+    model: Dynamics,
+    z: torch.Tensor,
+    q: QFunction | None,
+    cfg: PlanConfig,
+    generator: torch.Generator | None = None,
+) -> torch.Tensor:
+    """Planned action values Q_plan (N, 4) of latents z (N, D); see the module docstring."""
+    k = cfg.samples
+    levels = []  # each level's (reward, done) per row, the root's first
+    nodes = z  # (M, D), M = N (4K)^l at level l
+    for _ in range(cfg.depth):
+        rows = nodes.repeat_interleave(N_ACTIONS * k, 0)  # (M 4 K, D): node-major, then action
+        actions = torch.arange(N_ACTIONS, device=z.device).repeat_interleave(k)  # (4 K,)
+        out = model.step(rows, actions.repeat(len(nodes)), cfg.temperature, generator)
+        levels.append((out.reward, out.done))
+        nodes = out.z  # (M 4 K, D)
+    value = leaf_values(q, nodes)  # (N (4K)^depth,)
+    for reward, done in reversed(levels):
+        # `where`, not a product with (1 - done): an ended branch's next latent is M's
+        # arbitrary guess, and its value, even if infinite, must not leak into the sum.
+        target = reward + cfg.gamma * torch.where(done, 0.0, value)  # (M 4 K,)
+        q_plan = target.view(-1, N_ACTIONS, k).mean(-1)  # (M, 4)
+        value = q_plan.max(-1).values  # (M,)
+    return q_plan
+
+
+def leaf_values(q: QFunction | None, z: torch.Tensor) -> torch.Tensor:
+    """V at the leaves: max_a q(z) (B,), on z's device; zeros without a q."""
+    if q is None:
+        return z.new_zeros(len(z))
+    device = device_of(q) if isinstance(q, nn.Module) else z.device
+    return q(z.to(device)).max(-1).values.to(z.device)
+
+
+def planning_policy(
+    model: Dynamics,
+    q: QFunction | None,
+    cfg: PlanConfig,
+    generator: torch.Generator | None = None,
+) -> Callable[[np.ndarray], int]:
+    """latent (D,) -> the action of highest planned value (ties: the lowest index).
+
+    An `evaluation.Policy`. Each decision draws M's samples from `generator`, so a run of
+    decisions is reproducible from the generator's seed.
+    """
+
+    def act(x: np.ndarray) -> int:
+        z = torch.from_numpy(np.asarray(x, np.float32)[None])  # (1, D)
+        return int(expectimax_values(model, z, q, cfg, generator)[0].argmax())
+
+    return act
