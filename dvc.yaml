@@ -199,6 +199,7 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dyna.py
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
@@ -230,6 +231,9 @@ stages:
         - controller.model_epochs
         - controller.model_batch_size
         - controller.model_lr
+        - controller.model_ensemble
+        - controller.gate_quantile
+        - controller.imagine_epsilon
         - controller.probe_every
         - controller.sources.${item.source}
     outs:
@@ -257,6 +261,7 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dyna.py
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
@@ -288,6 +293,9 @@ stages:
       - controller.model_epochs
       - controller.model_batch_size
       - controller.model_lr
+      - controller.model_ensemble
+      - controller.gate_quantile
+      - controller.imagine_epsilon
       - controller.probe_every
       - controller.sources.dream
     outs:
@@ -307,6 +315,8 @@ stages:
       - data/test-images.h5
       - data/images.h5
       - data/vae.h5
+      - data/mdn.h5  # read when evaluate.plan > 0
+      - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py
       - stages/evaluate.py
@@ -314,10 +324,15 @@ stages:
       - wmhri/atomic.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
+      - wmhri/fast_step.py
+      - wmhri/imagination.py
+      - wmhri/model.py
       - wmhri/optim.py
       - wmhri/params.py
+      - wmhri/planning.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rollout.py

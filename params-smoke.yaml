@@ -46,6 +46,9 @@ controller:  # train-controller (C), shared by the sources
   model_epochs: 1
   model_batch_size: 64  # M online (mixed, real --train-model): minibatch
   model_lr: 0.002  # M online: Adam learning rate
+  model_ensemble: 1  # mixed: members of the online M (an ensemble on bootstrap resamples)
+  gate_quantile: 0.0  # mixed: imagine only within this quantile of M's disagreement (0: off)
+  imagine_epsilon: 1.0  # mixed: epsilon of imagined actions (1: random)
   probe_every: 5
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:
@@ -83,6 +86,8 @@ evaluate:  # evaluate (the paper's 10 x 100 protocol, on the test bank)
   episodes: 10
   split: all
   seed: 5000  # tuning evaluated with seed 1000 on the training bank; reports use this one
+  plan: 0  # expectimax depth in M per decision, C's values at the leaves (0: C alone)
+  plan_samples: 8  # planning: next latents drawn from M per branch
 
 report:  # the smoke's own targets: a tiny V cannot separate the states, so these check that
   # the protocol runs and reports every metric (a missing one fails), not how well C learns

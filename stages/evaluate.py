@@ -6,9 +6,11 @@ import json
 from pathlib import Path
 from typing import Annotated
 
+import torch
 import typer
 from rich.table import Table
 
+from stages._mdn import load_mdn_for
 from stages._options import DeviceOption, choice, on_command_line
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri import artefacts
@@ -17,6 +19,7 @@ from wmhri.controller import greedy_policy
 from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_on_bank
 from wmhri.params import check_options, load_params
+from wmhri.planning import PlanConfig, planning_policy
 from wmhri.plots import save_json
 from wmhri.rollout import Observer
 from wmhri.runtime import resolve_device
@@ -70,11 +73,23 @@ def command(
             help="Results JSON [default: data/metrics/evaluate/<source>-<train-seed>.json].",
         ),
     ] = None,
+    plan: Annotated[
+        int,
+        typer.Option(
+            help="Plan each decision by an expectimax lookahead of this depth in --mdn, with "
+            "C's Q-values at the leaves (0: act greedily on C alone)."
+        ),
+    ] = 0,
+    plan_samples: Annotated[
+        int, typer.Option(help="Planning: next latents drawn from M per branch.")
+    ] = 8,
+    mdn: Annotated[Path, typer.Option(help="Planning: the M to plan in.")] = Path("data/mdn.h5"),
     device: DeviceOption = "auto",
 ) -> None:
     """Run controllers greedily in the real env, as the paper did: success per run on the
     test bank (and on the training bank beside it), and the exact policy accuracy."""
     opts = {"runs": runs, "episodes": episodes, "split": split, "seed": seed}
+    opts |= {"plan": plan, "plan_samples": plan_samples}
     if params is not None:
         if controller is not None or out_path is not None:
             raise UsageError("--params evaluates at the default paths; drop --controller/--out")
@@ -83,7 +98,7 @@ def command(
         jobs = [(src, s) for src in p["controller"]["sources"] for s in p["seeds"]]
     else:
         jobs = [(source, train_seed)]
-    runs, episodes, split, seed = _checked(jobs, min_success, **opts)
+    runs, episodes, split, seed, plan, plan_samples = _checked(jobs, min_success, **opts)
     paths = [
         (
             controller or Path(f"data/controllers/{src}-{s}.h5"),
@@ -98,12 +113,19 @@ def command(
     if own_images is not None:
         _, own = load_vae_and_bank(vae, own_images, None, dev, test_bank_ok=True)
         banks.append((own, Observer(v, own.images), own_images))
+    model = load_mdn_for(mdn, vae, v)[0] if plan else None
     results, below = [], []
     for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
         q, art = load_controller_for(ctrl, vae, v)
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
-        result = _evaluate(greedy_policy(q), banks, runs, episodes, seed, bar)
-        result |= {"split": split, "source": art.attrs.get("source")}
+        result = _evaluate(
+            _policy(q, model, plan, plan_samples, seed), banks, runs, episodes, seed, bar
+        )
+        result |= {
+            "split": split,
+            "source": art.attrs.get("source"),
+            **_planned(plan, plan_samples, mdn),
+        }
         result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
         save_json(out_file, result)
         results.append(result)
@@ -115,16 +137,29 @@ def command(
         raise GateFailure(f"{'; '.join(below)}: below --min-success {min_success:.1%}")
 
 
-def _checked(jobs, min_success, runs: int, episodes: int, split: str, seed: int):
+def _policy(q, model, depth: int, samples: int, seed: int):
+    """C's greedy policy, or with `depth` an expectimax planner in `model` over C's values."""
+    if not depth:
+        return greedy_policy(q)
+    cfg = PlanConfig(depth=depth, samples=samples, gamma=q.cfg.gamma)
+    return planning_policy(model, q, cfg, torch.Generator().manual_seed(seed))
+
+
+def _planned(depth: int, samples: int, mdn: Path) -> dict:
+    return {"plan": {"depth": depth, "samples": samples, "mdn": str(mdn)}} if depth else {}
+
+
+def _checked(jobs, min_success, runs, episodes, split, seed, plan, plan_samples):
     """The options' values, each checked (a `UsageError` names the first bad one)."""
     for src, _ in jobs:
         if src not in SOURCES:
             raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
     check_options("evaluate", split=split, runs=runs, episodes=episodes, seed=seed)
+    check_options("evaluate", plan=plan, plan_samples=plan_samples)
     check_range("--seed", seed, 0, 2**32 - 1 - runs)  # run r is seeded seed + r
     if min_success is not None:
         check_range("--min-success", min_success, 0.0, 1.0)
-    return runs, episodes, split, seed
+    return runs, episodes, split, seed, plan, plan_samples
 
 
 def _evaluate(policy, banks, runs: int, episodes: int, seed: int, bar=None) -> dict:

@@ -13,6 +13,7 @@ from stages._options import DeviceOption, choice, on_command_line
 from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
+from wmhri.dyna import BAND_NAMES
 from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, from_params, learn
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
@@ -20,6 +21,7 @@ from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.sources import SOURCE_DEFAULTS, SOURCES
 
 S = Settings()  # the defaults, in one place
+AUDIT_COLUMNS = ["episode", *BAND_NAMES]
 SETTING_NAMES = {f.name for f in dataclasses.fields(Settings)}
 
 
@@ -77,6 +79,20 @@ def command(
     model_lr: Annotated[
         float, typer.Option(help="Mixed, and real with --train-model: M's online Adam rate.")
     ] = S.model_lr,
+    model_ensemble: Annotated[
+        int, typer.Option(help="Mixed: members of the online M (2+ to gate imagination).")
+    ] = S.model_ensemble,
+    gate_quantile: Annotated[
+        float,
+        typer.Option(
+            help="Mixed: learn from an imagined transition only while the members' "
+            "disagreement is within this quantile of theirs on M's training data (0: no gate)."
+        ),
+    ] = S.gate_quantile,
+    imagine_epsilon: Annotated[
+        float,
+        typer.Option(help="Mixed: epsilon of imagined actions (1: random; below, C's own)."),
+    ] = S.imagine_epsilon,
     model_out: Annotated[
         Path, typer.Option(help="Real with --train-model: where M is written.")
     ] = Path("data/mdn-online.h5"),
@@ -147,6 +163,8 @@ def command(
     save_json(metrics, summary)
     columns = ["episode", "return", "success", "success_rate20", "real_steps"]
     save_csv(curve_csv, columns, run.curve_rows())
+    if run.audit is not None:  # the uncertainty audit, per episode (a DVC plot)
+        save_csv(curve_csv.with_name(f"{curve_csv.stem}-gate.csv"), AUDIT_COLUMNS, run.audit)
     err.print(
         f"wrote {out}: {s.source} seed {s.seed}, final success "
         f"{summary['final_success_rate']:.0%}, solved at episode {summary['episodes_to_solve']}, "

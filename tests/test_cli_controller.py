@@ -194,3 +194,19 @@ def test_train_model_writes_the_online_m_with_its_loss_curve(cli, controllers, t
         *("--random-actions", "--out", tmp_path / "d.h5", "--plot", tmp_path / "d.png"),
     )
     assert dream.exit_code == 0, dream.output
+
+
+def test_evaluate_plans_in_m_when_asked(cli, controllers, tmp_path):
+    """--plan 2 acts by expectimax in M over C's values, and says so in its results."""
+    out = tmp_path / "plan.json"
+    r = _evaluate(
+        cli, controllers, controllers["real"], out,
+        *("--runs", "2", "--episodes", "10", "--plan", "2", "--plan-samples", "2"),
+        *("--mdn", controllers["mdn"], "--json"),
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    result = json.loads(out.read_text())
+    assert result["plan"] == {"depth": 2, "samples": 2, "mdn": str(controllers["mdn"])}
+    assert len(result["per_run"]) == 2
+    bad = _evaluate(cli, controllers, controllers["real"], tmp_path / "x.json", "--plan", "9")
+    assert bad.exit_code == 2 and "--plan" in bad.stderr and not (tmp_path / "x.json").exists()

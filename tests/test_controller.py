@@ -5,9 +5,10 @@ import pytest
 import torch
 
 from wmhri.controller import DQN, ControllerConfig, ReplayBuffer, Transitions
+from wmhri.dyna import train_in_env
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
-from wmhri.imagination import DreamConfig, episodes_to_solve, train_in_dream, train_in_env
+from wmhri.imagination import DreamConfig, episodes_to_solve, train_in_dream
 from wmhri.model import Step
 from wmhri.rollout import Observer
 from wmhri.task import (
@@ -67,7 +68,7 @@ def _success(agent, seed=123, episodes=200):
 def test_dqn_solves_the_state_env():
     torch.manual_seed(0)
     agent = DQN(STATE_CFG, np.random.default_rng(0))
-    curve, imagined = train_in_env(
+    curve, imagined, _ = train_in_env(
         agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 450, seed=0
     )
     assert imagined == 0 and curve.real_steps[-1] > 450
@@ -159,7 +160,7 @@ def test_zero_epsilon_decay_starts_at_the_floor():
 
 
 def test_mixed_learning_imagines_only_until_its_cutoff():
-    from wmhri.imagination import DynaConfig, OnlineModel
+    from wmhri.dyna import DynaConfig, OnlineModel
     from wmhri.model import MDNConfig
     from wmhri.training import FitConfig
 
@@ -170,7 +171,7 @@ def test_mixed_learning_imagines_only_until_its_cutoff():
         MDNConfig(latent=N_STATES, components=2, hidden=8), FitConfig(1, 16, 1e-3), gen
     )
     dyna = DynaConfig(imagined_per_real=2, warmup_episodes=1, imagine_until=0.5)
-    curve, imagined = train_in_env(
+    curve, imagined, _ = train_in_env(
         agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 10, 0, online, dyna
     )
     steps = curve.real_steps

@@ -15,18 +15,16 @@ import numpy as np
 import torch
 
 from wmhri.controller import DQN, ControllerConfig
+from wmhri.dyna import BAND_NAMES, DynaConfig, OnlineModel, train_in_env
 from wmhri.env import HRIPickPlaceEnv, ImageBank
 from wmhri.errors import UsageError
 from wmhri.evaluation import policy_accuracy
 from wmhri.imagination import (
     Curve,
     DreamConfig,
-    DynaConfig,
-    OnlineModel,
     episodes_to_solve,
     first_perfect,
     train_in_dream,
-    train_in_env,
 )
 from wmhri.model import MDNConfig, WorldModel
 from wmhri.params import check_options
@@ -60,6 +58,9 @@ class Settings:
     model_epochs: int = DynaConfig.model_epochs  # mixed: epochs of M after each episode
     model_batch_size: int = DynaConfig.model_batch_size  # M online: minibatch
     model_lr: float = DynaConfig.model_lr  # M online: Adam learning rate
+    model_ensemble: int = 1  # mixed: members of the online M (2+ for a gate)
+    gate_quantile: float = DynaConfig.gate_quantile  # mixed: the gate's quantile (0: none)
+    imagine_epsilon: float = DynaConfig.imagine_epsilon  # mixed: imagined actions' epsilon
     train_model: bool = False  # real: also grow M online, as the paper did
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
@@ -81,6 +82,11 @@ class Settings:
         shared = [f.name for f in dataclasses.fields(s) if f.name not in skip]
         check_options("controller", **{k: getattr(s, k) for k in shared})
         check_options("", seed=s.seed)
+        if s.gate_quantile > 0 and s.model_ensemble < 2:
+            raise UsageError(
+                "--gate-quantile needs an ensemble M to measure disagreement: "
+                "add --model-ensemble 5 (or set --gate-quantile 0)"
+            )
         return s
 
     def controller_config(self, obs_dim: int) -> ControllerConfig:
@@ -113,6 +119,7 @@ class Learnt:
     curve: Curve
     imagined: int
     online: OnlineModel | None
+    audit: np.ndarray | None = None  # mixed with a gate: [episode, *count per band] rows
 
     def summary(self, settings: Settings) -> dict[str, Any]:
         """The run's metrics: final training success, episodes (and real steps) to solve."""
@@ -131,7 +138,15 @@ class Learnt:
             # bank image (bank labels read by the check only; a real robot has none)
             "episodes_to_accurate": first_perfect(c),
             "final_policy_accuracy": c.probe_values[-1] if c.probe_values else None,
+            **self.audit_summary(),
         }
+
+    def audit_summary(self) -> dict[str, Any]:
+        """With a gate: imagined transitions per disagreement band over the whole run."""
+        if self.audit is None:
+            return {}
+        totals = self.audit[:, 1:].sum(0)
+        return {"gate_bands": dict(zip(BAND_NAMES, map(int, totals), strict=True))}
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The learning curve as a controller artefact stores it."""
@@ -179,16 +194,20 @@ def learn(
     if s.source == "mixed" or s.train_model:
         epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
         fit_cfg = FitConfig(epochs, s.model_batch_size, s.model_lr)
-        online = OnlineModel(MDNConfig(latent=v.cfg.latent), fit_cfg, gen, device)
+        members = s.model_ensemble if s.source == "mixed" else 1
+        cfg = MDNConfig(latent=v.cfg.latent, ensemble=members)
+        online = OnlineModel(cfg, fit_cfg, gen, device)
     dyna = None
     if s.source == "mixed":
         dyna = DynaConfig(
             imagined_per_real=s.imagined_per_real,
             imagine_until=s.imagine_until,
             temperature=s.temperature,
+            gate_quantile=s.gate_quantile,
+            imagine_epsilon=s.imagine_epsilon,
         )
     env = HRIPickPlaceEnv(image_bank=bank)
-    curve, imagined = train_in_env(
+    curve, imagined, audit = train_in_env(
         agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every
     )
-    return Learnt(agent, curve, imagined, online)
+    return Learnt(agent, curve, imagined, online, audit)

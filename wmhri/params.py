@@ -69,6 +69,9 @@ SCHEMA: dict[str, Any] = {
         "model_epochs": (int, 1, None),
         "model_batch_size": (int, 1, None),
         "model_lr": (float, 0.0, None, OPEN),
+        "model_ensemble": (int, 1, 64),
+        "gate_quantile": (float, 0.0, 1.0),
+        "imagine_epsilon": (float, 0.0, 1.0),
         "probe_every": (int, 1, None),
         "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
     },
@@ -82,6 +85,8 @@ SCHEMA: dict[str, Any] = {
         "episodes": (int, 1, None),
         "split": (str, ("all", "train", "val")),
         "seed": (int, 0, SEED_MAX),
+        "plan": (int, 0, 4),
+        "plan_samples": (int, 1, 64),
     },
     "report": {"targets": TARGETS},
 }

@@ -1,0 +1,92 @@
+"""Mixed learning with a gate: imagined transitions M's members disagree on are not learnt."""
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from wmhri.controller import DQN, ControllerConfig
+from wmhri.dyna import BAND_NAMES, DynaConfig, Gate, OnlineModel, imagine, train_in_env
+from wmhri.ensemble import EnsembleStep
+from wmhri.env import HRIPickPlaceEnv
+from wmhri.model import MDNConfig
+from wmhri.rollout import Observer
+from wmhri.task import N_STATES
+from wmhri.training import FitConfig
+
+CFG = ControllerConfig(obs_dim=N_STATES, batch_size=16, learning_starts=1)
+
+
+class DoubtsAction3:
+    """A constructed ensemble: the members agree on every action but the last."""
+
+    def __init__(self) -> None:
+        self.steps = 0
+
+    def step(self, z, a, temperature=1.0, generator=None):
+        self.steps += 1
+        doubt = (a == 3).float()
+        return EnsembleStep(
+            z.clone(),
+            torch.ones(len(z)),
+            torch.zeros(len(z), dtype=torch.bool),
+            3 * doubt,
+            0 * doubt,
+        )
+
+
+def _agent_with_data(seed: int = 0) -> DQN:
+    agent = DQN(CFG, np.random.default_rng(seed))
+    eye = np.eye(N_STATES, dtype=np.float32)
+    agent.buffer.add(eye, np.zeros(N_STATES), np.zeros(N_STATES), eye, np.zeros(N_STATES))
+    return agent
+
+
+def test_the_gate_learns_only_what_the_members_agree_on():
+    agent, model = _agent_with_data(), DoubtsAction3()
+    learnt = []
+    real_update = agent.update
+    agent.update = lambda batch: learnt.append(batch.action.clone()) or real_update(batch)
+    gate = Gate(latent=1.0, reward=1.0)
+    dyna = DynaConfig(imagined_per_real=6, horizon=3)
+    used = imagine(agent, model, dyna, epsilon=1.0, gate=gate)
+    actions = torch.cat(learnt)
+    assert len(actions) == used > 0 and not (actions == 3).any()  # the doubted rows dropped
+    assert gate.bands.sum() == 16 * 6  # every imagined row is audited, learnt or not
+    assert gate.bands[BAND_NAMES.index("2_to_4")] == 16 * 6 - used  # spread 3 = 3x threshold
+
+
+def test_without_a_gate_every_imagined_row_is_learnt():
+    agent, model = _agent_with_data(), DoubtsAction3()
+    assert imagine(agent, model, DynaConfig(imagined_per_real=6), epsilon=1.0) == 16 * 6
+
+
+def test_the_gate_threshold_is_the_quantile_of_the_disagreement_on_real_data():
+    class Known:
+        def step(self, z, a, temperature=1.0, generator=None):
+            spread = z[:, 0]
+            return EnsembleStep(z, spread, spread > 0, spread, 2 * spread)
+
+    z = torch.arange(101, dtype=torch.float32)[:, None]
+    gate = Gate.calibrated(Known(), z, torch.zeros(101, dtype=torch.long), 0.9)
+    assert (gate.latent, gate.reward) == (90.0, 180.0)
+
+
+def test_a_gated_mixed_run_audits_every_imagined_transition():
+    """A real ensemble M grown online: the audit's bands add up to every imagined row, of
+    which the learnt ones are those within the threshold."""
+    agent = DQN(dataclasses.replace(CFG, batch_size=8), np.random.default_rng(0))
+    gen = torch.Generator().manual_seed(0)
+    online = OnlineModel(
+        MDNConfig(latent=N_STATES, components=2, hidden=8, ensemble=3), FitConfig(2, 16, 1e-3), gen
+    )
+    dyna = DynaConfig(imagined_per_real=2, warmup_episodes=1, imagine_until=1.0, gate_quantile=0.8)
+    curve, imagined, audit = train_in_env(
+        agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 8, 0, online, dyna
+    )
+    steps = curve.real_steps
+    assert audit.shape == (7, 1 + len(BAND_NAMES)) and audit[:, 0].tolist() == list(range(2, 9))
+    tried = audit[:, 1:].sum()
+    assert tried == 8 * 2 * (steps[-1] - steps[0])  # imagination from episode 2 on
+    passed = audit[:, 1 : 1 + BAND_NAMES.index("0.5_to_1") + 1].sum()
+    assert imagined == passed and 0 < imagined < tried

@@ -1,0 +1,275 @@
+"""Mixed (Dyna-style) learning: C acts in the real env, M learns online from what it saw,
+and between real steps C also learns from rollouts imagined in M.
+
+With an ensemble M and a gate (`DynaConfig.gate_quantile`), an imagined transition is
+learnt from, and its rollout continued, only while the members agree about it as well as
+they do on the real transitions M was trained on; where they disagree more, M is guessing,
+and the rollout restarts from a real latent. Every imagined transition is counted in a
+disagreement band (the uncertainty audit), learnt from or not.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from wmhri.controller import DQN, Transitions
+from wmhri.env import HRIPickPlaceEnv
+from wmhri.imagination import Curve, Probe, rollout
+from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
+from wmhri.optim import Adam
+from wmhri.rollout import Observer, run_episodes
+from wmhri.task import N_ACTIONS
+from wmhri.training import FitConfig, evaluate, fit
+
+# Audit bands, as multiples of the gate's threshold: the first two pass, the rest do not.
+BAND_EDGES = (0.5, 1.0, 2.0, 4.0)
+BAND_NAMES = ("below_0.5", "0.5_to_1", "1_to_2", "2_to_4", "above_4")
+
+
+@dataclass(frozen=True)
+class DynaConfig:
+    """Mixed learning: real steps, M trained online, imagined updates after each real step."""
+
+    imagined_per_real: int = 6  # imagined DQN updates after each real step
+    horizon: int = 3  # imagined steps rolled from each real latent before restarting
+    model_epochs: int = 10  # epochs of M on all real data after each real episode (paper: 4)
+    model_batch_size: int = 64  # M's online minibatch
+    model_lr: float = 2e-3  # M's online Adam learning rate
+    warmup_episodes: int = 5  # real episodes before imagination starts
+    # Fraction of the episodes after which C learns from real steps only: imagination from
+    # a young M speeds up early learning, but its mistakes in rare states linger in C.
+    imagine_until: float = 0.6
+    temperature: float = 1.0
+    # With an ensemble M: imagined transitions pass while both disagreements are at most
+    # this quantile of theirs on M's own training transitions (0: no gate).
+    gate_quantile: float = 0.0
+    # Exploration of imagined actions: 1 acts at random; below 1, epsilon-greedy with
+    # max(this, C's current epsilon), so rollouts follow the policy being learnt.
+    imagine_epsilon: float = 1.0
+
+
+class OnlineModel:
+    """M (one, or an ensemble) trained online on the real transitions so far (Adam state
+    kept); an ensemble's members each refit their own bootstrap resample every time."""
+
+    def __init__(
+        self,
+        cfg: MDNConfig,
+        fit_cfg: FitConfig,
+        gen: torch.Generator,
+        device: torch.device | str = "cpu",
+    ) -> None:
+        self.model = build_world_model(cfg).to(device)
+        self.cfg, self.fit_cfg, self.gen = cfg, fit_cfg, gen
+        self.opt = Adam(self.model.parameters(), lr=fit_cfg.lr)
+        self.data: dict[str, list] = {
+            k: [] for k in ("z", "z_logvar", "a", "reward", "z_next", "terminated")
+        }
+        self.curves: list[np.ndarray] = []  # one (epochs, 3) curve per call of `train`
+        self.seen = 0  # transitions M had been trained on at the last call
+
+    def add(self, x, lv, a, r, x2, term) -> None:
+        for key, v in zip(self.data, (x, lv, a, r, x2, term), strict=True):
+            self.data[key].append(v)
+
+    @property
+    def loss_curve(self) -> np.ndarray:
+        """(epochs, 3): epoch counted over all calls, train loss, and as held-out loss
+        the loss on the transitions new since the last call, before M trained on them."""
+        if not self.curves:
+            return np.zeros((0, 3), np.float32)
+        curve = np.concatenate(self.curves)
+        curve[:, 0] = np.arange(1, len(curve) + 1)
+        return curve
+
+    def batch(self) -> dict[str, torch.Tensor]:
+        """Every real transition so far, as tensors."""
+        dtypes = {"a": torch.int64, "terminated": torch.bool}
+        return {
+            k: torch.as_tensor(np.asarray(v), dtype=dtypes.get(k, torch.float32))
+            for k, v in self.data.items()
+        }
+
+    def train(self) -> None:
+        batch = self.batch()
+        new = {k: v[self.seen :] for k, v in batch.items()}
+        self.seen = len(batch["a"])
+        loss = lambda b: world_model_loss(self.model, b)  # noqa: E731
+        if self.cfg.ensemble > 1:
+            from wmhri.ensemble import bootstrap, ensemble_loss, repeat_members
+
+            e = self.cfg.ensemble
+            batch, new = bootstrap(batch, e, self.gen), repeat_members(new, e)
+            loss = lambda b: ensemble_loss(self.model, b)  # noqa: E731
+        unseen = evaluate(self.model, loss, new, self.fit_cfg)  # eval mode: draws nothing
+        curve = fit(
+            self.model,
+            loss,
+            batch,
+            None,
+            self.fit_cfg,
+            self.gen,
+            "online M",
+            show_progress=False,
+            opt=self.opt,
+        )
+        curve[:, 2] = unseen
+        self.curves.append(curve)
+
+
+@dataclass
+class Gate:
+    """Thresholds on an ensemble step's two disagreements, and the audit of every imagined
+    transition by band (multiples of the thresholds)."""
+
+    latent: float  # largest latent spread that passes
+    reward: float  # largest reward / termination spread that passes
+    bands: np.ndarray = field(default_factory=lambda: np.zeros(len(BAND_NAMES), np.int64))
+
+    @classmethod
+    def calibrated(cls, model, z: torch.Tensor, a: torch.Tensor, quantile: float) -> Gate:
+        """Thresholds at `quantile` of the disagreement on real transitions (z, a)."""
+        out = model.step(z, a)
+        return cls(
+            float(torch.quantile(out.latent_spread, quantile)),
+            float(torch.quantile(out.reward_spread, quantile)),
+        )
+
+    def passes(self, out) -> torch.Tensor:
+        """(B,) bool: the rows whose disagreements are within the thresholds; each row is
+        counted in its audit band."""
+        ratio = torch.maximum(
+            out.latent_spread / max(self.latent, 1e-12), out.reward_spread / max(self.reward, 1e-12)
+        )
+        band = np.searchsorted(BAND_EDGES, ratio.numpy(), side="left")  # (lo, hi]
+        self.bands += np.bincount(band, minlength=len(BAND_NAMES))
+        return ratio <= 1.0
+
+
+def train_in_env(
+    agent: DQN,
+    env: HRIPickPlaceEnv,
+    observer: Observer,
+    episodes: int,
+    seed: int,
+    online: OnlineModel | None = None,
+    dyna: DynaConfig | None = None,
+    bar: Callable | None = None,
+    probe: Probe | None = None,
+    probe_every: int = 5,
+) -> tuple[Curve, int, np.ndarray | None]:
+    """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M
+    (the mixed source; without either it is the real or baseline source).
+
+    Returns the curve, the number of imagined transitions learnt from, and with a gate the
+    audit: per episode since the first gate, the episode and its imagined transitions
+    counted per disagreement band (`BAND_NAMES`).
+    """
+    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every)
+    rec = run_episodes(
+        env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar
+    )
+    curve = learner.curve
+    curve.returns, curve.successes, curve.real_steps = rec.returns, rec.successes, rec.real_steps
+    audit = np.array(learner.audit) if learner.audit else None
+    return curve, learner.imagined, audit
+
+
+@dataclass
+class _EnvLearner:
+    """What `train_in_env` does on each real step and after each real episode."""
+
+    agent: DQN
+    online: OnlineModel | None
+    dyna: DynaConfig | None
+    episodes: int
+    curve: Curve
+    probe: Probe | None
+    probe_every: int
+    episode: int = 0  # real episodes finished
+    model_ready: bool = False  # M has been trained at least once
+    imagined: int = 0  # imagined transitions learnt from
+    gate: Gate | None = None  # the gate of the M trained last
+    audit: list = field(default_factory=list)  # per episode: [episode, *count per band]
+
+    def imagining(self, episode: int) -> bool:
+        """Mixed learning imagines until `imagine_until` of the episodes have passed."""
+        return self.dyna is not None and episode < self.dyna.imagine_until * self.episodes
+
+    def choose(self, x, state, ep: int) -> int:
+        return int(self.agent.act(x, self.agent.epsilon(ep))[0])
+
+    def on_step(self, x, lv, a, r, x2, term) -> None:
+        self.agent.observe(x, a, r, x2, float(term))
+        if self.online is not None:
+            self.online.add(x, lv, a, r, x2, term)
+        if self.model_ready and self.imagining(self.episode):
+            epsilon = max(self.dyna.imagine_epsilon, self.agent.epsilon(self.episode))
+            self.imagined += imagine(self.agent, self.online.model, self.dyna, epsilon, self.gate)
+
+    def on_episode(self, ep: int) -> None:
+        self.episode = ep + 1
+        self.curve.check(self.agent, self.probe, self.probe_every, ep + 1)
+        if self.gate is not None:
+            self.audit.append([ep + 1, *self.gate.bands])
+            self.gate.bands[:] = 0
+        if self.online is None:
+            return
+        if self.dyna is None:  # real with --train-model: M grows after every episode
+            self.online.train()
+            self.model_ready = True
+        # M trained after episode ep first serves episode ep + 1; once imagination has
+        # stopped no M is needed any more (mixed does not keep it), so none is trained
+        elif self.imagining(ep + 1) and ep + 1 >= self.dyna.warmup_episodes:
+            self.online.train()
+            self.model_ready = True
+            if self.dyna.gate_quantile > 0:
+                b = self.online.batch()
+                q = self.dyna.gate_quantile
+                self.gate = Gate.calibrated(self.online.model, b["z"], b["a"], q)
+
+
+def imagine(
+    agent: DQN, model, dyna: DynaConfig, epsilon: float = 1.0, gate: Gate | None = None
+) -> int:
+    """Dyna planning: imagined rollouts of `horizon` steps from real latents in the replay
+    buffer, each step one DQN update. Rolling on past the first step reaches states that
+    real experience rarely shows (those after rarer gestures). Actions are random at
+    `epsilon` 1, else epsilon-greedy in C. With a `gate`, only the rows it passes are learnt
+    from, and the others restart from real latents. Returns the transitions learnt from.
+    """
+    n, k = agent.cfg.batch_size, dyna.imagined_per_real
+    used = 0
+
+    def choose(z: torch.Tensor) -> torch.Tensor:
+        if epsilon >= 1.0:
+            return torch.from_numpy(agent.rng.integers(0, N_ACTIONS, n))
+        return torch.from_numpy(agent.act(z.numpy(), epsilon))
+
+    def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> None:
+        nonlocal used
+        keep = gate.passes(out) if gate is not None else None
+        # clone: tensors made under inference mode cannot enter autograd
+        batch = Transitions(z, a, out.reward.clone(), out.z.clone(), out.done.float())
+        if keep is not None:
+            batch = Transitions(*(t[keep] for t in batch))
+        if len(batch.obs):
+            agent.update(batch)
+        used += len(batch.obs)
+        out_of_gate[:] = ~keep if keep is not None else False
+
+    out_of_gate = torch.zeros(n, dtype=torch.bool)
+
+    def restart(i: int, out: Step) -> torch.Tensor:
+        fresh = torch.from_numpy(agent.buffer.sample(n, agent.rng).obs.numpy())
+        if (i + 1) % dyna.horizon == 0 and i + 1 < k:  # a new rollout from real latents
+            return agent.buffer.sample(n, agent.rng).obs
+        return torch.where((out.done | out_of_gate)[:, None], fresh, out.z.clone())
+
+    z0 = agent.buffer.sample(n, agent.rng).obs
+    rollout(model, z0, choose, dyna.temperature, None, on_step, restart, steps=k)
+    return used
