@@ -168,10 +168,11 @@ def test_every_stage_lists_the_code_it_runs_as_deps():
 
 
 def test_a_stage_that_loads_no_model_does_not_depend_on_the_model_code():
-    """Editing M's code (wmhri/model.py) reruns train-mdn and what follows it, never the
-    image bank, V, the collected transitions or the evaluation."""
+    """Editing M's code (wmhri/model.py) reruns train-mdn and what follows it (evaluate
+    included: it plans in M when asked), never the image bank, V or the collected
+    transitions."""
     stages = _stages()
-    for name in ("generate-images", "generate-test-images", "train-vae", "collect", "evaluate"):
+    for name in ("generate-images", "generate-test-images", "train-vae", "collect"):
         assert "wmhri/model.py" not in stages[name]["deps"], name
-    for name in ("train-mdn", "train-controller-dream", "dream"):
+    for name in ("train-mdn", "train-controller-dream", "dream", "evaluate"):
         assert "wmhri/model.py" in stages[name]["deps"], name
