@@ -177,3 +177,138 @@ def test_mixed_learning_imagines_only_until_its_cutoff():
     steps = curve.real_steps
     # M is first fitted after episode 1; imagination runs in episodes 2..5 and stops there.
     assert imagined == 8 * 2 * (steps[4] - steps[0]) > 0
+
+
+# Tests of the equations and the bookkeeping, written against mutants that survived the
+# suite (`make mutate`): each pins a number a wrong sign, factor or index would change.
+
+
+def test_td_target_bootstraps_with_gamma_through_live_transitions_only():
+    from wmhri.controller import td_target
+
+    reward, done = torch.tensor([1.0, 2.0, -1.0]), torch.tensor([0.0, 1.0, 0.0])
+    next_q = torch.tensor([[1.0, 3.0], [5.0, 7.0], [-4.0, -2.0]])  # the target net's
+    online = torch.tensor([[9.0, 0.0], [0.0, 9.0], [0.0, 1.0]])  # picks actions 0, 1, 1
+    double = td_target(reward, done, next_q, online, 0.5)
+    assert torch.allclose(double, torch.tensor([1.5, 2.0, -2.0]))  # 1 + .5*1, 2 (ended), -1 - 1
+    plain = td_target(reward, done, next_q, None, 0.5)  # the target net's own max
+    assert torch.allclose(plain, torch.tensor([2.5, 2.0, -2.0]))
+
+
+def test_the_target_network_is_a_copy_synced_every_target_every_updates():
+    cfg = dataclasses.replace(STATE_CFG, target_every=3, lr=0.1)
+    agent = DQN(cfg, np.random.default_rng(0))
+    eye = torch.eye(N_STATES)
+    batch = Transitions(eye, torch.zeros(N_STATES, dtype=torch.long), torch.ones(N_STATES), eye,
+                        torch.zeros(N_STATES))  # fmt: skip
+
+    def same() -> bool:
+        return all(
+            torch.equal(p, t)
+            for p, t in zip(agent.q.parameters(), agent.target.parameters(), strict=True)
+        )
+
+    assert same()
+    for i in range(1, 7):
+        agent.update(batch)
+        assert agent.updates == i and same() == (i % 3 == 0), i  # its own weights between syncs
+
+
+def test_updates_start_at_learning_starts_and_follow_the_replay_ratio():
+    cfg = dataclasses.replace(STATE_CFG, learning_starts=4, replay_ratio=0.5, batch_size=2)
+    agent = DQN(cfg, np.random.default_rng(0))
+    x = np.eye(N_STATES, dtype=np.float32)[0]
+    counts = []
+    for _ in range(9):
+        agent.observe(x, 0, 1.0, x, 0.0)
+        counts.append(agent.updates)
+    # none before 4 transitions are stored; then one update per 2 transitions
+    assert counts == [0, 0, 0, 0, 1, 1, 2, 2, 3]
+
+
+def test_acting_is_greedy_at_epsilon_0_and_uniform_over_all_actions_at_1():
+    agent = DQN(STATE_CFG, np.random.default_rng(0))
+    obs = np.eye(N_STATES, dtype=np.float32)[np.arange(4000) % N_STATES]
+    assert (agent.act(obs, 0.0) == agent.greedy(obs)).all()
+    counts = np.bincount(agent.act(obs, 1.0), minlength=4)
+    assert counts.min() > 850 and counts.sum() == 4000  # every action, 0 included
+
+
+def test_each_evaluation_run_is_seeded_apart_and_every_run_counts():
+    env, obs = HRIPickPlaceEnv(obs_mode="state"), Observer()
+    rng = np.random.default_rng(0)
+
+    def coin(x):  # a gamble in the first state only: runs succeed at different rates
+        s = int(x.argmax())
+        return int(rng.integers(0, 4)) if s == 0 else optimal_action(s)
+
+    both = evaluate_policy(lambda x: optimal_action(int(x.argmax())), env, obs, 2, 30, 11)
+    one = [evaluate_policy(lambda x: optimal_action(int(x.argmax())), env, obs, 1, 30, s)
+           for s in (11, 12)]  # fmt: skip
+    # run r is seeded seed + r: the two-run result is the two one-run results together
+    returns = [o["mean_return"] for o in one]
+    assert both["mean_return"] == pytest.approx(np.mean(returns))
+    lengths = [o["mean_length"] for o in one]
+    assert both["mean_length"] == pytest.approx(np.mean(lengths))
+    assert lengths[0] != lengths[1]  # different seeds, different episodes
+    mixed = evaluate_policy(coin, env, obs, 4, 25, 0)
+    assert mixed["success_std"] == pytest.approx(np.std(mixed["per_run"]))
+    assert mixed["success_std"] > 0
+    assert (mixed["runs"], mixed["episodes"]) == (4, 25)
+
+
+def test_the_rollout_loop_steps_restarts_and_stops_as_told():
+    from wmhri.imagination import rollout
+
+    class Count:  # z' = z + 1
+        def step(self, z, a, temperature=1.0, generator=None):
+            n = len(z)
+            return Step(z + 1, torch.zeros(n), torch.zeros(n, dtype=torch.bool))
+
+    seen, times = [], []
+
+    def on_step(z, a, out):
+        seen.append(float(z[0, 0]))
+        return len(seen) < 5  # stop after the 5th step
+
+    def restart(t, out):
+        times.append(t)
+        return out.z * 10 if t == 1 else out.z
+
+    z = rollout(Count(), torch.zeros(2, 1), lambda z: torch.zeros(2), 1.0, None, on_step, restart)
+    assert seen == [0, 1, 20, 21, 22] and times == [0, 1, 2, 3, 4] and float(z[0, 0]) == 23
+    counted = []
+    rollout(Count(), torch.zeros(1, 1), lambda z: torch.zeros(1), 1.0, None,
+            lambda z, a, out: counted.append(1), steps=4)  # fmt: skip
+    assert len(counted) == 4
+
+
+def test_the_probe_is_read_after_every_probe_every_th_episode():
+    from wmhri.imagination import Curve
+
+    curve, calls = Curve(), []
+    for n in range(1, 11):
+        curve.check("agent", lambda a, n=n: calls.append(a) or n / 10, 3, n)
+    assert curve.probe_episodes == [3, 6, 9] and curve.probe_values == [0.3, 0.6, 0.9]
+    assert calls == ["agent"] * 3
+
+
+def test_a_dream_episode_succeeds_only_by_ending_in_a_handover_and_is_cut_at_max_steps():
+    class Script:  # from latent 0: +5 without ending, then -5 ending; latent 1: never ends
+        def step(self, z, a, temperature=1.0, generator=None):
+            first = z[:, 0] > 0.5
+            step = z[:, 2]
+            reward = torch.where(first, torch.where(step < 0.5, 5.0, -5.0), torch.ones(len(z)))
+            done = first & (step > 0.5)
+            z2 = z.clone()
+            z2[:, 2] += 1
+            return Step(z2, reward, done)
+
+    agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=3), np.random.default_rng(0))
+    initial = np.array([[1, 0, 0], [0, 1, 0]], np.float32)
+    curve, imagined = train_in_dream(
+        agent, Script(), initial, 40, DreamConfig(parallel=4, max_steps=6), torch.Generator()
+    )
+    assert not any(curve.successes)  # +5 that does not end the episode is no handover
+    assert set(curve.returns) <= {0.0, 6.0}  # 5 - 5, or six +1 steps cut at max_steps
+    assert {0.0, 6.0} <= set(curve.returns) and imagined >= 40 * 2

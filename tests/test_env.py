@@ -95,3 +95,25 @@ def test_bad_obs_mode_and_action():
     env.reset(seed=0)
     with pytest.raises(WmhriError, match="action"):
         env.step(7)
+
+
+def test_the_observer_encodes_the_bank_once_and_other_images_when_seen():
+    import torch
+
+    from wmhri.rollout import Observer
+    from wmhri.vision import VAE, VAEConfig, encode
+
+    torch.manual_seed(0)
+    vae = VAE(VAEConfig(latent=3, size=16, channels=(4, 4, 4, 4))).eval()
+    bank = np.random.default_rng(0).integers(0, 255, (5, 16, 16, 3), dtype=np.uint8)
+    obs = Observer(vae, bank)
+    mu, logvar = encode(vae, bank)
+    assert obs.dim == 3 and np.array_equal(obs.latents, mu)
+    x, lv = obs(bank[0], {"image_index": 2})  # a bank image: looked up by its index
+    assert np.array_equal(x, mu[2]) and np.array_equal(lv, logvar[2])
+    other = np.full((16, 16, 3), 7, np.uint8)
+    x, _ = obs(other, {})  # not in the bank: encoded now
+    assert np.allclose(x, encode(vae, other[None])[0][0])
+    assert not any(np.allclose(x, m) for m in mu)
+    state, zeros = Observer()(5, {})  # no V: the one-hot true state (the state env)
+    assert state.argmax() == 5 and state.sum() == 1 and not zeros.any()

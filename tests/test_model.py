@@ -177,3 +177,48 @@ def test_a_forked_child_steps_large_batches_with_its_own_threads():
     os.kill(pid, 9)
     os.waitpid(pid, 0)
     pytest.fail("the forked child hung on the parent's thread pool")
+
+
+def _batch(n: int = 40, latent: int = 3, seed: int = 0):
+    gen = torch.Generator().manual_seed(seed)
+    return {
+        "z": torch.randn(n, latent, generator=gen),
+        "a": torch.randint(0, 4, (n,), generator=gen),
+        "reward": torch.tensor([-5.0, 0.0, 1.0, 5.0])[torch.randint(0, 4, (n,), generator=gen)],
+        "z_next": torch.randn(n, latent, generator=gen),
+        "terminated": torch.rand(n, generator=gen) < 0.3,
+    }
+
+
+def test_world_model_loss_is_ce_plus_bce_plus_the_live_nll_per_dimension():
+    from torch.nn import functional as F
+
+    from wmhri.model import reward_class, world_model_loss
+
+    model, b = WorldModel(MDNConfig(latent=3, components=4, hidden=8)).eval(), _batch()
+    live = ~b["terminated"]
+    logits, done = model.heads(b["z"], b["a"])
+    nll = model.nll(b["z"][live], b["a"][live], b["z_next"][live])
+    expected = (
+        F.cross_entropy(logits, reward_class(b["reward"]))
+        + F.binary_cross_entropy_with_logits(done, b["terminated"].float())
+        + nll.mean() / 3
+    )
+    assert torch.allclose(world_model_loss(model, b), expected)
+    assert reward_class(torch.tensor([-5.0, 0.0, 1.0, 5.0])).tolist() == [0, 1, 2, 3]
+
+
+def test_training_inputs_are_drawn_from_vs_posterior_with_its_scale():
+    """In training, z is replaced by z + eps * exp(logvar / 2): the same loss as on that
+    draw in eval mode, for the same random numbers."""
+    from wmhri.model import world_model_loss
+
+    model, b = WorldModel(MDNConfig(latent=3, components=4, hidden=8)), _batch()
+    b["z_logvar"] = torch.full_like(b["z"], 2 * math.log(3.0))  # sigma 3
+    torch.manual_seed(5)
+    trained = world_model_loss(model.train(), b)
+    torch.manual_seed(5)
+    drawn = dict(b, z=b["z"] + torch.randn_like(b["z"]) * 3.0)
+    del drawn["z_logvar"]
+    assert torch.allclose(trained, world_model_loss(model.eval(), drawn))
+    assert not torch.allclose(trained, world_model_loss(model.eval(), b))  # eval: no draw

@@ -173,12 +173,8 @@ class DQN:
         q_both = self.q(torch.cat([batch.obs, batch.next_obs]))  # (2B, A)
         with torch.no_grad():
             next_q = self.target(batch.next_obs)
-            if self.cfg.double:
-                pick = q_both[n:].argmax(-1, keepdim=True)
-                best = next_q.gather(1, pick).squeeze(1)
-            else:
-                best = next_q.max(-1).values
-            target = batch.reward + self.cfg.gamma * (1 - batch.done) * best
+            online = q_both[n:] if self.cfg.double else None
+            target = td_target(batch.reward, batch.done, next_q, online, self.cfg.gamma)
         q = q_both[:n].gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = F.smooth_l1_loss(q, target)
         self.opt.zero_grad()
@@ -189,6 +185,22 @@ class DQN:
         if self.updates % self.cfg.target_every == 0:
             self.target.load_state_dict(self.q.state_dict())
         return float(loss.detach())
+
+
+def td_target(
+    reward: torch.Tensor,
+    done: torch.Tensor,
+    next_q: torch.Tensor,
+    next_q_online: torch.Tensor | None,
+    gamma: float,
+) -> torch.Tensor:
+    """r + gamma (1 - done) Q_target(s', a*) (B,): a* the online net's greedy action
+    (Double DQN) given its Q-values `next_q_online` (B, A), else the target net's own."""
+    if next_q_online is not None:
+        best = next_q.gather(1, next_q_online.argmax(-1, keepdim=True)).squeeze(1)
+    else:
+        best = next_q.max(-1).values
+    return reward + gamma * (1 - done) * best
 
 
 def load_controller(path):

@@ -110,19 +110,25 @@ class EnsembleWorldModel(nn.Module):
         noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
-        mix, reward_logits, done_logit = self(zd, ad)
-        weights = torch.softmax(mix.logits / temperature, -1)  # (E, B, K)
+        k, x = self.cfg.components, self._input(zd, ad)
+        out = self.mdn(x)  # (E, B, K(1 + 2D)): only the parts a row needs are squashed
+        reward_logits, done_logit = self.reward(x), self.done(x).squeeze(-1)
         rows = torch.arange(n, device=device)
-        cdf = weights[member, rows].cumsum(-1)  # (B, K): each row's own member
-        pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp(max=cdf.shape[1] - 1)
-        mu = mix.mu[member, rows, pick[:, 0]]  # (B, D)
-        sigma = mix.log_sigma[member, rows, pick[:, 0]].exp()
-        own_reward = reward_logits[member, rows].argmax(-1)  # (B,)
-        mean = (torch.softmax(mix.logits, -1).unsqueeze(-1) * mix.mu).sum(-2)  # (E, B, D)
+        own = out[member, rows]  # (B, K(1 + 2D)): each row's own member
+        weights = torch.softmax(own[:, :k] / temperature, -1)  # (B, K)
+        cdf = weights.cumsum(-1)
+        pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp(max=k - 1)  # (B, 1)
+        cols = k + pick * d + torch.arange(d, device=device)  # (B, D): mu_k's columns
+        mu, raw = own.gather(1, torch.cat([cols, cols + k * d], 1)).split(d, 1)
+        lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
+        sigma = (lo + (hi - lo) * raw.sigmoid()).exp()
+        # every member's mean next latent, sum_k pi_k mu_k, as one batched matmul
+        pi = torch.softmax(out[..., :k], -1).reshape(e * n, 1, k)
+        mean = torch.bmm(pi, out[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
         probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
         out = EnsembleStep(
             mu + sigma * math.sqrt(temperature) * noise,
-            REWARDS.to(device, z.dtype)[own_reward],
+            REWARDS.to(device, z.dtype)[reward_logits[member, rows].argmax(-1)],
             done_logit[member, rows] > 0,
             mean.var(0, unbiased=False).mean(-1).sqrt(),  # (B,)
             probs.std(0, unbiased=False).amax(-1),  # (B,)

@@ -1,0 +1,66 @@
+"""The ensemble M's imagined step against the machine's matmul limit, beside the single M's.
+
+`.venv/bin/python -m bench.ensemble` (also part of `make bench`). Both models are randomly
+initialised at the default size (the cost does not depend on the weights); the limit is
+the FLOPs of every linear layer a step runs (all E members for the ensemble) at the rate
+of a 2048x2048 float32 matmul timed in the same rounds.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from bench.__main__ import MATMUL, best_of
+from wmhri.ensemble import EnsembleWorldModel, StackedLinear
+from wmhri.model import MDNConfig, WorldModel
+
+ROWS = 4096  # rows per imagined step (Dyna takes 256; dream training 32 x many)
+
+
+def flops(model) -> int:
+    """2 x multiply-adds of every linear layer one step runs."""
+    total = 0
+    for m in model.modules():
+        if isinstance(m, torch.nn.Linear):
+            total += 2 * m.in_features * m.out_features
+        elif isinstance(m, StackedLinear):
+            total += 2 * m.weight.numel()
+    return total
+
+
+def ensemble_vs_limit(members: int = 5, rounds: int = 10) -> dict:
+    torch.manual_seed(0)
+    models = {
+        "single": WorldModel(MDNConfig(latent=4)),
+        f"ensemble_{members}": EnsembleWorldModel(MDNConfig(latent=4, ensemble=members)),
+    }
+    gen = torch.Generator().manual_seed(0)
+    z, a = torch.randn(ROWS, 4, generator=gen), torch.randint(0, 4, (ROWS,), generator=gen)
+    x, y = torch.randn(MATMUL, MATMUL), torch.randn(MATMUL, MATMUL)
+    cases = {"matmul": lambda: torch.matmul(x, y)}
+    cases |= {name: (lambda m=m: m.step(z, a, 1.0, gen)) for name, m in models.items()}
+    for fn in cases.values():  # warm-up
+        fn()
+    best = dict.fromkeys(cases, float("inf"))
+    for _ in range(rounds):  # side by side: every case once per round, the best of each
+        for key, fn in cases.items():
+            best[key] = min(best[key], best_of(fn, 1))
+    peak = 2 * MATMUL**3 / best["matmul"]
+    out = {"rows": ROWS, "matmul_gflops": peak / 1e9}
+    for name, m in models.items():
+        rate = ROWS / best[name]
+        out[name] = {
+            "steps_per_s": rate,
+            "flops_per_step": flops(m),
+            "fraction_of_limit": rate / (peak / flops(m)),
+        }
+    return out
+
+
+if __name__ == "__main__":
+    import json
+
+    from wmhri.runtime import set_threads
+
+    set_threads()
+    print(json.dumps(ensemble_vs_limit(), indent=2))
