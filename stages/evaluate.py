@@ -90,14 +90,7 @@ def command(
     test bank (and on the training bank beside it), and the exact policy accuracy."""
     opts = {"runs": runs, "episodes": episodes, "split": split, "seed": seed}
     opts |= {"plan": plan, "plan_samples": plan_samples}
-    if params is not None:
-        if controller is not None or out_path is not None:
-            raise UsageError("--params evaluates at the default paths; drop --controller/--out")
-        p = load_params(params)
-        opts |= {k: v for k, v in p["evaluate"].items() if not on_command_line(ctx, k)}
-        jobs = [(src, s) for src in p["controller"]["sources"] for s in p["seeds"]]
-    else:
-        jobs = [(source, train_seed)]
+    jobs, opts = _jobs(ctx, params, (source, train_seed), (controller, out_path), opts)
     runs, episodes, split, seed, plan, plan_samples = _checked(jobs, min_success, **opts)
     paths = [
         (
@@ -118,15 +111,11 @@ def command(
     for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
         q, art = load_controller_for(ctrl, vae, v)
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
-        result = _evaluate(
-            _policy(q, model, plan, plan_samples, seed), banks, runs, episodes, seed, bar
-        )
-        result |= {
-            "split": split,
-            "source": art.attrs.get("source"),
-            **_planned(plan, plan_samples, mdn),
-        }
+        policy = _policy(q, model, plan, plan_samples, seed)
+        result = _evaluate(policy, banks, runs, episodes, seed, bar)
+        result |= {"split": split, "source": art.attrs.get("source")}
         result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
+        result |= _planned(plan, plan_samples, mdn)
         save_json(out_file, result)
         results.append(result)
         if min_success is not None and result["success_rate"] < min_success:
@@ -135,6 +124,18 @@ def command(
     if below:
         err.print(f"wrote {', '.join(str(o) for _, o in paths)}")
         raise GateFailure(f"{'; '.join(below)}: below --min-success {min_success:.1%}")
+
+
+def _jobs(ctx, params: Path | None, one: tuple, paths: tuple, opts: dict):
+    """The (source, seed) pairs to evaluate, and the options with the params file's
+    `evaluate` section under those given on the command line."""
+    if params is None:
+        return [one], opts
+    if any(p is not None for p in paths):
+        raise UsageError("--params evaluates at the default paths; drop --controller/--out")
+    p = load_params(params)
+    opts |= {k: v for k, v in p["evaluate"].items() if not on_command_line(ctx, k)}
+    return [(src, s) for src in p["controller"]["sources"] for s in p["seeds"]], opts
 
 
 def _policy(q, model, depth: int, samples: int, seed: int):

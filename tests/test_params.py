@@ -176,3 +176,16 @@ def test_a_stage_that_loads_no_model_does_not_depend_on_the_model_code():
         assert "wmhri/model.py" not in stages[name]["deps"], name
     for name in ("train-mdn", "train-controller-dream", "dream", "evaluate"):
         assert "wmhri/model.py" in stages[name]["deps"], name
+
+
+def test_every_stage_command_is_thin():
+    """A stage reads its inputs, calls the library, writes its outputs: the body of each
+    `command` (below its options and docstring) stays within 40 lines."""
+    import ast
+
+    for path in sorted((ROOT / "stages").glob("*.py")):
+        for node in ast.parse(path.read_text()).body:
+            if isinstance(node, ast.FunctionDef) and node.name == "command":
+                body = node.body[1:] if isinstance(node.body[0], ast.Expr) else node.body
+                lines = body[-1].end_lineno - body[0].lineno + 1
+                assert lines <= 40, f"{path}: command body is {lines} lines"
