@@ -26,6 +26,7 @@ from wmhri.runtime import resolve_device
 from wmhri.sources import SOURCES
 
 SPLITS = {"all": None, "train": 0, "val": 1}
+MAX_PLAN_ROWS = 2**20  # model rows at the deepest planning level, per decision
 
 
 def command(
@@ -112,7 +113,7 @@ def command(
         q, art = load_controller_for(ctrl, vae, v)
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
         policy = _policy(q, model, plan, plan_samples, seed)
-        result = _evaluate(policy, banks, runs, episodes, seed, bar)
+        result = _evaluate(policy, banks, runs, episodes, seed, bar, deterministic=not plan)
         result |= {"split": split, "source": art.attrs.get("source")}
         result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
         result |= _planned(plan, plan_samples, mdn)
@@ -157,19 +158,26 @@ def _checked(jobs, min_success, runs, episodes, split, seed, plan, plan_samples)
             raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
     check_options("evaluate", split=split, runs=runs, episodes=episodes, seed=seed)
     check_options("evaluate", plan=plan, plan_samples=plan_samples)
+    if (4 * plan_samples) ** plan > MAX_PLAN_ROWS:
+        raise UsageError(
+            f"--plan {plan} --plan-samples {plan_samples} steps (4 x {plan_samples})^{plan} "
+            f"rows of M per decision, over {MAX_PLAN_ROWS:,}; lower either"
+        )
     check_range("--seed", seed, 0, 2**32 - 1 - runs)  # run r is seeded seed + r
     if min_success is not None:
         check_range("--min-success", min_success, 0.0, 1.0)
     return runs, episodes, split, seed, plan, plan_samples
 
 
-def _evaluate(policy, banks, runs: int, episodes: int, seed: int, bar=None) -> dict:
+def _evaluate(policy, banks, runs, episodes, seed, bar=None, deterministic=True) -> dict:
     """The protocol on the first bank; on the others (the training bank) a summary beside."""
     (bank, observer, images), *others = banks
-    result = evaluate_on_bank(policy, observer, bank, runs, episodes, seed, bar)
+    result = evaluate_on_bank(policy, observer, bank, runs, episodes, seed, bar, deterministic)
     result |= {"bank": bank.role, "images": str(images)}
     for other, other_observer, other_images in others:
-        own = evaluate_on_bank(policy, other_observer, other, runs, episodes, seed)
+        own = evaluate_on_bank(
+            policy, other_observer, other, runs, episodes, seed, None, deterministic
+        )
         keep = ("success_rate", "success_std", "policy_accuracy")
         result["own_bank"] = {k: own[k] for k in keep} | {"images": str(other_images)}
     return result

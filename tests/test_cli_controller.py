@@ -210,3 +210,9 @@ def test_evaluate_plans_in_m_when_asked(cli, controllers, tmp_path):
     assert len(result["per_run"]) == 2
     bad = _evaluate(cli, controllers, controllers["real"], tmp_path / "x.json", "--plan", "9")
     assert bad.exit_code == 2 and "--plan" in bad.stderr and not (tmp_path / "x.json").exists()
+
+
+def test_a_plan_too_big_for_memory_is_refused(cli, controllers, tmp_path):
+    out = tmp_path / "x.json"
+    r = _evaluate(cli, controllers, controllers["real"], out, "--plan", "4", "--plan-samples", "64")
+    assert r.exit_code == 2 and "rows of M per decision" in r.stderr and not out.exists()

@@ -90,3 +90,30 @@ def test_a_gated_mixed_run_audits_every_imagined_transition():
     assert tried == 8 * 2 * (steps[-1] - steps[0])  # imagination from episode 2 on
     passed = audit[:, 1 : 1 + BAND_NAMES.index("0.5_to_1") + 1].sum()
     assert imagined == passed and 0 < imagined < tried
+
+
+def test_a_saturated_disagreement_does_not_gate_out_rows_that_agree():
+    """If M's heads agree almost exactly on its own data, the threshold is the floor, so
+    rows that agree as well still pass (no ratio of two near-zeros decides)."""
+    from wmhri.dyna import SPREAD_FLOOR
+
+    class Agreeing:
+        def step(self, z, a, temperature=1.0, generator=None):
+            tiny = torch.full((len(z),), 1e-9)
+            return EnsembleStep(z, tiny, tiny > 1, tiny, tiny)
+
+    z = torch.zeros(10, 2)
+    gate = Gate.calibrated(Agreeing(), z, torch.zeros(10, dtype=torch.long), 0.9)
+    assert gate.latent == gate.reward == SPREAD_FLOOR
+    assert gate.passes(Agreeing().step(z, None)).all()
+
+
+def test_the_metrics_total_the_audit_per_band():
+    from wmhri.learn import Learnt
+
+    audit = np.array([[2, 1, 2, 3, 4, 5], [3, 10, 0, 0, 0, 1]])
+    run = Learnt(agent=None, curve=None, imagined=0, online=None, audit=audit)
+    assert run.audit_summary() == {
+        "gate_bands": dict(zip(BAND_NAMES, [11, 2, 3, 4, 6], strict=True))
+    }
+    assert Learnt(agent=None, curve=None, imagined=0, online=None).audit_summary() == {}

@@ -1,5 +1,7 @@
 """The ensemble M: stacked members that each fit, step together, and disagree honestly."""
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -115,3 +117,74 @@ def test_spearman_is_the_rank_correlation_with_average_ranks_for_ties():
     assert spearman(x, y) == pytest.approx(np.corrcoef(rx, ry)[0, 1])
     assert spearman(x, 2 * x + 1) == pytest.approx(1.0)
     assert np.isnan(spearman(x[:2], y[:2]))
+
+
+def _data(n=60, seed=0):
+    gen = torch.Generator().manual_seed(seed)
+    return {
+        "z": torch.randn(n, 2, generator=gen),
+        "a": torch.randint(0, 4, (n,), generator=gen),
+        "reward": torch.tensor([-5.0, 0.0, 1.0, 5.0])[torch.randint(0, 4, (n,), generator=gen)],
+        "z_next": torch.randn(n, 2, generator=gen),
+        "terminated": torch.rand(n, generator=gen) < 0.3,
+    }
+
+
+def test_the_ensemble_loss_is_the_mean_of_each_members_own_loss_on_its_own_column():
+    from wmhri.ensemble import ensemble_loss
+    from wmhri.model import world_model_loss
+
+    model = EnsembleWorldModel(CFG).eval()
+    cols = bootstrap(_data(), 4, torch.Generator().manual_seed(1))  # (N, E, ...)
+    per_member = [
+        world_model_loss(member(model, e), {k: v[:, e] for k, v in cols.items()}) for e in range(4)
+    ]
+    assert torch.allclose(ensemble_loss(model, cols), torch.stack(per_member).mean(), atol=1e-6)
+
+
+def test_the_disagreements_are_the_spread_of_the_members_own_predictions():
+    model = EnsembleWorldModel(CFG)
+    z, a = torch.randn(30, 2), torch.randint(0, 4, (30,))
+    out = model.step(z, a, 0.7, torch.Generator().manual_seed(0))
+    means, probs = [], []
+    with torch.no_grad():
+        for e in range(4):
+            m = member(model, e)
+            mix = m.mixture(z, a)
+            means.append((mix.logits.softmax(-1)[..., None] * mix.mu).sum(1))  # (B, D)
+            reward_logits, done_logit = m.heads(z, a)
+            probs.append(torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[:, None]], 1))
+    means, probs = torch.stack(means), torch.stack(probs)
+    expected_latent = means.var(0, unbiased=False).mean(-1).sqrt()
+    assert torch.allclose(out.latent_spread, expected_latent, atol=1e-5)
+    assert torch.allclose(out.reward_spread, probs.std(0, unbiased=False).amax(-1), atol=1e-6)
+
+
+def test_held_out_metrics_of_an_ensemble_carry_its_calibration():
+    from wmhri.model import heldout_metrics
+
+    report = heldout_metrics(EnsembleWorldModel(CFG), _data())
+    assert set(report) == {
+        "nll_per_dim",
+        "reward_accuracy",
+        "termination_accuracy",
+        "spread_nll_spearman",
+        "reward_ece",
+    }
+    assert -1 <= report["spread_nll_spearman"] <= 1 and np.isfinite(report["nll_per_dim"])
+
+
+def test_reward_ece_is_the_gap_between_confidence_and_accuracy():
+    """Members that all say class 3 with probability ~0.9 and are right half the time:
+    ECE = |0.9 - 0.5| in the one occupied bin."""
+    from wmhri.ensemble import calibration
+
+    model = EnsembleWorldModel(CFG)
+    with torch.no_grad():
+        last = model.reward[4]
+        last.weight.zero_()
+        last.bias.copy_(torch.tensor([0.0, 0.0, 0.0, math.log(27.0)]).expand_as(last.bias))
+    b = _data(40)
+    b["reward"] = torch.tensor([5.0, 1.0]).repeat(20)  # right on half the rows
+    ece = calibration(model, b)["reward_ece"]
+    assert ece == pytest.approx(0.9 - 0.5, abs=1e-4)

@@ -28,6 +28,7 @@ from wmhri.training import FitConfig, evaluate, fit
 # Audit bands, as multiples of the gate's threshold: the first two pass, the rest do not.
 BAND_EDGES = (0.5, 1.0, 2.0, 4.0)
 BAND_NAMES = ("below_0.5", "0.5_to_1", "1_to_2", "2_to_4", "above_4")
+SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
 
 
 @dataclass(frozen=True)
@@ -132,19 +133,20 @@ class Gate:
 
     @classmethod
     def calibrated(cls, model, z: torch.Tensor, a: torch.Tensor, quantile: float) -> Gate:
-        """Thresholds at `quantile` of the disagreement on real transitions (z, a)."""
-        out = model.step(z, a)
+        """Thresholds at `quantile` of each disagreement on real transitions (z, a), each
+        at least `SPREAD_FLOOR` (saturated heads must not reject rows that agree). Each
+        disagreement is gated at its own quantile, so on (z, a) itself between 2q - 1 and
+        q of the rows pass both."""
+        out = model.step(z, a, 1.0, torch.Generator().manual_seed(0))  # the spreads draw nothing
         return cls(
-            float(torch.quantile(out.latent_spread, quantile)),
-            float(torch.quantile(out.reward_spread, quantile)),
+            max(float(torch.quantile(out.latent_spread, quantile)), SPREAD_FLOOR),
+            max(float(torch.quantile(out.reward_spread, quantile)), SPREAD_FLOOR),
         )
 
     def passes(self, out) -> torch.Tensor:
         """(B,) bool: the rows whose disagreements are within the thresholds; each row is
         counted in its audit band."""
-        ratio = torch.maximum(
-            out.latent_spread / max(self.latent, 1e-12), out.reward_spread / max(self.reward, 1e-12)
-        )
+        ratio = torch.maximum(out.latent_spread / self.latent, out.reward_spread / self.reward)
         band = np.searchsorted(BAND_EDGES, ratio.numpy(), side="left")  # (lo, hi]
         self.bands += np.bincount(band, minlength=len(BAND_NAMES))
         return ratio <= 1.0

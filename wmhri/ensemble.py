@@ -33,6 +33,7 @@ class EnsembleStep(NamedTuple):
     reward: torch.Tensor  # (B,) float
     done: torch.Tensor  # (B,) bool
     latent_spread: torch.Tensor  # (B,) RMS over dims of the members' next-latent-mean std
+    # (the means use the untempered mixture weights: the spread does not depend on tau)
     reward_spread: torch.Tensor  # (B,) largest std over members of a reward / end probability
 
 

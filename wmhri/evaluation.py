@@ -59,16 +59,19 @@ def evaluate_on_bank(
     episodes: int,
     seed: int,
     bar: Callable | None = None,
+    deterministic: bool = True,
 ) -> dict[str, object]:
     """The 10 x 100 protocol in an env showing `bank`'s images (`observer` made from V and
-    this bank), plus the policy accuracy over every image of the bank."""
+    this bank), plus the policy accuracy over every image of the bank (one decision per
+    image). A policy that is not `deterministic` (a planner sampling M) decides afresh at
+    every step of every episode."""
     env = HRIPickPlaceEnv(image_bank=bank)
-    # The env shows bank images only, so the policy's action on each of them, taken once,
-    # is all an episode needs: the same actions, without a network call per step.
+    # The env shows bank images only, so a deterministic policy's action on each of them,
+    # taken once, is all an episode needs: the same actions, without a call per step.
     actions = {x.tobytes(): policy(x) for x in observer.latents}
 
     def act(x: np.ndarray) -> int:
-        a = actions.get(x.tobytes())
+        a = actions.get(x.tobytes()) if deterministic else None
         return policy(x) if a is None else a
 
     result = evaluate_policy(act, env, observer, runs, episodes, seed, bar)

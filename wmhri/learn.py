@@ -58,7 +58,7 @@ class Settings:
     model_epochs: int = DynaConfig.model_epochs  # mixed: epochs of M after each episode
     model_batch_size: int = DynaConfig.model_batch_size  # M online: minibatch
     model_lr: float = DynaConfig.model_lr  # M online: Adam learning rate
-    model_ensemble: int = 1  # mixed: members of the online M (2+ for a gate)
+    model_ensemble: int = 1  # mixed: members of the online M (2+ for a gate; others ignore)
     gate_quantile: float = DynaConfig.gate_quantile  # mixed: the gate's quantile (0: none)
     imagine_epsilon: float = DynaConfig.imagine_epsilon  # mixed: imagined actions' epsilon
     train_model: bool = False  # real: also grow M online, as the paper did
@@ -82,7 +82,7 @@ class Settings:
         shared = [f.name for f in dataclasses.fields(s) if f.name not in skip]
         check_options("controller", **{k: getattr(s, k) for k in shared})
         check_options("", seed=s.seed)
-        if s.gate_quantile > 0 and s.model_ensemble < 2:
+        if s.source == "mixed" and s.gate_quantile > 0 and s.model_ensemble < 2:
             raise UsageError(
                 "--gate-quantile needs an ensemble M to measure disagreement: "
                 "add --model-ensemble 5 (or set --gate-quantile 0)"
