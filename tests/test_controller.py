@@ -312,3 +312,37 @@ def test_a_dream_episode_succeeds_only_by_ending_in_a_handover_and_is_cut_at_max
     assert not any(curve.successes)  # +5 that does not end the episode is no handover
     assert set(curve.returns) <= {0.0, 6.0}  # 5 - 5, or six +1 steps cut at max_steps
     assert {0.0, 6.0} <= set(curve.returns) and imagined >= 40 * 2
+
+
+@pytest.mark.parametrize("double", [True, False])
+def test_the_update_picks_next_actions_with_the_online_net_only_in_double_dqn(double, monkeypatch):
+    import wmhri.controller
+
+    seen = []
+    real = wmhri.controller.td_target
+    monkeypatch.setattr(
+        wmhri.controller, "td_target", lambda *args: seen.append(args[3]) or real(*args)
+    )
+    agent = DQN(dataclasses.replace(STATE_CFG, double=double), np.random.default_rng(0))
+    eye = torch.eye(N_STATES)
+    agent.update(Transitions(eye, torch.zeros(N_STATES, dtype=torch.long), torch.ones(N_STATES),
+                             eye, torch.zeros(N_STATES)))  # fmt: skip
+    assert (seen[0] is not None) == double
+    if double:  # the online net's Q-values of the next observations, before the step
+        assert torch.allclose(seen[0], agent.target(eye))  # = the online net until it moves
+
+
+def test_recorded_transitions_carry_their_step_and_image_indices(tiny_bank):
+    from wmhri.env import ImageBank
+    from wmhri.rollout import run_episodes
+
+    env = HRIPickPlaceEnv(image_bank=ImageBank.load(tiny_bank))
+    blind = lambda obs, info: (np.zeros(1, np.float32), np.zeros(1, np.float32))  # noqa: E731
+    rec = run_episodes(env, blind, lambda x, s, ep: optimal_action(s), 5, 3)
+    cols = rec.arrays()
+    for ep in range(5):
+        steps = cols["step"][cols["episode"] == ep]
+        assert steps.tolist() == list(range(len(steps)))  # 0, 1, 2, ... within each episode
+    assert (cols["image_index"] >= 0).all() and (cols["next_image_index"] >= 0).all()
+    assert (cols["image_index"][1:] == cols["next_image_index"][:-1])[cols["step"][1:] > 0].all()
+    assert rec.successes == [True] * 5 and len(rec.real_steps) == 5
