@@ -1,0 +1,77 @@
+"""Gated mixed learning on the reporting seeds, beside the pipeline's own mixed controllers.
+
+For each seed, through the CLI:
+
+    wmhri train-controller --params params.yaml --source mixed --seed S \\
+        --model-ensemble 5 --gate-quantile 0.9 --imagine-until 1.0 --imagine-epsilon 0.3
+    wmhri evaluate --controller C --seed <evaluate.seed> --json        # the test bank
+
+(the settings chosen on the tuning seeds, README). Needs the pipeline's artefacts (`dvc
+repro` first). Prints a Markdown table and writes data/metrics/gated_mixed.json.
+
+    .venv/bin/python scripts/gated_mixed.py
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from wmhri.report import t_interval
+
+WMHRI = str(Path(sys.executable).parent / "wmhri")
+GATE = ("--model-ensemble", 5, "--gate-quantile", 0.9, "--imagine-until", 1.0)
+GATE += ("--imagine-epsilon", 0.3)
+
+
+def run(*args: object) -> None:
+    subprocess.run([WMHRI, *map(str, args)], check=True, stdout=subprocess.DEVNULL)
+
+
+def main(seeds: list[int] | None = None) -> None:
+    params = yaml.safe_load(Path("params.yaml").read_text())
+    seeds, eval_seed = seeds or params["seeds"], params["evaluate"]["seed"]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        for seed in seeds:
+            c, m, e = d / f"c-{seed}.h5", d / f"m-{seed}.json", d / f"e-{seed}.json"
+            run(
+                *("train-controller", "--params", "params.yaml", "--source", "mixed"),
+                *("--seed", seed, *GATE, "--out", c, "--metrics", m, "--plots", d),
+            )
+            run("evaluate", "--controller", c, "--seed", eval_seed, "--out", e, "--json")
+            train, ev = json.loads(m.read_text()), json.loads(e.read_text())
+            own = json.loads(Path(f"data/metrics/evaluate/mixed-{seed}.json").read_text())
+            rows.append(
+                {
+                    "seed": seed,
+                    "success": ev["success_rate"],
+                    "episodes_to_solve": train["episodes_to_solve"],
+                    "gate_bands": train["gate_bands"],
+                    "imagined_transitions": train["imagined_transitions"],
+                    "pipeline_mixed_success": own["success_rate"],
+                }
+            )
+            print(f"seed {seed}: {rows[-1]}", flush=True)
+    s = np.array([r["success"] for r in rows])
+    solve = [r["episodes_to_solve"] or 150 for r in rows]
+    lo, hi = t_interval(s)
+    print("\n| mixed | success (mean ± std) | 95% t | worst | episodes to solve |")
+    print("| --- | --- | --- | --- | --- |")
+    print(
+        f"| gated | {100 * s.mean():.1f} ± {100 * s.std(ddof=1):.1f}% | [{100 * lo:.1f}, "
+        f"{100 * hi:.1f}]% | {100 * s.min():.1f}% | {np.mean(solve):.0f} {solve} |"
+    )
+    out = Path("data/metrics/gated_mixed.json")
+    out.write_text(json.dumps({"seeds": seeds, "settings": GATE, "runs": rows}, indent=2))
+
+
+if __name__ == "__main__":
+    main([int(x) for x in sys.argv[1:]] or None)
