@@ -246,6 +246,7 @@ def imagine(
     """
     n, k = agent.cfg.batch_size, dyna.imagined_per_real
     used = 0
+    out_of_gate = torch.zeros(n, dtype=torch.bool)  # the rows the gate turned away last step
 
     def choose(z: torch.Tensor) -> torch.Tensor:
         if epsilon >= 1.0:
@@ -254,17 +255,14 @@ def imagine(
 
     def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> None:
         nonlocal used
-        keep = gate.passes(out) if gate is not None else None
         # clone: tensors made under inference mode cannot enter autograd
         batch = Transitions(z, a, out.reward.clone(), out.z.clone(), out.done.float())
-        if keep is not None:
-            batch = Transitions(*(t[keep] for t in batch))
+        if gate is not None:
+            out_of_gate[:] = ~gate.passes(out)
+            batch = Transitions(*(t[~out_of_gate] for t in batch))
         if len(batch.obs):
             agent.update(batch)
         used += len(batch.obs)
-        out_of_gate[:] = ~keep if keep is not None else False
-
-    out_of_gate = torch.zeros(n, dtype=torch.bool)
 
     def restart(i: int, out: Step) -> torch.Tensor:
         fresh = torch.from_numpy(agent.buffer.sample(n, agent.rng).obs.numpy())

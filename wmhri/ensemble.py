@@ -23,6 +23,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from wmhri.fast_step import draw
 from wmhri.model import LOG_2PI, REWARDS, MDNConfig, Mixture, reward_class
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch
@@ -112,23 +113,17 @@ class EnsembleWorldModel(nn.Module):
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
         k, x = self.cfg.components, self._input(zd, ad)
-        out = self.mdn(x)  # (E, B, K(1 + 2D)): only the parts a row needs are squashed
+        head = self.mdn(x)  # (E, B, K(1 + 2D)) raw
         reward_logits, done_logit = self.reward(x), self.done(x).squeeze(-1)
         rows = torch.arange(n, device=device)
-        own = out[member, rows]  # (B, K(1 + 2D)): each row's own member
-        weights = torch.softmax(own[:, :k] / temperature, -1)  # (B, K)
-        cdf = weights.cumsum(-1)
-        pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp(max=k - 1)  # (B, 1)
-        cols = k + pick * d + torch.arange(d, device=device)  # (B, D): mu_k's columns
-        mu, raw = own.gather(1, torch.cat([cols, cols + k * d], 1)).split(d, 1)
-        lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
-        sigma = (lo + (hi - lo) * raw.sigmoid()).exp()
+        # each row's next latent from its own member's mixture, as the single M draws it
+        z_next = draw(head[member, rows], u, noise * math.sqrt(temperature), temperature, self.cfg)
         # every member's mean next latent, sum_k pi_k mu_k, as one batched matmul
-        pi = torch.softmax(out[..., :k], -1).reshape(e * n, 1, k)
-        mean = torch.bmm(pi, out[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
+        pi = torch.softmax(head[..., :k], -1).reshape(e * n, 1, k)
+        mean = torch.bmm(pi, head[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
         probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
         out = EnsembleStep(
-            mu + sigma * math.sqrt(temperature) * noise,
+            z_next,
             REWARDS.to(device, z.dtype)[reward_logits[member, rows].argmax(-1)],
             done_logit[member, rows] > 0,
             mean.var(0, unbiased=False).mean(-1).sqrt(),  # (B,)

@@ -101,23 +101,31 @@ def _step_block(
     """`step` on one block, given its uniforms u (B, 1) and scaled noise (B, D)."""
     from wmhri.model import Step
 
-    k, d = model.cfg.components, model.cfg.latent
     out, reward_logits, done_logit = fused_forward(model, z, a)
+    return Step(
+        draw(out, u, noise, temperature, model.cfg),
+        REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)],
+        done_logit > 0,
+    )
+
+
+def draw(
+    out: torch.Tensor, u: torch.Tensor, noise: torch.Tensor, temperature: float, cfg
+) -> torch.Tensor:
+    """Next latents (B, D) from raw MDN outputs (B, K(1 + 2D)), given each row's uniform
+    u (B, 1) and its noise (B, D), already scaled by sqrt(temperature)."""
+    k, d = cfg.components, cfg.latent
     # Inverse-CDF draw of each row's component: one uniform per row and a binary
     # search; several times cheaper than torch.multinomial's B*K exponentials.
     logits = out[:, :k] if temperature == 1.0 else out[:, :k] / temperature
     cdf = torch.softmax(logits, -1).cumsum_(-1)  # (B, K)
     pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp_max_(k - 1)  # (B, 1)
     # Only the picked component's mean and scale are gathered (one gather) and squashed.
-    cols = k + pick * d + torch.arange(d, device=z.device)  # (B, D): mu_k's columns
+    cols = k + pick * d + torch.arange(d, device=out.device)  # (B, D): mu_k's columns
     mu, raw = out.gather(1, torch.cat([cols, cols + k * d], 1)).split(d, 1)
-    lo, hi = model.cfg.min_log_sigma, model.cfg.max_log_sigma
+    lo, hi = cfg.min_log_sigma, cfg.max_log_sigma
     sigma = (lo + (hi - lo) * raw.sigmoid()).exp_()
-    return Step(
-        torch.addcmul(mu, sigma, noise),
-        REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)],
-        done_logit > 0,
-    )
+    return torch.addcmul(mu, sigma, noise)
 
 
 def fused_forward(
