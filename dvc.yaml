@@ -17,6 +17,7 @@ plots:
   - data/plots/images.png
   - data/plots/test-images.png
   - data/plots/vae_recon.png
+  - data/plots/vae_latents.png
   - data/plots/dreams.png
 
 stages:
@@ -70,14 +71,16 @@ stages:
 
   train-vae:
     cmd: >-
-      wmhri train-vae --latent ${vae.latent} --beta ${vae.beta} --epochs ${vae.epochs}
-      --batch-size ${vae.batch_size} --lr ${vae.lr} --seed ${seed}
+      wmhri train-vae --latent ${vae.latent} --beta ${vae.beta} --objective ${vae.objective}
+      --epochs ${vae.epochs}
+      --batch-size ${vae.batch_size} --lr ${vae.lr} --min-probe ${vae.min_probe} --seed ${seed}
     deps:
       - data/images.h5
       - stages/_options.py
       - stages/train_vae.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/optim.py
       - wmhri/params.py
@@ -99,6 +102,7 @@ stages:
       - data/plots/vae_loss.csv:
           cache: false
       - data/plots/vae_recon.png
+      - data/plots/vae_latents.png
 
   collect:
     cmd: >-
@@ -112,6 +116,7 @@ stages:
       - stages/collect.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/env.py
@@ -149,6 +154,7 @@ stages:
       - stages/train_mdn.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/ensemble.py
@@ -197,6 +203,7 @@ stages:
       - stages/train_controller.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/dyna.py
@@ -259,6 +266,7 @@ stages:
       - stages/train_controller.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/dyna.py
@@ -322,6 +330,7 @@ stages:
       - stages/evaluate.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/ensemble.py
@@ -366,6 +375,7 @@ stages:
       - stages/dream.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
       - wmhri/ensemble.py

@@ -15,9 +15,11 @@ images:  # generate-images
 vae:  # train-vae
   latent: 4
   beta: 1.0
+  objective: reconstruct  # the paper's VAE; augment: encode jittered copies (wmhri/augment.py)
   epochs: 3
   batch_size: 32
   lr: 0.001
+  min_probe: 0.99  # a 3-epoch V warns: the smoke checks the warning, not V
 
 collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning run)
   episodes: 60

@@ -15,9 +15,11 @@ images:  # generate-images
 vae:  # train-vae
   latent: 4
   beta: 1.0
+  objective: reconstruct  # the paper's VAE; augment: encode jittered copies (wmhri/augment.py)
   epochs: 60
   batch_size: 32
   lr: 0.001
+  min_probe: 0.99  # health check: warn (train-vae --strict: fail) below this state probe
 
 collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning run)
   episodes: 1000

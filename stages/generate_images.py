@@ -11,10 +11,11 @@ import typer
 from stages._options import choice
 from wmhri import artefacts
 from wmhri.console import err, progress
+from wmhri.errors import UsageError
 from wmhri.params import check_options
 from wmhri.plots import grid, save_png
 from wmhri.render import RenderConfig, Renderer
-from wmhri.scenes import ROLES, contact_rows, import_folder, split_per_state
+from wmhri.scenes import CROPS, ROLES, contact_rows, import_folder, split_per_state
 from wmhri.task import N_STATES, STATE_NAMES
 
 DEFAULTS = RenderConfig()
@@ -33,6 +34,13 @@ def command(
             help="Import real photos from DIR/<state-name>/*.png|*.jpg instead of rendering."
         ),
     ] = None,
+    crop: Annotated[
+        choice(CROPS),
+        typer.Option(help="--from-dir: centre-crop photos to a square, or none (letterbox them)."),
+    ] = "center",
+    min_per_state: Annotated[
+        int, typer.Option(help="--from-dir: fewest photos a state may have.")
+    ] = 2,
     role: Annotated[
         choice(ROLES),
         typer.Option(
@@ -46,10 +54,12 @@ def command(
     """Render randomised scenes of the 12 task states (or import photos) into an image bank."""
     check_options("images", per_state=per_state, size=size, val_fraction=val_fraction)
     check_options("", seed=seed)
+    if min_per_state < 1:
+        raise UsageError(f"--min-per-state must be >= 1, got {min_per_state}")
     artefacts.prepare_outputs(out, plot)
     rng = np.random.default_rng(seed)
     if from_dir is not None:
-        images, states = import_folder(from_dir, size)
+        images, states = import_folder(from_dir, size, crop, min_per_state)
     else:
         renderer = Renderer(RenderConfig(size=size))
         states = np.repeat(np.arange(N_STATES), per_state)
@@ -63,6 +73,7 @@ def command(
         "val_fraction": val_fraction,
         "seed": seed,
         "from_dir": str(from_dir) if from_dir else None,
+        "crop": crop if from_dir else None,
         "role": role,
     }
     artefacts.write(

@@ -14,7 +14,7 @@ from wmhri.console import out
 
 
 def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]) -> None:
-    """Print an artefact's kind, provenance and datasets."""
+    """Print an artefact's kind, provenance and datasets (and V's health check)."""
     attrs, rows = artefacts.describe(file)
     meta = Table(title=str(file), show_header=False)
     for key in ("kind", "schema_version", "wmhri_version"):
@@ -25,6 +25,13 @@ def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]
             f"input {item.get('role', '')}",
             f"{item.get('path')}  sha256 {str(item.get('sha256'))[:12]}",
         )
+    health = attrs.get("health")
+    if isinstance(health, dict):  # V's health check (train-vae)
+        meta.add_row("state probe", f"{health.get('probe_accuracy', float('nan')):.1%}")
+        for true, pred, frac in health.get("confusions", []):
+            meta.add_row("confused", f"{true} read as {pred} ({frac:.0%})")
+        if health.get("warning"):
+            meta.add_row("warning", str(health["warning"]))
     table = Table("dataset", "shape", "dtype")
     for row in rows:
         table.add_row(*row)

@@ -8,19 +8,28 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._options import DeviceOption
+from stages._options import DeviceOption, choice
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import WmhriError
-from wmhri.params import check_options
-from wmhri.plots import grid, save_csv, save_json, save_png
+from wmhri.params import check_options, rule_of
+from wmhri.plots import grid, save_csv, save_json, save_png, scatter
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.scenes import refuse_test_bank
-from wmhri.task import N_STATES
+from wmhri.task import N_STATES, STATE_NAMES
 from wmhri.training import FitConfig
-from wmhri.vision import VAEConfig, decode, encode, train_vae, validation_metrics
+from wmhri.vision import (
+    VAEConfig,
+    decode,
+    encode,
+    pca_2d,
+    probe_confusions,
+    train_vae,
+    validation_metrics,
+)
 
 D = VAEConfig()
+OBJECTIVES = rule_of("vae", "objective")[1]
 
 
 def command(
@@ -29,6 +38,14 @@ def command(
     ),
     latent: Annotated[int, typer.Option(help="Latent dimensions.")] = D.latent,
     beta: Annotated[float, typer.Option(help="Weight of the KL term.")] = D.beta,
+    objective: Annotated[
+        choice(OBJECTIVES),
+        typer.Option(
+            help="reconstruct: the paper's VAE; augment: encode randomly shifted, zoomed and "
+            "colour-jittered copies and reconstruct the originals, so V ignores camera and "
+            "lighting changes."
+        ),
+    ] = D.objective,
     epochs: Annotated[int, typer.Option(help="Training epochs.")] = 60,
     batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 32,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
@@ -38,40 +55,77 @@ def command(
     plots: Annotated[Path, typer.Option(help="Folder for the loss curve and recon PNG.")] = Path(
         "data/plots"
     ),
+    min_probe: Annotated[
+        float,
+        typer.Option(
+            help="Health check: warn when V's nearest-centroid state probe on the validation "
+            "images is below this."
+        ),
+    ] = 0.99,
+    strict: Annotated[
+        bool, typer.Option(help="Make a failed health check an error (exit 1, nothing written).")
+    ] = False,
     device: DeviceOption = "auto",
 ) -> None:
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
     check_options("vae", latent=latent, beta=beta, epochs=epochs, batch_size=batch_size, lr=lr)
+    check_options("vae", min_probe=min_probe)
     check_options("", seed=seed)
     dev = resolve_device(device)
-    artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv")
+    artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv", plots / "vae_latents.png")
     bank = _training_bank(images)
     size = bank["images"].shape[1]
     train, val = bank["split"] == 0, bank["split"] == 1
     set_threads()
     gen = seed_everything(seed)
-    cfg = VAEConfig(latent=latent, size=size, beta=beta)
+    cfg = VAEConfig(latent=latent, size=size, beta=beta, objective=objective)
     x, s = bank["images"], bank["state"]
     vae, curve = train_vae(cfg, FitConfig(epochs, batch_size, lr), x[train], x[val], gen, dev)
     report = validation_metrics(vae, x[val], s[val], x[train], s[train])
-    params = {
-        "latent": latent,
-        "beta": beta,
-        "epochs": epochs,
-        "batch_size": batch_size,
-        "lr": lr,
-        "seed": seed,
-    }
+    health = _health(vae, report, min_probe, (x[val], s[val], x[train], s[train]))
+    if health["warning"] and strict:
+        raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
+    params = dict(latent=latent, beta=beta, objective=objective, epochs=epochs)
+    params |= dict(batch_size=batch_size, lr=lr, seed=seed)
+    inputs, attrs = {"images": images}, {"health": health}
     checkpoints.save(
-        out, "vae", vae, {"loss_curve": curve}, params=params, inputs={"images": images}
+        out, "vae", vae, {"loss_curve": curve}, params=params, inputs=inputs, attrs=attrs
     )
     save_json(metrics, report)
     save_csv(plots / "vae_loss.csv", ["epoch", "train_loss", "val_loss"], curve)
-    save_png(plots / "vae_recon.png", _recon_sheet(vae, x[val], s[val]))
+    _save_pictures(plots, vae, x[val], s[val], report["probe_accuracy"])
     err.print(
         f"wrote {out}: val recon MSE {report['recon_mse']:.4f}, "
         f"state probe {report['probe_accuracy']:.1%}"
     )
+    if health["warning"]:
+        err.print(f"[yellow]warning: {health['warning']}", soft_wrap=True)
+
+
+REMEDY = (
+    "try --objective augment (ignores camera and lighting jitter), more images per state, "
+    "more --epochs, or --latent 8 (a fallback: the paper's V has 4)"
+)
+
+
+def _health(vae, report: dict, min_probe: float, banks: tuple) -> dict:
+    """The probe, its worst confusions, and a one-line warning with a remedy when the probe
+    is below `min_probe` (empty when V is healthy)."""
+    pairs = probe_confusions(vae, *banks)
+    named = [[STATE_NAMES[t], STATE_NAMES[p], round(f, 4)] for t, p, f in pairs]
+    warning = ""
+    if report["probe_accuracy"] < min_probe:
+        worst = "; ".join(f"{t} read as {p} ({f:.0%})" for t, p, f in named) or "none"
+        warning = (
+            f"V's state probe is {report['probe_accuracy']:.1%}, below --min-probe "
+            f"{min_probe:.0%} (most confused: {worst}); {REMEDY}"
+        )
+    return {
+        "probe_accuracy": report["probe_accuracy"],
+        "min_probe": min_probe,
+        "confusions": named,
+        "warning": warning,
+    }
 
 
 def _training_bank(images: Path) -> artefacts.Artefact:
@@ -91,6 +145,15 @@ def _training_bank(images: Path) -> artefacts.Artefact:
             "regenerate with --val-fraction between 0 and 1"
         )
     return bank
+
+
+def _save_pictures(plots: Path, vae, images: np.ndarray, states: np.ndarray, probe: float):
+    """vae_recon.png (originals over reconstructions) and vae_latents.png (a PCA scatter of
+    the validation latents, coloured by state)."""
+    save_png(plots / "vae_recon.png", _recon_sheet(vae, images, states))
+    title = f"validation latents, PCA (state probe {probe:.1%})"
+    points = pca_2d(encode(vae, images)[0])
+    save_png(plots / "vae_latents.png", scatter(points, states, list(STATE_NAMES), title))
 
 
 def _recon_sheet(vae, images: np.ndarray, states: np.ndarray) -> np.ndarray:

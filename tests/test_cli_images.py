@@ -63,7 +63,7 @@ def test_from_dir_errors_name_the_path(cli, tmp_path):
     assert r.exit_code == 1 and "handover-holding2" in r.stderr and not out.exists()
     (root / "handover-holding2").mkdir()
     (root / "handover-holding2" / "a.png").write_bytes(b"garbage")
-    r = cli("generate-images", "--from-dir", root, "--out", out)
+    r = cli("generate-images", "--from-dir", root, "--min-per-state", "1", "--out", out)
     assert r.exit_code == 1 and "unreadable image" in r.stderr and "a.png" in r.stderr
     (root / "pointing").mkdir()
     r = cli("generate-images", "--from-dir", root, "--out", out)
@@ -107,3 +107,62 @@ def test_output_path_problems_are_caught_before_any_write(cli, tmp_path):
 def test_negative_seed_is_a_usage_error(cli, tmp_path):
     r = cli("generate-images", "--seed", "-1", "--out", tmp_path / "i.h5")
     assert r.exit_code == 2 and r.stderr.startswith("error: --seed")
+
+
+def _halves(h, w, top, bottom):
+    img = np.empty((h, w, 3), np.uint8)
+    img[: h // 2], img[h // 2 :] = top, bottom
+    return img
+
+
+def test_from_dir_imports_photos_as_users_have_them(cli, tmp_path):
+    """Mixed sizes and aspects, .JPG, greyscale, RGBA and an EXIF-rotated JPEG."""
+    from PIL import Image
+
+    root = tmp_path / "photos"
+    _photo_dir(root)
+    red, blue = (230, 20, 20), (20, 20, 230)
+    odd = root / STATE_NAMES[0]
+    cv2.imwrite(str(odd / "big.JPG"), _halves(300, 500, red, blue)[..., ::-1].copy())
+    cv2.imwrite(str(odd / "grey.png"), np.full((40, 30), 200, np.uint8))
+    rgba = np.zeros((50, 50, 4), np.uint8)
+    rgba[..., 2], rgba[:25, :, 3], rgba[25:, :, 3] = 255, 255, 0  # red, bottom transparent
+    cv2.imwrite(str(odd / "alpha.png"), rgba)
+    exif = Image.Exif()
+    exif[0x0112] = 3  # orientation: stored upside down, shown rotated by 180 degrees
+    Image.fromarray(_halves(64, 64, red, blue)).save(odd / "rotated.jpg", exif=exif.tobytes())
+    out = tmp_path / "images.h5"
+    r = cli("generate-images", "--from-dir", root, "--size", "32", "--out", out, "--plot",
+            tmp_path / "p.png")  # fmt: skip
+    assert r.exit_code == 0, r.stderr
+    art = artefacts.read(out)
+    assert art["images"].shape == (28, 32, 32, 3)
+    first = {name: i for i, name in enumerate(["0.png", "1.png", "alpha.png", "big.JPG",
+                                               "grey.png", "rotated.jpg"])}  # fmt: skip
+    img = {name: art["images"][i] for name, i in first.items()}
+    assert np.allclose(img["grey.png"], 200, atol=1)
+    assert np.allclose(img["alpha.png"][2, 16], [255, 0, 0], atol=2)  # opaque red
+    assert np.allclose(img["alpha.png"][29, 16], [255, 255, 255], atol=2)  # over white
+    assert np.allclose(img["big.JPG"][2, 16], red, atol=12)  # centre crop keeps both halves
+    assert np.allclose(img["big.JPG"][29, 16], blue, atol=12)
+    assert np.allclose(img["rotated.jpg"][2, 16], blue, atol=12)  # EXIF applied: blue on top
+    assert art.params["crop"] == "center"
+
+
+def test_from_dir_letterbox_and_too_few_photos(cli, tmp_path):
+    root = tmp_path / "photos"
+    _photo_dir(root)
+    wide = root / STATE_NAMES[0] / "wide.png"
+    cv2.imwrite(str(wide), np.full((20, 80, 3), 255, np.uint8))
+    out = tmp_path / "images.h5"
+    r = cli("generate-images", "--from-dir", root, "--size", "32", "--crop", "none", "--out", out,
+            "--plot", tmp_path / "p.png")  # fmt: skip
+    assert r.exit_code == 0, r.stderr
+    boxed = artefacts.read(out)["images"][2]  # wide.png sorts after 0.png, 1.png
+    assert boxed[0, 16].max() == 0 and boxed[16, 16].min() == 255  # black bars, white photo
+    out2 = tmp_path / "images2.h5"
+    r = cli("generate-images", "--from-dir", root, "--min-per-state", "3", "--out", out2)
+    assert r.exit_code == 1 and not out2.exists()
+    assert STATE_NAMES[1] in r.stderr and "--min-per-state 3" in r.stderr
+    r = cli("generate-images", "--from-dir", root, "--min-per-state", "0", "--out", out2)
+    assert r.exit_code == 2 and "--min-per-state" in r.stderr

@@ -1,5 +1,6 @@
 import json
 
+import cv2
 import numpy as np
 import pytest
 
@@ -141,6 +142,7 @@ CHOICES = [
     ("evaluate", "--split", ("all", "train", "val")),
     ("generate-images", "--role", ("train", "test")),
     ("train-mdn", "--device", ("auto", "cpu", "cuda")),
+    ("train-vae", "--objective", ("reconstruct", "augment")),
 ]
 
 
@@ -177,3 +179,42 @@ def test_collect_policies(cli, chain, tmp_path):
         assert tr.params["policy"] == policy
         counts = np.bincount(tr["action"], minlength=4)
         assert (counts > 0).all()
+
+
+def test_vae_health_check_warns_and_strict_fails(cli, tiny_bank, tmp_path):
+    """A V trained one epoch cannot separate the states: train-vae warns in one line naming
+    the most confused states and a remedy, writes everything, and inspect shows the probe;
+    with --strict it is an error and nothing is written."""
+    out, plots = tmp_path / "v.h5", tmp_path / "plots"
+    args = ("train-vae", "--images", tiny_bank, "--epochs", "1", "--metrics", tmp_path / "v.json")
+    r = cli(*args, "--out", out, "--plots", plots)
+    assert r.exit_code == 0, r.stderr
+    warning = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warning) == 1 and "below --min-probe 99%" in warning[0]
+    assert " read as " in warning[0] and "--objective augment" in warning[0]
+    png = cv2.imread(str(plots / "vae_latents.png"))
+    assert png is not None and png.shape[0] >= 400
+    shown = " ".join(cli("inspect", out).stdout.split())
+    probe = json.loads((tmp_path / "v.json").read_text())["probe_accuracy"]
+    assert f"state probe │ {probe:.1%}" in shown and "read as" in shown
+
+    strict = tmp_path / "strict"
+    r = cli(
+        *args[:-2],
+        "--metrics",
+        strict / "v.json",
+        "--out",
+        strict / "v.h5",
+        "--plots",
+        strict,
+        "--strict",
+    )
+    errors = [line for line in r.stderr.splitlines() if line.startswith("error:")]
+    assert r.exit_code == 1 and len(errors) == 1  # after the progress bar, one line
+    assert errors[0].startswith("error: train-vae --strict: V's state probe is")
+    assert "Traceback" not in r.stderr and not [p for p in strict.rglob("*") if p.is_file()]
+
+    r = cli(*args, "--out", tmp_path / "v0.h5", "--plots", plots, "--min-probe", "0")
+    assert r.exit_code == 0 and "warning:" not in r.stderr  # a threshold of 0 always passes
+    r = cli(*args, "--out", tmp_path / "v1.h5", "--min-probe", "1.5")
+    assert r.exit_code == 2 and "--min-probe" in r.stderr

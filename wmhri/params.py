@@ -38,9 +38,11 @@ SCHEMA: dict[str, Any] = {
     "vae": {
         "latent": (int, 1, 64),
         "beta": (float, 0.0, None),
+        "objective": (str, ("reconstruct", "augment")),
         "epochs": (int, 1, None),
         "batch_size": (int, 1, None),
         "lr": (float, 0.0, None, OPEN),
+        "min_probe": (float, 0.0, 1.0),
     },
     "collect": {
         "episodes": (int, 1, None),

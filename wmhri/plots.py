@@ -122,3 +122,34 @@ def line_chart(
     cv2.putText(img, xlabel, (w // 2 - 120, h - 15), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
     cv2.putText(img, ylabel, (5, top - 10), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
     return img
+
+
+# 12 distinguishable colours (RGB), one per class of a scatter plot
+PALETTE = [
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
+    (0, 0, 128), (0, 0, 0),
+]  # fmt: skip
+
+
+def scatter(
+    points: np.ndarray, labels: np.ndarray, names: list[str], title: str, side: int = 520
+) -> np.ndarray:
+    """An RGB scatter plot of 2-d `points` (N, 2), one colour per label, with a legend."""
+    legend = 170
+    img = np.full((side, side + legend, 3), 255, np.uint8)
+    lo, hi = points.min(0), points.max(0)
+    span = np.where(hi - lo > 0, hi - lo, 1.0)
+    uv = (30 + (points - lo) / span * (side - 60)).astype(np.int32)
+    uv[:, 1] = side - uv[:, 1]  # y up
+    cv2.rectangle(img, (20, 20), (side - 20, side - 20), (0, 0, 0), 1)
+    font = cv2.FONT_HERSHEY_SIMPLEX
+    for k, name in enumerate(names):
+        colour = PALETTE[k % len(PALETTE)]
+        for u, v in uv[labels == k]:
+            cv2.circle(img, (int(u), int(v)), 3, colour, -1, cv2.LINE_AA)
+        y = 40 + 20 * k
+        cv2.circle(img, (side + 8, y - 4), 5, colour, -1, cv2.LINE_AA)
+        cv2.putText(img, name, (side + 18, y), font, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(img, title, (24, 14), font, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    return img

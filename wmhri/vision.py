@@ -11,6 +11,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from wmhri import checkpoints
+from wmhri.augment import augment
 from wmhri.runtime import device_of
 from wmhri.training import Batch, FitConfig, fit
 
@@ -23,6 +24,7 @@ class VAEConfig:
     size: int = 64  # input height and width; must be divisible by 16
     channels: tuple[int, ...] = (16, 32, 64, 128)  # conv channels, each layer halving the size
     beta: float = 1.0  # weight of the KL term against the summed reconstruction error
+    objective: str = "reconstruct"  # the paper's; "augment": encode jittered copies (augment.py)
 
 
 def _conv_block(cin: int, cout: int) -> nn.Module:
@@ -61,9 +63,12 @@ class VAE(nn.Module):
         h = self.from_latent(z).view(len(z), self.cfg.channels[-1], self.bottom, self.bottom)
         return torch.sigmoid(self.decoder(F.relu(h)))
 
-    def loss(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Per-sample (reconstruction summed over pixels, KL), each (B,)."""
-        mu, logvar = self.encode(x)
+    def loss(
+        self, x: torch.Tensor, seen: torch.Tensor | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-sample (reconstruction of x summed over pixels, KL), each (B,), encoding
+        `seen` (an augmented copy of x) when given, x itself otherwise."""
+        mu, logvar = self.encode(x if seen is None else seen)
         z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
         recon = ((self.decode(z) - x) ** 2).flatten(1).sum(1)
         kl = 0.5 * (mu**2 + logvar.exp() - 1 - logvar).sum(1)
@@ -119,7 +124,10 @@ def train_vae(
     vae = VAE(cfg).to(device)
 
     def loss_fn(batch: Batch) -> torch.Tensor:
-        recon, kl = vae.loss(batch["x"])
+        x = batch["x"]
+        jitter = cfg.objective == "augment" and vae.training  # validation images stay clean
+        seen = augment(x, gen) if jitter else None
+        recon, kl = vae.loss(x, seen)
         return (recon + cfg.beta * kl).mean()
 
     curve = fit(
@@ -150,6 +158,38 @@ def validation_metrics(
     centroids = state_centroids(encode(vae, train_images)[0], train_states)
     probe = float((nearest(mu, centroids) == states).mean())
     return {"recon_mse": mse, "kl": kl, "probe_accuracy": probe}
+
+
+def probe_confusions(
+    vae: VAE,
+    images: np.ndarray,
+    states: np.ndarray,
+    train_images: np.ndarray,
+    train_states: np.ndarray,
+    top: int = 3,
+) -> list[tuple[int, int, float]]:
+    """The probe's most frequent mistakes: (true state, predicted state, fraction of the
+    true state's validation images), largest first; empty when the probe makes none."""
+    centroids = state_centroids(encode(vae, train_images)[0], train_states)
+    pred = nearest(encode(vae, images)[0], centroids)
+    n = len(centroids)
+    counts = np.zeros((n, n), np.int64)
+    np.add.at(counts, (states, pred), 1)
+    per_state = np.maximum(counts.sum(1, keepdims=True), 1)
+    np.fill_diagonal(counts, 0)
+    order = np.argsort(-counts, axis=None, kind="stable")[:top]
+    pairs = [np.unravel_index(i, counts.shape) for i in order]
+    return [
+        (int(t), int(p), float(counts[t, p] / per_state[t, 0])) for t, p in pairs if counts[t, p]
+    ]
+
+
+def pca_2d(latents: np.ndarray) -> np.ndarray:
+    """(N, D) latents projected onto their first two principal axes: (N, 2)."""
+    centred = latents - latents.mean(0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    axes = vt[:2] if len(vt) >= 2 else np.vstack([vt, np.zeros_like(vt)])
+    return (centred @ axes.T).astype(np.float32)
 
 
 def state_centroids(latents: np.ndarray, states: np.ndarray, n_states: int = 12) -> np.ndarray:
