@@ -23,21 +23,24 @@ plots:
 stages:
   generate-images:
     cmd: >-
-      wmhri generate-images --per-state ${images.per_state} --size ${images.size}
-      --val-fraction ${images.val_fraction} --seed ${seed}
+      wmhri generate-images --style ${images.style} --per-state ${images.per_state}
+      --size ${images.size} --val-fraction ${images.val_fraction} --seed ${seed}
     deps:
       - stages/_options.py
       - stages/generate_images.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
       - wmhri/params.py
+      - wmhri/photo.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/runtime.py
       - wmhri/scenes.py
+      - wmhri/styles.py
       - wmhri/task.py
     params:
       - seed
+      - images.style
       - images.per_state
       - images.size
       - images.val_fraction
@@ -48,8 +51,8 @@ stages:
 
   generate-test-images:  # the test bank: its own seed, read by evaluate only
     cmd: >-
-      wmhri generate-images --per-state ${images.per_state} --size ${images.size}
-      --val-fraction ${images.val_fraction} --seed ${images.test_seed} --role test
+      wmhri generate-images --style ${images.style} --per-state ${images.per_state}
+      --size ${images.size} --val-fraction ${images.val_fraction} --seed ${images.test_seed} --role test
       --out data/test-images.h5 --plot data/plots/test-images.png
     deps:
       - stages/_options.py
@@ -57,10 +60,12 @@ stages:
       - wmhri/artefacts.py
       - wmhri/atomic.py
       - wmhri/params.py
+      - wmhri/photo.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/runtime.py
       - wmhri/scenes.py
+      - wmhri/styles.py
       - wmhri/task.py
     params:
       - images
@@ -72,7 +77,7 @@ stages:
   train-vae:
     cmd: >-
       wmhri train-vae --latent ${vae.latent} --beta ${vae.beta} --objective ${vae.objective}
-      --epochs ${vae.epochs}
+      --interact ${vae.interact} --epochs ${vae.epochs}
       --batch-size ${vae.batch_size} --lr ${vae.lr} --min-probe ${vae.min_probe} --seed ${seed}
     deps:
       - data/images.h5
@@ -82,9 +87,12 @@ stages:
       - wmhri/atomic.py
       - wmhri/augment.py
       - wmhri/checkpoints.py
+      - wmhri/env.py
+      - wmhri/explore.py
       - wmhri/optim.py
       - wmhri/params.py
       - wmhri/plots.py
+      - wmhri/render.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py

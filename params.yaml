@@ -7,6 +7,7 @@ seeds: [10, 11, 12, 13, 14]
 tuning_seeds: [0, 1, 2]
 
 images:  # generate-images
+  style: render  # render: the default scenes; photo: another camera under strong nuisance
   per_state: 100
   size: 64
   val_fraction: 0.2
@@ -16,6 +17,7 @@ vae:  # train-vae
   latent: 4
   beta: 1.0
   objective: reconstruct  # the paper's VAE; augment: encode jittered copies (wmhri/augment.py)
+  interact: 0  # predictive only: real random-action episodes V learns rewards from
   epochs: 60
   batch_size: 32
   lr: 0.001

@@ -12,10 +12,11 @@ from stages._options import choice
 from wmhri import artefacts
 from wmhri.console import err, progress
 from wmhri.errors import UsageError
-from wmhri.params import check_options
+from wmhri.params import check_options, rule_of
 from wmhri.plots import grid, save_png
-from wmhri.render import RenderConfig, Renderer
+from wmhri.render import RenderConfig
 from wmhri.scenes import CROPS, ROLES, contact_rows, import_folder, split_per_state
+from wmhri.styles import renderer
 from wmhri.task import N_STATES, STATE_NAMES
 
 DEFAULTS = RenderConfig()
@@ -28,6 +29,13 @@ def command(
         float, typer.Option(help="Fraction of each state's images held out for validation.")
     ] = 0.2,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    style: Annotated[
+        choice(rule_of("images", "style")[1]),
+        typer.Option(
+            help="render: the default scenes; photo: another camera, layout and objects under "
+            "strong nuisance (textures, colour shifts, blur, JPEG), a test of V."
+        ),
+    ] = "render",
     from_dir: Annotated[
         Path | None,
         typer.Option(
@@ -61,10 +69,10 @@ def command(
     if from_dir is not None:
         images, states = import_folder(from_dir, size, crop, min_per_state)
     else:
-        renderer = Renderer(RenderConfig(size=size))
+        draw = renderer(style, size)
         states = np.repeat(np.arange(N_STATES), per_state)
         images = np.stack(
-            [renderer.render(int(s), rng) for s in progress(states, len(states), "rendering")]
+            [draw.render(int(s), rng) for s in progress(states, len(states), "rendering")]
         )
     split = split_per_state(states, val_fraction, rng)
     params = {
@@ -72,6 +80,7 @@ def command(
         "size": size,
         "val_fraction": val_fraction,
         "seed": seed,
+        "style": None if from_dir else style,
         "from_dir": str(from_dir) if from_dir else None,
         "crop": crop if from_dir else None,
         "role": role,

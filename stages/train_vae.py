@@ -11,7 +11,9 @@ import typer
 from stages._options import DeviceOption, choice
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
-from wmhri.errors import WmhriError
+from wmhri.env import ImageBank
+from wmhri.errors import UsageError, WmhriError
+from wmhri.explore import random_transitions
 from wmhri.params import check_options, rule_of
 from wmhri.plots import grid, save_csv, save_json, save_png, scatter
 from wmhri.runtime import resolve_device, seed_everything, set_threads
@@ -19,6 +21,7 @@ from wmhri.scenes import refuse_test_bank
 from wmhri.task import N_STATES, STATE_NAMES
 from wmhri.training import FitConfig
 from wmhri.vision import (
+    PREDICTIVE,
     VAEConfig,
     decode,
     encode,
@@ -29,7 +32,7 @@ from wmhri.vision import (
 )
 
 D = VAEConfig()
-OBJECTIVES = rule_of("vae", "objective")[1]
+OBJECTIVES = rule_of("vae", "objective")[1]  # as vision.OBJECTIVES (tests/test_augment.py)
 
 
 def command(
@@ -42,10 +45,18 @@ def command(
         choice(OBJECTIVES),
         typer.Option(
             help="reconstruct: the paper's VAE; augment: encode randomly shifted, zoomed and "
-            "colour-jittered copies and reconstruct the originals, so V ignores camera and "
-            "lighting changes."
+            "colour-jittered copies and reconstruct the originals; predictive: also predict, "
+            "from (z, action), the reward, the episode's end and the next latent of --interact "
+            "random-action episodes (rewards only, no state labels); predictive-augment: both."
         ),
     ] = D.objective,
+    interact: Annotated[
+        int,
+        typer.Option(
+            help="predictive: real episodes of random actions to learn from (counted as real "
+            "interaction in the metrics)."
+        ),
+    ] = 0,
     epochs: Annotated[int, typer.Option(help="Training epochs.")] = 60,
     batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 32,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
@@ -69,7 +80,9 @@ def command(
 ) -> None:
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
     check_options("vae", latent=latent, beta=beta, epochs=epochs, batch_size=batch_size, lr=lr)
-    check_options("vae", min_probe=min_probe)
+    check_options("vae", min_probe=min_probe, interact=interact)
+    if objective in PREDICTIVE and interact < 1:
+        raise UsageError(f"--objective {objective} needs --interact EPISODES (e.g. 2000)")
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv", plots / "vae_latents.png")
@@ -80,12 +93,18 @@ def command(
     gen = seed_everything(seed)
     cfg = VAEConfig(latent=latent, size=size, beta=beta, objective=objective)
     x, s = bank["images"], bank["state"]
-    vae, curve = train_vae(cfg, FitConfig(epochs, batch_size, lr), x[train], x[val], gen, dev)
+    play = _play(objective, ImageBank(x[train], s[train]), interact, seed)
+    fit_cfg = FitConfig(epochs, batch_size, lr)
+    vae, curve = train_vae(cfg, fit_cfg, x[train], x[val], gen, dev, play)
     report = validation_metrics(vae, x[val], s[val], x[train], s[train])
+    report |= {
+        "real_episodes": interact if play else 0,
+        "real_steps": len(play["action"]) if play else 0,
+    }
     health = _health(vae, report, min_probe, (x[val], s[val], x[train], s[train]))
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
-    params = dict(latent=latent, beta=beta, objective=objective, epochs=epochs)
+    params = dict(latent=latent, beta=beta, objective=objective, interact=interact, epochs=epochs)
     params |= dict(batch_size=batch_size, lr=lr, seed=seed)
     inputs, attrs = {"images": images}, {"health": health}
     checkpoints.save(
@@ -102,9 +121,17 @@ def command(
         err.print(f"[yellow]warning: {health['warning']}", soft_wrap=True)
 
 
+def _play(objective: str, bank: ImageBank, episodes: int, seed: int) -> dict | None:
+    """The random-action transitions a predictive V learns from (None for the others)."""
+    if objective not in PREDICTIVE:
+        return None
+    return random_transitions(bank, episodes, seed)
+
+
 REMEDY = (
-    "try --objective augment (ignores camera and lighting jitter), more images per state, "
-    "more --epochs, or --latent 8 (a fallback: the paper's V has 4)"
+    "try --objective predictive-augment --interact 2000 (learns what predicts rewards), "
+    "--objective augment (ignores camera and lighting jitter), more images per state or "
+    "--epochs, or --latent 8 (a fallback: the paper's V has 4)"
 )
 
 

@@ -6,7 +6,7 @@ import pytest
 
 from wmhri import artefacts, checkpoints
 from wmhri.model import load_mdn
-from wmhri.vision import VAE, VAEConfig
+from wmhri.vision import VAE, VAEConfig, load_vae
 
 
 def test_chain_writes_every_artefact(chain):
@@ -142,7 +142,7 @@ CHOICES = [
     ("evaluate", "--split", ("all", "train", "val")),
     ("generate-images", "--role", ("train", "test")),
     ("train-mdn", "--device", ("auto", "cpu", "cuda")),
-    ("train-vae", "--objective", ("reconstruct", "augment")),
+    ("train-vae", "--objective", ("reconstruct", "augment", "predictive", "predictive-augment")),
 ]
 
 
@@ -218,3 +218,18 @@ def test_vae_health_check_warns_and_strict_fails(cli, tiny_bank, tmp_path):
     assert r.exit_code == 0 and "warning:" not in r.stderr  # a threshold of 0 always passes
     r = cli(*args, "--out", tmp_path / "v1.h5", "--min-probe", "1.5")
     assert r.exit_code == 2 and "--min-probe" in r.stderr
+
+
+def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
+    """A predictive V plays --interact random episodes in the env before training; the
+    metrics count them as real interaction, and the artefact loads with its heads."""
+    args = ("train-vae", "--images", tiny_bank, "--epochs", "1", "--plots", tmp_path)
+    r = cli(*args, "--objective", "predictive", "--out", tmp_path / "v.h5")
+    assert r.exit_code == 2 and "--interact" in r.stderr and not (tmp_path / "v.h5").exists()
+    r = cli(*args, "--objective", "predictive-augment", "--interact", "15",
+            "--out", tmp_path / "v.h5", "--metrics", tmp_path / "v.json")  # fmt: skip
+    assert r.exit_code == 0, r.stderr
+    metrics = json.loads((tmp_path / "v.json").read_text())
+    assert metrics["real_episodes"] == 15 and metrics["real_steps"] >= 15
+    vae, art = load_vae(tmp_path / "v.h5")
+    assert hasattr(vae, "heads") and art.params["interact"] == 15

@@ -30,6 +30,7 @@ SCHEMA: dict[str, Any] = {
     "seeds": SEEDS,
     "tuning_seeds": SEEDS,
     "images": {
+        "style": (str, ("render", "photo")),
         "test_seed": (int, 0, 2**32 - 1),
         "per_state": (int, 1, None),
         "size": (int, 16, 512),  # and a multiple of 16, for V: checked below
@@ -38,7 +39,8 @@ SCHEMA: dict[str, Any] = {
     "vae": {
         "latent": (int, 1, 64),
         "beta": (float, 0.0, None),
-        "objective": (str, ("reconstruct", "augment")),
+        "objective": (str, ("reconstruct", "augment", "predictive", "predictive-augment")),
+        "interact": (int, 0, None),
         "epochs": (int, 1, None),
         "batch_size": (int, 1, None),
         "lr": (float, 0.0, None, OPEN),

@@ -13,7 +13,12 @@ from torch.nn import functional as F
 from wmhri import checkpoints
 from wmhri.augment import augment
 from wmhri.runtime import device_of
+from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch, FitConfig, fit
+
+OBJECTIVES = ("reconstruct", "augment", "predictive", "predictive-augment")
+AUGMENTED = ("augment", "predictive-augment")  # encode jittered copies (augment.py)
+PREDICTIVE = ("predictive", "predictive-augment")  # learn from rewards too (explore.py)
 
 
 @dataclass(frozen=True)
@@ -24,7 +29,10 @@ class VAEConfig:
     size: int = 64  # input height and width; must be divisible by 16
     channels: tuple[int, ...] = (16, 32, 64, 128)  # conv channels, each layer halving the size
     beta: float = 1.0  # weight of the KL term against the summed reconstruction error
-    objective: str = "reconstruct"  # the paper's; "augment": encode jittered copies (augment.py)
+    objective: str = "reconstruct"  # the paper's; augment; predictive (see train_vae)
+    predict_weight: float = 300.0  # predictive: weight of the reward and episode-end terms
+    consistency_weight: float = 1.0  # predictive: weight of the next-latent term (larger diverges)
+    head_hidden: int = 64  # predictive: hidden units of the heads on (z, action)
 
 
 def _conv_block(cin: int, cout: int) -> nn.Module:
@@ -52,6 +60,15 @@ class VAE(nn.Module):
         self.decoder = nn.Sequential(
             *[_deconv_block(a, b, i == len(rev) - 2) for i, (a, b) in enumerate(pairwise(rev))]
         )
+        if cfg.objective in PREDICTIVE:  # reward class (4), end (1) and next latent (D)
+            width = cfg.head_hidden
+            self.heads = nn.Sequential(
+                nn.Linear(cfg.latent + N_ACTIONS, width),
+                nn.ReLU(),
+                nn.Linear(width, width),
+                nn.ReLU(),
+                nn.Linear(width, len(REWARD_VALUES) + 1 + cfg.latent),
+            )
 
     def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, 3, H, W) in [0, 1] -> mu, logvar (B, D)."""
@@ -73,6 +90,31 @@ class VAE(nn.Module):
         recon = ((self.decode(z) - x) ** 2).flatten(1).sum(1)
         kl = 0.5 * (mu**2 + logvar.exp() - 1 - logvar).sum(1)
         return recon, kl
+
+    def predictive_loss(
+        self,
+        x: torch.Tensor,
+        action: torch.Tensor,
+        reward_class: torch.Tensor,
+        done: torch.Tensor,
+        x_next: torch.Tensor,
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Per-sample (B,) losses of the heads on a batch of real transitions: (cross-entropy
+        of the observed reward class plus that of the episode's end given (z, action);
+        where the episode went on, the squared distance of the predicted next latent from the
+        next image's latent mean, held fixed as in TD-MPC's latent consistency). What a
+        background or a light changes predicts none of these, so the latent has no reason to
+        keep it."""
+        mu, logvar = self.encode(x)
+        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()  # (B, D)
+        out = self.heads(torch.cat([z, F.one_hot(action, N_ACTIONS).to(z.dtype)], -1))
+        k = len(REWARD_VALUES)
+        ce = F.cross_entropy(out[:, :k], reward_class, reduction="none")
+        end = F.binary_cross_entropy_with_logits(out[:, k], done, reduction="none")
+        with torch.no_grad():
+            target = self.encode(x_next)[0]
+        consistency = ((out[:, k + 1 :] - target) ** 2).sum(-1) * (1 - done)
+        return ce + end, consistency
 
 
 def to_tensor(images: np.ndarray) -> torch.Tensor:
@@ -119,16 +161,44 @@ def train_vae(
     val_images: np.ndarray,
     gen: torch.Generator,
     device: torch.device | str = "cpu",
+    transitions: dict[str, np.ndarray] | None = None,
 ) -> tuple[VAE, np.ndarray]:
-    """Train V on uint8 images; returns the model and its (epochs, 3) loss curve."""
+    """Train V on uint8 images; returns the model and its (epochs, 3) loss curve.
+
+    `reconstruct` is the paper's VAE. `augment` encodes a jittered copy of each image and
+    reconstructs the original. `predictive` adds to the VAE's loss, for every minibatch of
+    images, the heads' losses (`VAE.predictive_loss`, weighted by `predict_weight` and
+    `consistency_weight`) on a random minibatch of `transitions`
+    (explore.random_transitions; indices into `train_images`): rewards and episode ends,
+    never state labels. `predictive-augment` does both, jittering the heads' images too.
+    The validation loss is the VAE's alone.
+    """
     vae = VAE(cfg).to(device)
+    if cfg.objective in PREDICTIVE:
+        if transitions is None or len(transitions["action"]) == 0:
+            raise ValueError("the predictive objective needs real transitions")
+        bank = to_tensor(train_images).to(device)
+        play = {k: torch.from_numpy(v).to(device) for k, v in transitions.items()}
 
     def loss_fn(batch: Batch) -> torch.Tensor:
         x = batch["x"]
-        jitter = cfg.objective == "augment" and vae.training  # validation images stay clean
+        jitter = cfg.objective in AUGMENTED and vae.training  # validation images stay clean
         seen = augment(x, gen) if jitter else None
         recon, kl = vae.loss(x, seen)
-        return (recon + cfg.beta * kl).mean()
+        loss = (recon + cfg.beta * kl).mean()
+        if cfg.objective in PREDICTIVE and vae.training:
+            i = torch.randint(len(play["action"]), (len(x),), generator=gen).to(bank.device)
+            now = bank[play["image_index"][i]]
+            outcome, consistency = vae.predictive_loss(
+                augment(now, gen) if cfg.objective in AUGMENTED else now,
+                play["action"][i],
+                play["reward_class"][i],
+                play["done"][i],
+                bank[play["next_image_index"][i]],
+            )
+            loss = loss + cfg.predict_weight * outcome.mean()
+            loss = loss + cfg.consistency_weight * consistency.mean()
+        return loss
 
     curve = fit(
         vae,

@@ -1,0 +1,143 @@
+"""V's objectives on both image styles: the state probe, M's fidelity and dream-only success.
+
+For each style, seed and `vae.objective`, through the CLI (into a temporary folder):
+
+    wmhri generate-images --style STYLE --seed SEED                  # the training bank
+    wmhri generate-images --style STYLE --seed 7919 --role test      # the test bank
+    wmhri train-vae --objective OBJ --seed SEED
+    wmhri collect --seed SEED                                        # params.yaml's recipe
+    wmhri train-mdn --seed SEED
+    wmhri train-controller --params params.yaml --source dream --seed SEED
+    wmhri evaluate --controller C --images TEST --seed 5000 --json   # the test bank
+
+V's probe is reported on the test bank (centroids of the training split; no stage trained
+on those images) beside train-vae's own validation probe. Every other setting is
+params.yaml's. Results go to data/metrics/vae_ablation.json, one row per run as it finishes,
+and a Markdown table is printed.
+
+    .venv/bin/python scripts/vae_ablation.py [--styles render,photo]
+        [--objectives reconstruct,augment,predictive-augment] [--seeds 10,11,12]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from wmhri.env import ImageBank
+from wmhri.report import t_interval
+from wmhri.vision import encode, load_vae, nearest, state_centroids
+
+WMHRI = str(Path(sys.executable).parent / "wmhri")
+OUT = Path("data/metrics/vae_ablation.json")
+INTERACT = 2000  # predictive objectives: random-action episodes (chosen on tuning seed 0)
+
+
+def run(*args: object) -> None:
+    done = subprocess.run([WMHRI, *map(str, args)], capture_output=True, text=True)
+    if done.returncode:
+        sys.exit(f"{' '.join(map(str, args[:1]))} failed: {done.stderr.strip()[-500:]}")
+
+
+def test_probe(vae_path: Path, train_bank: Path, test_bank: Path) -> float:
+    """Nearest-centroid state probe on the test bank, centroids from the training split."""
+    vae, _ = load_vae(vae_path)
+    train, test = ImageBank.load(train_bank, split=0), ImageBank.load(test_bank)
+    centroids = state_centroids(encode(vae, train.images)[0], train.states)
+    return float((nearest(encode(vae, test.images)[0], centroids) == test.states).mean())
+
+
+def one_run(d: Path, style: str, objective: str, seed: int, params: dict) -> dict:
+    bank, test = d / f"{style}-{seed}-images.h5", d / f"{style}-test.h5"
+    if not bank.exists():
+        run("generate-images", "--style", style, "--seed", seed, "--out", bank, "--plot",
+            d / "sheet.png")  # fmt: skip
+    if not test.exists():
+        run("generate-images", "--style", style, "--seed", params["images"]["test_seed"],
+            "--role", "test", "--out", test, "--plot", d / "sheet.png")  # fmt: skip
+    w = d / f"{style}-{objective}-{seed}"
+    w.mkdir()
+    t0 = time.perf_counter()
+    interact = ("--interact", INTERACT) if objective.startswith("predictive") else ()
+    run("train-vae", "--images", bank, "--objective", objective, *interact, "--seed", seed,
+        "--out", w / "vae.h5", "--metrics", w / "vae.json", "--plots", w)  # fmt: skip
+    v_seconds = time.perf_counter() - t0
+    common = ("--images", bank, "--vae", w / "vae.h5")
+    run("collect", *common, "--seed", seed, "--out", w / "t.h5")
+    run("train-mdn", *common, "--transitions", w / "t.h5", "--seed", seed,
+        "--out", w / "mdn.h5", "--metrics", w / "mdn.json", "--plots", w)  # fmt: skip
+    run("train-controller", "--params", "params.yaml", "--source", "dream", "--seed", seed,
+        *common, "--mdn", w / "mdn.h5", "--out", w / "c.h5", "--metrics", w / "c.json",
+        "--plots", w)  # fmt: skip
+    run("evaluate", "--controller", w / "c.h5", "--vae", w / "vae.h5", "--images", test,
+        "--seed", params["evaluate"]["seed"], "--out", w / "e.json", "--json")  # fmt: skip
+    fidelity = json.loads((w / "mdn.json").read_text())["fidelity"]
+    return {
+        "style": style,
+        "objective": objective,
+        "seed": seed,
+        "val_probe": json.loads((w / "vae.json").read_text())["probe_accuracy"],
+        "test_probe": test_probe(w / "vae.h5", bank, test),
+        "tv_mean": fidelity["tv_mean"],
+        "tv_worst": fidelity["tv_worst"],
+        "dream_success": json.loads((w / "e.json").read_text())["success_rate"],
+        "train_vae_seconds": round(v_seconds, 1),
+        "vae_real_episodes": json.loads((w / "vae.json").read_text())["real_episodes"],
+    }
+
+
+def table(rows: list[dict]) -> str:
+    lines = [
+        "| style | objective | seeds | V probe, test bank | M's TV (mean / worst) "
+        "| dream-only success (mean ± std) | 95% t |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    cells = sorted(
+        {(r["style"], r["objective"]) for r in rows}, key=lambda c: (c[0] != "render", c)
+    )
+    for style, objective in cells:
+        got = [r for r in rows if (r["style"], r["objective"]) == (style, objective)]
+        probe = np.array([r["test_probe"] for r in got])
+        s = np.array([r["dream_success"] for r in got])
+        lo, hi = t_interval(s) if len(s) > 1 else (float("nan"), float("nan"))
+        lines.append(
+            f"| {style} | {objective} | {len(got)} | {100 * probe.mean():.1f} ± "
+            f"{100 * probe.std(ddof=min(1, len(probe) - 1)):.1f}% | "
+            f"{np.mean([r['tv_mean'] for r in got]):.3f} / "
+            f"{np.max([r['tv_worst'] for r in got]):.3f} | {100 * s.mean():.1f} ± "
+            f"{100 * s.std(ddof=min(1, len(s) - 1)):.1f}% | [{100 * lo:.1f}, {100 * hi:.1f}]% |"
+        )
+    return "\n".join(lines)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--styles", default="photo,render")
+    ap.add_argument("--objectives", default="reconstruct,augment,predictive-augment")
+    ap.add_argument("--seeds", default="10,11,12")
+    args = ap.parse_args()
+    params = yaml.safe_load(Path("params.yaml").read_text())
+    rows = json.loads(OUT.read_text())["runs"] if OUT.exists() else []
+    done = {(r["style"], r["objective"], r["seed"]) for r in rows}
+    with tempfile.TemporaryDirectory() as tmp:
+        for style in args.styles.split(","):
+            for seed in map(int, args.seeds.split(",")):
+                for objective in args.objectives.split(","):
+                    if (style, objective, seed) in done:
+                        continue
+                    rows.append(one_run(Path(tmp), style, objective, seed, params))
+                    print(json.dumps(rows[-1]), flush=True)
+                    OUT.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
+    print(table(rows))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,90 @@
+import numpy as np
+import pytest
+import torch
+
+from wmhri.env import ImageBank
+from wmhri.explore import random_transitions
+from wmhri.params import rule_of
+from wmhri.task import REWARD_VALUES, STATES, TaskConfig, outcome
+from wmhri.training import FitConfig
+from wmhri.vision import OBJECTIVES, VAE, VAEConfig, to_tensor, train_vae
+
+
+def _bank(per_state=3, side=16, seed=0) -> ImageBank:
+    rng = np.random.default_rng(seed)
+    states = np.repeat(np.arange(len(STATES)), per_state)
+    images = rng.integers(0, 255, (len(states), side, side, 3), dtype=np.uint8)
+    return ImageBank(images, states)
+
+
+def test_random_play_is_the_env_seen_through_images():
+    """Each step's reward class and end are the task's for the state behind its image, the
+    next image shows a state the task can reach, and episodes end exactly `episodes` times."""
+    bank, cfg = _bank(), TaskConfig()
+    play = random_transitions(bank, 300, seed=1)
+    assert set(play) == {"image_index", "action", "reward_class", "next_image_index", "done"}
+    assert play["done"].sum() == 300  # random play ends every episode by a wrong action
+    for i, a, r, j, d in zip(*(play[k] for k in
+                                ("image_index", "action", "reward_class", "next_image_index",
+                                 "done")), strict=True):  # fmt: skip
+        out = outcome(int(bank.states[i]), int(a), cfg)
+        assert REWARD_VALUES[r] == out.reward and bool(d) == out.terminated
+        if not out.terminated:
+            assert int(bank.states[j]) in out.next_distribution
+    assert len(np.unique(play["action"])) == 4
+    again = random_transitions(bank, 300, seed=1)
+    assert all(np.array_equal(play[k], again[k]) for k in play)
+    other = random_transitions(bank, 300, seed=2)
+    assert not np.array_equal(play["action"], other["action"])
+
+
+def test_objectives_are_one_list():
+    assert rule_of("vae", "objective")[1] == OBJECTIVES
+    assert not hasattr(VAE(VAEConfig(latent=2, size=16)), "heads")  # the paper's V: no heads
+    assert hasattr(VAE(VAEConfig(latent=2, size=16, objective="predictive")), "heads")
+
+
+def test_predictive_objective_needs_transitions():
+    imgs = np.zeros((4, 16, 16, 3), np.uint8)
+    with pytest.raises(ValueError, match="needs real transitions"):
+        train_vae(VAEConfig(latent=2, size=16, objective="predictive"), FitConfig(1, 2, 1e-3),
+                  imgs, imgs, torch.Generator().manual_seed(0))  # fmt: skip
+
+
+def _two_colour_task(n=32, side=16, seed=0):
+    """Images red or blue under heavy noise; action 0 is right on red, 1 on blue."""
+    rng = np.random.default_rng(seed)
+    colour = rng.integers(0, 2, n)
+    base = np.where(colour[:, None], [[30, 30, 200]], [[200, 30, 30]])[:, None, None, :]
+    noise = rng.integers(-60, 60, (n, side, side, 3))
+    images = np.clip(base + noise, 0, 255).astype(np.uint8)
+    idx = rng.integers(0, n, 400)
+    action = rng.integers(0, 2, 400)
+    right = action == colour[idx]
+    play = {
+        "image_index": idx.astype(np.int64),
+        "action": action.astype(np.int64),
+        "reward_class": np.where(right, REWARD_VALUES.index(1.0), REWARD_VALUES.index(-5.0)),
+        "next_image_index": rng.integers(0, n, 400).astype(np.int64),
+        "done": (~right).astype(np.float32),
+    }
+    return images, play
+
+
+@pytest.mark.parametrize("objective", ["predictive", "predictive-augment"])
+def test_predictive_v_learns_the_reward_and_stays_bounded(objective):
+    """The heads learn the reward from (z, action), and the next-latent term does not blow
+    the latent up (at a consistency weight of 100 it did, within 50 steps)."""
+    images, play = _two_colour_task()
+    torch.manual_seed(0)
+    cfg = VAEConfig(latent=2, size=16, objective=objective)
+    vae, curve = train_vae(cfg, FitConfig(40, 8, 2e-3), images, images[:8],
+                           torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
+    assert np.isfinite(curve).all()
+    with torch.no_grad():
+        mu, _ = vae.encode(to_tensor(images[play["image_index"]]))
+        onehot = torch.nn.functional.one_hot(torch.from_numpy(play["action"]), 4).float()
+        logits = vae.heads(torch.cat([mu, onehot], -1))[:, :4]
+    accuracy = (logits.argmax(1).numpy() == play["reward_class"]).mean()
+    assert accuracy > 0.95  # the majority class alone is about 0.5
+    assert float(mu.abs().max()) < 20
