@@ -16,7 +16,7 @@ params.yaml's. Results go to data/metrics/vae_ablation.json, one row per run as 
 and a Markdown table is printed.
 
     .venv/bin/python scripts/vae_ablation.py [--styles render,photo]
-        [--objectives reconstruct,augment,predictive-augment] [--seeds 10,11,12]
+        [--objectives reconstruct,augment,predictive-augment] [--seeds 10,11,12] [--epochs N]
 """
 
 from __future__ import annotations
@@ -55,7 +55,9 @@ def test_probe(vae_path: Path, train_bank: Path, test_bank: Path) -> float:
     return float((nearest(encode(vae, test.images)[0], centroids) == test.states).mean())
 
 
-def one_run(d: Path, style: str, objective: str, seed: int, params: dict) -> dict:
+def one_run(
+    d: Path, style: str, objective: str, seed: int, params: dict, epochs: int | None
+) -> dict:
     bank, test = d / f"{style}-{seed}-images.h5", d / f"{style}-test.h5"
     if not bank.exists():
         run("generate-images", "--style", style, "--seed", seed, "--out", bank, "--plot",
@@ -63,11 +65,12 @@ def one_run(d: Path, style: str, objective: str, seed: int, params: dict) -> dic
     if not test.exists():
         run("generate-images", "--style", style, "--seed", params["images"]["test_seed"],
             "--role", "test", "--out", test, "--plot", d / "sheet.png")  # fmt: skip
-    w = d / f"{style}-{objective}-{seed}"
+    w = d / f"{style}-{objective}-{seed}-{epochs}"
     w.mkdir()
+    longer = ("--epochs", epochs) if epochs else ()
     t0 = time.perf_counter()
     interact = ("--interact", INTERACT) if objective.startswith("predictive") else ()
-    run("train-vae", "--images", bank, "--objective", objective, *interact, "--seed", seed,
+    run("train-vae", "--images", bank, "--objective", objective, *interact, *longer, "--seed", seed,
         "--out", w / "vae.h5", "--metrics", w / "vae.json", "--plots", w)  # fmt: skip
     v_seconds = time.perf_counter() - t0
     common = ("--images", bank, "--vae", w / "vae.h5")
@@ -82,7 +85,7 @@ def one_run(d: Path, style: str, objective: str, seed: int, params: dict) -> dic
     fidelity = json.loads((w / "mdn.json").read_text())["fidelity"]
     return {
         "style": style,
-        "objective": objective,
+        "objective": objective + (f", {epochs} epochs" if epochs else ""),
         "seed": seed,
         "val_probe": json.loads((w / "vae.json").read_text())["probe_accuracy"],
         "test_probe": test_probe(w / "vae.h5", bank, test),
@@ -107,7 +110,7 @@ def table(rows: list[dict]) -> str:
         got = [r for r in rows if (r["style"], r["objective"]) == (style, objective)]
         probe = np.array([r["test_probe"] for r in got])
         s = np.array([r["dream_success"] for r in got])
-        lo, hi = t_interval(s) if len(s) > 1 else (float("nan"), float("nan"))
+        lo, hi = np.clip(t_interval(s), 0, 1) if len(s) > 1 else (float("nan"), float("nan"))
         lines.append(
             f"| {style} | {objective} | {len(got)} | {100 * probe.mean():.1f} ± "
             f"{100 * probe.std(ddof=min(1, len(probe) - 1)):.1f}% | "
@@ -123,6 +126,7 @@ def main() -> None:
     ap.add_argument("--styles", default="photo,render")
     ap.add_argument("--objectives", default="reconstruct,augment,predictive-augment")
     ap.add_argument("--seeds", default="10,11,12")
+    ap.add_argument("--epochs", type=int, help="V's epochs, if not params.yaml's")
     args = ap.parse_args()
     params = yaml.safe_load(Path("params.yaml").read_text())
     rows = json.loads(OUT.read_text())["runs"] if OUT.exists() else []
@@ -131,9 +135,10 @@ def main() -> None:
         for style in args.styles.split(","):
             for seed in map(int, args.seeds.split(",")):
                 for objective in args.objectives.split(","):
-                    if (style, objective, seed) in done:
+                    tag = objective + (f", {args.epochs} epochs" if args.epochs else "")
+                    if (style, tag, seed) in done:
                         continue
-                    rows.append(one_run(Path(tmp), style, objective, seed, params))
+                    rows.append(one_run(Path(tmp), style, objective, seed, params, args.epochs))
                     print(json.dumps(rows[-1]), flush=True)
                     OUT.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
     print(table(rows))

@@ -39,3 +39,16 @@ def test_nearest_centroid():
     c = state_centroids(latents, np.array([0, 0, 1, 1]), n_states=2)
     assert np.allclose(c[1], [5.1, 4.95])
     assert nearest(np.array([[4.0, 4.0], [1.0, 0.0]]), c).tolist() == [1, 0]
+
+
+def test_pca_2d_keeps_the_directions_of_largest_spread():
+    from wmhri.vision import pca_2d
+
+    rng = np.random.default_rng(0)
+    # spread 10 along (1, 1, 0, 0)/sqrt2, 3 along (0, 0, 1, 0), 0.1 elsewhere
+    a, b = rng.normal(0, 10, 500), rng.normal(0, 3, 500)
+    x = np.stack([a / np.sqrt(2), a / np.sqrt(2), b, rng.normal(0, 0.1, 500)], 1) + 5.0
+    p = pca_2d(x.astype(np.float32))
+    assert p.shape == (500, 2) and np.allclose(p.mean(0), 0, atol=1e-3)
+    assert abs(np.corrcoef(p[:, 0], a)[0, 1]) > 0.999 and abs(np.corrcoef(p[:, 1], b)[0, 1]) > 0.99
+    assert pca_2d(x[:, :1].astype(np.float32)).shape == (500, 2)  # a 1-d latent still plots
