@@ -128,11 +128,19 @@ def _play(objective: str, bank: ImageBank, episodes: int, seed: int) -> dict | N
     return random_transitions(bank, episodes, seed)
 
 
-REMEDY = (
-    "try --objective predictive-augment --interact 2000 (learns what predicts rewards), "
-    "--objective augment (ignores camera and lighting jitter), more images per state or "
-    "--epochs, or --latent 8 (a fallback: the paper's V has 4)"
-)
+REMEDIES = {  # what to try next, by the objective that fell short
+    "reconstruct": "try --objective predictive-augment --interact 2000 (learns what predicts "
+    "rewards), more images per state or --epochs, or --latent 8 (a fallback: the paper's V "
+    "has 4)",
+    "augment": "try --objective predictive-augment --interact 2000 (learns what predicts "
+    "rewards), more images per state or --epochs, or --latent 8 (a fallback: the paper's V "
+    "has 4)",
+    "predictive": "try --objective predictive-augment (the heads then cannot memorise single "
+    "images), more --epochs (150 helped on the photo style), more images per state, or "
+    "--latent 8 (a fallback: the paper's V has 4)",
+    "predictive-augment": "try more --epochs (150 helped on the photo style), more images per "
+    "state, or --latent 8 (a fallback: the paper's V has 4)",
+}
 
 
 def _health(vae, report: dict, min_probe: float, banks: tuple) -> dict:
@@ -145,7 +153,7 @@ def _health(vae, report: dict, min_probe: float, banks: tuple) -> dict:
         worst = "; ".join(f"{t} read as {p} ({f:.0%})" for t, p, f in named) or "none"
         warning = (
             f"V's state probe is {report['probe_accuracy']:.1%}, below --min-probe "
-            f"{min_probe:.0%} (most confused: {worst}); {REMEDY}"
+            f"{min_probe:.0%} (most confused: {worst}); {REMEDIES[vae.cfg.objective]}"
         )
     return {
         "probe_accuracy": report["probe_accuracy"],

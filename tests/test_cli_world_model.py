@@ -191,7 +191,7 @@ def test_vae_health_check_warns_and_strict_fails(cli, tiny_bank, tmp_path):
     assert r.exit_code == 0, r.stderr
     warning = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
     assert len(warning) == 1 and "below --min-probe 99%" in warning[0]
-    assert " read as " in warning[0] and "--objective augment" in warning[0]
+    assert " read as " in warning[0] and "--objective predictive-augment" in warning[0]
     png = cv2.imread(str(plots / "vae_latents.png"))
     assert png is not None and png.shape[0] >= 400
     shown = " ".join(cli("inspect", out).stdout.split())
@@ -229,6 +229,8 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     r = cli(*args, "--objective", "predictive-augment", "--interact", "15",
             "--out", tmp_path / "v.h5", "--metrics", tmp_path / "v.json")  # fmt: skip
     assert r.exit_code == 0, r.stderr
+    warning = r.stderr[r.stderr.index("warning:") :]  # one epoch: the health check fails
+    assert "try more --epochs" in warning and "--objective" not in warning  # nothing to switch
     metrics = json.loads((tmp_path / "v.json").read_text())
     assert metrics["real_episodes"] == 15 and metrics["real_steps"] >= 15
     vae, art = load_vae(tmp_path / "v.h5")

@@ -39,7 +39,10 @@ def test_random_play_is_the_env_seen_through_images():
 
 
 def test_objectives_are_one_list():
+    from stages.train_vae import REMEDIES
+
     assert rule_of("vae", "objective")[1] == OBJECTIVES
+    assert set(REMEDIES) == set(OBJECTIVES)  # the health check has advice for each
     assert not hasattr(VAE(VAEConfig(latent=2, size=16)), "heads")  # the paper's V: no heads
     assert hasattr(VAE(VAEConfig(latent=2, size=16, objective="predictive")), "heads")
 
