@@ -3,6 +3,7 @@ import itertools
 import numpy as np
 import pytest
 
+from wmhri.params import rule_of
 from wmhri.photo import PhotoConfig, PhotoRenderer
 from wmhri.render import Renderer
 from wmhri.styles import STYLES, renderer
@@ -43,6 +44,7 @@ def test_nuisance_dwarfs_the_task_signal():
 
 def test_styles_by_name():
     assert STYLES[0] == "render"  # the default stays the paper-like renderer
+    assert rule_of("images", "style")[1] == STYLES  # params.yaml and the CLI take the same
     assert isinstance(renderer("render", 32), Renderer)
     photo = renderer("photo", 32)
     assert isinstance(photo, PhotoRenderer) and photo.cfg.size == 32
