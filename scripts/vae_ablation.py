@@ -34,7 +34,7 @@ import yaml
 
 from wmhri.env import ImageBank
 from wmhri.report import t_interval
-from wmhri.vision import encode, load_vae, nearest, state_centroids
+from wmhri.vision import load_vae, probe_predictions
 
 WMHRI = str(Path(sys.executable).parent / "wmhri")
 OUT = Path("data/metrics/vae_ablation.json")
@@ -51,8 +51,8 @@ def test_probe(vae_path: Path, train_bank: Path, test_bank: Path) -> float:
     """Nearest-centroid state probe on the test bank, centroids from the training split."""
     vae, _ = load_vae(vae_path)
     train, test = ImageBank.load(train_bank, split=0), ImageBank.load(test_bank)
-    centroids = state_centroids(encode(vae, train.images)[0], train.states)
-    return float((nearest(encode(vae, test.images)[0], centroids) == test.states).mean())
+    predicted = probe_predictions(vae, test.images, train.images, train.states)
+    return float((predicted == test.states).mean())
 
 
 def one_run(

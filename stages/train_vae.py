@@ -14,25 +14,26 @@ from wmhri.console import err
 from wmhri.env import ImageBank
 from wmhri.errors import UsageError, WmhriError
 from wmhri.explore import random_transitions
-from wmhri.params import check_options, rule_of
+from wmhri.params import check_options
 from wmhri.plots import grid, save_csv, save_json, save_png, scatter
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.scenes import refuse_test_bank
 from wmhri.task import N_STATES, STATE_NAMES
 from wmhri.training import FitConfig
 from wmhri.vision import (
+    OBJECTIVES,
     PREDICTIVE,
     VAEConfig,
     decode,
     encode,
     pca_2d,
     probe_confusions,
+    probe_predictions,
     train_vae,
     validation_metrics,
 )
 
 D = VAEConfig()
-OBJECTIVES = rule_of("vae", "objective")[1]  # as vision.OBJECTIVES (tests/test_augment.py)
 
 
 def command(
@@ -96,12 +97,10 @@ def command(
     play = _play(objective, ImageBank(x[train], s[train]), interact, seed)
     fit_cfg = FitConfig(epochs, batch_size, lr)
     vae, curve = train_vae(cfg, fit_cfg, x[train], x[val], gen, dev, play)
-    report = validation_metrics(vae, x[val], s[val], x[train], s[train])
-    report |= {
-        "real_episodes": interact if play else 0,
-        "real_steps": len(play["action"]) if play else 0,
-    }
-    health = _health(vae, report, min_probe, (x[val], s[val], x[train], s[train]))
+    predicted = probe_predictions(vae, x[val], x[train], s[train])
+    report = validation_metrics(vae, x[val], s[val], predicted)
+    report |= _real_cost(play, interact)
+    health = _health(vae.cfg.objective, report, min_probe, probe_confusions(predicted, s[val]))
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
     params = dict(latent=latent, beta=beta, objective=objective, interact=interact, epochs=epochs)
@@ -128,13 +127,19 @@ def _play(objective: str, bank: ImageBank, episodes: int, seed: int) -> dict | N
     return random_transitions(bank, episodes, seed)
 
 
+def _real_cost(play: dict | None, episodes: int) -> dict[str, int]:
+    """The real interaction V's training took: the predictive objectives' random play."""
+    steps = 0 if play is None else len(play["action"])
+    return {"real_episodes": episodes if play is not None else 0, "real_steps": steps}
+
+
+_TO_PREDICTIVE = (
+    "try --objective predictive-augment --interact 2000 (learns what predicts rewards), more "
+    "images per state or --epochs, or --latent 8 (a fallback: the paper's V has 4)"
+)
 REMEDIES = {  # what to try next, by the objective that fell short
-    "reconstruct": "try --objective predictive-augment --interact 2000 (learns what predicts "
-    "rewards), more images per state or --epochs, or --latent 8 (a fallback: the paper's V "
-    "has 4)",
-    "augment": "try --objective predictive-augment --interact 2000 (learns what predicts "
-    "rewards), more images per state or --epochs, or --latent 8 (a fallback: the paper's V "
-    "has 4)",
+    "reconstruct": _TO_PREDICTIVE,
+    "augment": _TO_PREDICTIVE,
     "predictive": "try --objective predictive-augment (the heads then cannot memorise single "
     "images), more --epochs (150 helped on the photo style), more images per state, or "
     "--latent 8 (a fallback: the paper's V has 4)",
@@ -143,17 +148,16 @@ REMEDIES = {  # what to try next, by the objective that fell short
 }
 
 
-def _health(vae, report: dict, min_probe: float, banks: tuple) -> dict:
-    """The probe, its worst confusions, and a one-line warning with a remedy when the probe
-    is below `min_probe` (empty when V is healthy)."""
-    pairs = probe_confusions(vae, *banks)
+def _health(objective: str, report: dict, min_probe: float, pairs: list) -> dict:
+    """The probe, its worst confusions (`probe_confusions`), and a one-line warning with a
+    remedy when the probe is below `min_probe` (empty when V is healthy)."""
     named = [[STATE_NAMES[t], STATE_NAMES[p], round(f, 4)] for t, p, f in pairs]
     warning = ""
     if report["probe_accuracy"] < min_probe:
         worst = "; ".join(f"{t} read as {p} ({f:.0%})" for t, p, f in named) or "none"
         warning = (
             f"V's state probe is {report['probe_accuracy']:.1%}, below --min-probe "
-            f"{min_probe:.0%} (most confused: {worst}); {REMEDIES[vae.cfg.objective]}"
+            f"{min_probe:.0%} (most confused: {worst}); {REMEDIES[objective]}"
         )
     return {
         "probe_accuracy": report["probe_accuracy"],

@@ -4,7 +4,7 @@ import torch
 
 from wmhri.augment import AugmentConfig, augment
 from wmhri.training import FitConfig
-from wmhri.vision import VAE, VAEConfig, probe_confusions, train_vae
+from wmhri.vision import VAE, VAEConfig, probe_confusions, probe_predictions, train_vae
 
 
 def _images(n=6, side=32, seed=0) -> torch.Tensor:
@@ -109,7 +109,7 @@ def test_probe_confusions_names_the_most_confused_pair():
     colours = [(100, 100, 100), (101, 100, 100), *[(20 * k, 0, 200) for k in range(10)]]
     val, vs = bank(colours, 20, 1)
     train, ts = bank(colours, 20, 2)
-    pairs = probe_confusions(MeanColour(), val, vs, train, ts)
+    pairs = probe_confusions(probe_predictions(MeanColour(), val, train, ts), vs)
     assert pairs and {pairs[0][0], pairs[0][1]} == {0, 1}
     assert 0 < pairs[0][2] <= 1
     assert all(t in (0, 1) and p in (0, 1) for t, p, _ in pairs)

@@ -212,39 +212,36 @@ def train_vae(
     return vae, curve
 
 
+def probe_predictions(
+    vae: VAE, images: np.ndarray, train_images: np.ndarray, train_states: np.ndarray
+) -> np.ndarray:
+    """The nearest-centroid probe: each image's state (N,) as the state whose mean training
+    latent is nearest its latent mean."""
+    centroids = state_centroids(encode(vae, train_images)[0], train_states)
+    return nearest(encode(vae, images)[0], centroids)
+
+
 @torch.no_grad()
 def validation_metrics(
-    vae: VAE,
-    images: np.ndarray,
-    states: np.ndarray,
-    train_images: np.ndarray,
-    train_states: np.ndarray,
+    vae: VAE, images: np.ndarray, states: np.ndarray, predicted: np.ndarray
 ) -> dict[str, float]:
-    """Reconstruction MSE per pixel, KL per image, and the nearest-centroid state probe."""
+    """Reconstruction MSE per pixel, KL per image, and the state probe's accuracy, from its
+    `predicted` states (`probe_predictions`)."""
     mu, logvar = encode(vae, images)
     recon = decode(vae, mu).astype(np.float32) / 255.0
     mse = float(((recon - images.astype(np.float32) / 255.0) ** 2).mean())
     kl = float((0.5 * (mu**2 + np.exp(logvar) - 1 - logvar).sum(1)).mean())
-    centroids = state_centroids(encode(vae, train_images)[0], train_states)
-    probe = float((nearest(mu, centroids) == states).mean())
+    probe = float((predicted == states).mean())
     return {"recon_mse": mse, "kl": kl, "probe_accuracy": probe}
 
 
 def probe_confusions(
-    vae: VAE,
-    images: np.ndarray,
-    states: np.ndarray,
-    train_images: np.ndarray,
-    train_states: np.ndarray,
-    top: int = 3,
+    predicted: np.ndarray, states: np.ndarray, top: int = 3, n_states: int = 12
 ) -> list[tuple[int, int, float]]:
     """The probe's most frequent mistakes: (true state, predicted state, fraction of the
-    true state's validation images), largest first; empty when the probe makes none."""
-    centroids = state_centroids(encode(vae, train_images)[0], train_states)
-    pred = nearest(encode(vae, images)[0], centroids)
-    n = len(centroids)
-    counts = np.zeros((n, n), np.int64)
-    np.add.at(counts, (states, pred), 1)
+    true state's images), largest first; empty when the probe makes none."""
+    counts = np.zeros((n_states, n_states), np.int64)
+    np.add.at(counts, (states, predicted), 1)
     per_state = np.maximum(counts.sum(1, keepdims=True), 1)
     np.fill_diagonal(counts, 0)
     order = np.argsort(-counts, axis=None, kind="stable")[:top]
