@@ -27,7 +27,7 @@ import numpy as np
 from wmhri import __version__
 from wmhri.atomic import atomic_path, recover
 from wmhri.errors import WmhriError
-from wmhri.task import N_ACTIONS, N_STATES
+from wmhri.task import N_ACTIONS
 
 WEIGHTS = "weights"  # group holding a model's parameters, one dataset per state_dict entry
 PLAIN = ("kind", "schema_version", "wmhri_version")  # stored as plain HDF5 attributes (v2)
@@ -42,7 +42,7 @@ class Dataset:
     dtype: str  # "uint8", "int64", "float32", "bool", "str"
     shape: tuple[int | str | None, ...]  # None: any size; str: a named dimension
     chunk_images: bool = False  # chunk one image per chunk and gzip-compress
-    values: int | None = None  # integer labels must lie in 0 .. values - 1
+    values: int | str | None = None  # labels lie in 0 .. values - 1 (str: a named dim's size)
     optional: bool = False  # older files may lack it: read as -1 over its first dimension
 
 
@@ -68,7 +68,7 @@ KINDS: dict[str, Kind] = {
             VERSION,
             (
                 _images("images"),
-                Dataset("state", "int64", ("N",), values=N_STATES),
+                Dataset("state", "int64", ("N",), values="S"),  # a view of the bank's task
                 Dataset("split", "uint8", ("N",), values=2),  # 0 train, 1 validation
                 Dataset("state_names", "str", ("S",)),
             ),
@@ -88,19 +88,19 @@ KINDS: dict[str, Kind] = {
                 Dataset("truncated", "bool", ("T",)),
                 Dataset("episode", "int64", ("T",)),
                 Dataset("step", "int64", ("T",)),
-                Dataset("state", "int64", ("T",), values=N_STATES),  # diagnostics only
-                Dataset("next_state", "int64", ("T",), values=N_STATES),
+                Dataset("state", "int64", ("T",), values="S"),  # diagnostics only
+                Dataset("next_state", "int64", ("T",), values="S"),
                 # the bank images shown (-1: not a bank image); older files lack them
                 Dataset("image_index", "int64", ("T",), optional=True),
                 Dataset("next_image_index", "int64", ("T",), optional=True),
-                Dataset("coverage", "int64", (12, 4)),
+                Dataset("coverage", "int64", ("S", 4)),  # the task's states x actions
             ),
         ),
         Kind(
             "mdn",
             VERSION,
             (
-                Dataset("centroids", "float32", (12, "D")),
+                Dataset("centroids", "float32", ("V", "D")),  # one per view of V's bank
                 Dataset("initial_latents", "float32", (None, "D")),
                 Dataset("loss_curve", "float32", ("E", 3)),
             ),
@@ -314,14 +314,24 @@ def _decode_attr(path: Path, key: str, value: Any) -> Any:
         ) from None
 
 
+def _limit(spec: Kind, data: Mapping[str, np.ndarray], values: int | str | None) -> int | None:
+    """A label bound: an int as given, or the size of the dimension named `values`."""
+    if not isinstance(values, str):
+        return values
+    for d in spec.datasets:
+        if values in d.shape and d.name in data:
+            return int(data[d.name].shape[d.shape.index(values)])
+    return None
+
+
 def _check_content(spec: Kind, data: Mapping[str, np.ndarray], attrs: dict, path: Path) -> None:
     """Labels in range, and an image bank's images of the size its params record."""
     for d in spec.datasets:
-        a = data[d.name]
-        if d.values is not None and a.size and (a.min() < 0 or a.max() >= d.values):
-            bad = a[(a < 0) | (a >= d.values)][0]
+        a, limit = data[d.name], _limit(spec, data, d.values)
+        if limit is not None and a.size and (a.min() < 0 or a.max() >= limit):
+            bad = a[(a < 0) | (a >= limit)][0]
             raise WmhriError(
-                f"{path}: dataset '{d.name}' holds {bad}, outside 0..{d.values - 1}; "
+                f"{path}: dataset '{d.name}' holds {bad}, outside 0..{limit - 1}; "
                 "the file is corrupt or was not written by wmhri"
             )
     size = attrs.get("params", {}).get("size") if isinstance(attrs.get("params"), dict) else None

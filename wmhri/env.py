@@ -1,4 +1,4 @@
-"""The HRI pick-and-place task as a `gymnasium.Env`."""
+"""The HRI tasks (wmhri/tasks) as one `gymnasium.Env`, registered under one id per task."""
 
 from __future__ import annotations
 
@@ -11,26 +11,28 @@ from gymnasium import spaces
 
 from wmhri.errors import WmhriError
 from wmhri.render import RenderConfig, Renderer
-from wmhri.task import (
-    INITIAL_STATES,
-    N_ACTIONS,
-    N_STATES,
-    STATE_NAMES,
-    TaskConfig,
-    outcome,
-    sample_next,
-)
+from wmhri.task import N_ACTIONS, STATE_NAMES, TaskConfig, sample_next
+from wmhri.tasks import TASKS, Task, get_task, pickplace_task
 
 ENV_ID = "wmhri/HRIPickPlace-v0"
 
 
 class ImageBank:
-    """A fixed set of camera images per state, as the paper used; one is drawn each step."""
+    """A fixed set of camera images per view (a task's scene; a state in `pickplace`), as the
+    paper used; one is drawn each step. `states` are view labels, `names` their names."""
 
-    def __init__(self, images: np.ndarray, states: np.ndarray, role: str = "train") -> None:
+    def __init__(
+        self,
+        images: np.ndarray,
+        states: np.ndarray,
+        role: str = "train",
+        names: tuple[str, ...] = STATE_NAMES,
+        task: str = "pickplace",
+    ) -> None:
         self.images, self.states, self.role = images, states, role
-        self.by_state = [np.flatnonzero(states == s) for s in range(N_STATES)]
-        missing = [STATE_NAMES[s] for s, idx in enumerate(self.by_state) if len(idx) == 0]
+        self.names, self.task = tuple(names), task
+        self.by_state = [np.flatnonzero(states == s) for s in range(len(self.names))]
+        missing = [self.names[s] for s, idx in enumerate(self.by_state) if len(idx) == 0]
         if missing:
             raise WmhriError(f"image bank has no image of state(s) {', '.join(missing)}")
 
@@ -41,7 +43,11 @@ class ImageBank:
 
         art = artefacts.read(path, "images")
         keep = slice(None) if split is None else art["split"] == split
-        return cls(art["images"][keep], art["state"][keep], art.attrs.get("role", "train"))
+        names = (
+            tuple(str(n) for n in art["state_names"]) if "state_names" in art.data else STATE_NAMES
+        )
+        role, task = art.attrs.get("role", "train"), art.attrs.get("task", "pickplace")
+        return cls(art["images"][keep], art["state"][keep], role, names, task)
 
     @property
     def size(self) -> int:
@@ -53,20 +59,22 @@ class ImageBank:
         return self.images[idx].copy(), idx
 
 
-class HRIPickPlaceEnv(gym.Env):
-    """A human points at one of three objects; the robot must pick, swap and hand over.
+class HRIEnv(gym.Env):
+    """A human gestures; the robot must pick, swap and hand over (`task`: which rules).
 
     | | |
     | --- | --- |
-    | Action space | `Discrete(4)`: 0, 1, 2 pick/place object 1, 2, 3; 3 hand over |
-    | Observation | `Box(0, 255, (64, 64, 3), uint8)` image, or `Discrete(12)` state index |
-    | Rewards | +1 correct pick, 0 correct put-back, +5 correct handover, -5 wrong action |
-    | Termination | correct handover (success) or any wrong action (failure) |
+    | Action space | `Discrete(4)`: give/pick/place object 1, 2, 3; hand over (`sequence`: wait) |
+    | Observation | `Box(0, 255, (64, 64, 3), uint8)` image of the state's view, or the state |
+    | Rewards | +1 right pick, 0 put-back, +5 success, -5 wrong (`sequence`: 0 until the end) |
+    | Termination | success (the handover, the last object given) or any wrong action |
     | Truncation | after `max_steps` steps |
-    | Start | the human points at one of the three objects, uniformly; robot empty-handed |
+    | Start | the task's initial states, uniformly |
 
-    `info` holds `state` (index) and `state_name`, `image_index` (into the bank) when the
-    image came from a bank, and at episode end `success`.
+    `task`: a registered name (`wmhri.tasks.TASKS`), a `Task`, or a `TaskConfig` (the
+    `pickplace` task with those parameters). `info` holds `state` (index), `state_name`,
+    `view` (what the camera shows), `image_index` (into the bank) when the image came from a
+    bank, and at episode end `success`.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
@@ -74,7 +82,7 @@ class HRIPickPlaceEnv(gym.Env):
     def __init__(
         self,
         *,
-        task: TaskConfig | None = None,
+        task: str | Task | TaskConfig | None = None,
         obs_mode: str = "image",
         image_bank: ImageBank | str | Path | None = None,
         render_cfg: RenderConfig | None = None,
@@ -82,9 +90,14 @@ class HRIPickPlaceEnv(gym.Env):
     ) -> None:
         if obs_mode not in ("image", "state"):
             raise WmhriError(f"obs_mode must be 'image' or 'state', got {obs_mode!r}")
-        self.task = task or TaskConfig()
+        self.task = _task_of(task)
         self.obs_mode = obs_mode
         self.bank = ImageBank.load(image_bank) if isinstance(image_bank, str | Path) else image_bank
+        if self.bank is not None and self.bank.names != self.task.view_names:
+            raise WmhriError(
+                f"image bank of task '{self.bank.task}' does not show the views of task "
+                f"'{self.task.name}'; generate-images --task {self.task.name}"
+            )
         size = self.bank.size if self.bank else (render_cfg or RenderConfig()).size
         self.renderer = Renderer(render_cfg or RenderConfig(size=size))
         self.render_mode = render_mode
@@ -92,9 +105,9 @@ class HRIPickPlaceEnv(gym.Env):
         self.observation_space = (
             spaces.Box(0, 255, (size, size, 3), np.uint8)
             if obs_mode == "image"
-            else spaces.Discrete(N_STATES)
+            else spaces.Discrete(self.task.n_states)
         )
-        self._state = INITIAL_STATES[0]
+        self._state = self.task.initial[0]
         self._steps = 0
         self._image: np.ndarray | None = None
         self._image_index = -1  # index into the bank of the last image drawn
@@ -103,14 +116,14 @@ class HRIPickPlaceEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[Any, dict[str, Any]]:
         super().reset(seed=seed)
-        self._state = int(self.np_random.choice(INITIAL_STATES))
+        self._state = int(self.np_random.choice(self.task.initial))
         self._steps = 0
         return self._observe(), self._info()
 
     def step(self, action: int) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         if not self.action_space.contains(action):
             raise WmhriError(f"action must be in 0..{N_ACTIONS - 1}, got {action!r}")
-        out = outcome(self._state, int(action), self.task)
+        out = self.task.outcome(self._state, int(action))
         self._steps += 1
         if not out.terminated:
             self._state = sample_next(out.next_distribution, self.np_random)
@@ -127,10 +140,11 @@ class HRIPickPlaceEnv(gym.Env):
         return self._image if self._image is not None else self._draw()
 
     def _draw(self) -> np.ndarray:
+        view = self.task.view_of[self._state]
         if self.bank is not None:
-            image, self._image_index = self.bank.draw(self._state, self.np_random)
+            image, self._image_index = self.bank.draw(view, self.np_random)
             return image
-        return self.renderer.render(self._state, self.np_random)
+        return self.renderer.render(self.task.views[view], self.np_random)
 
     def _observe(self) -> Any:
         if self.obs_mode == "state":
@@ -140,13 +154,33 @@ class HRIPickPlaceEnv(gym.Env):
         return self._image
 
     def _info(self) -> dict[str, Any]:
-        info = {"state": self._state, "state_name": STATE_NAMES[self._state]}
+        info = {
+            "state": self._state,
+            "state_name": self.task.state_names[self._state],
+            "view": self.task.view_of[self._state],
+        }
         if self.obs_mode == "image" and self.bank is not None:
             info["image_index"] = self._image_index
         return info
 
 
+HRIPickPlaceEnv = HRIEnv  # the name of the paper's task's env, kept for its users
+
+
+def _task_of(task: str | Task | TaskConfig | None) -> Task:
+    if isinstance(task, Task):
+        return task
+    if isinstance(task, TaskConfig):
+        return pickplace_task(task)
+    try:
+        return get_task(task or "pickplace")
+    except ValueError as e:
+        raise WmhriError(str(e)) from None
+
+
 def register_env() -> None:
-    """Register `wmhri/HRIPickPlace-v0` with Gymnasium (idempotent)."""
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="wmhri.env:HRIPickPlaceEnv")
+    """Register each task's id (`wmhri/HRIPickPlace-v0`, ...) with Gymnasium (idempotent)."""
+    for name in TASKS:
+        env_id = get_task(name).env_id
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="wmhri.env:HRIEnv", kwargs={"task": name})

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from wmhri.task import HANDOVER, N_OBJECTS, STATES
+from wmhri.task import HANDOVER, N_OBJECTS, NEUTRAL, STATES, State
 
 NATIVE = 96  # the camera's resolution; drawn at 2x, then degraded at 96, then resized
 SLOTS = ((0.26, 0.80, 0.10), (0.47, 0.64, 0.085), (0.67, 0.50, 0.07))  # x, y, radius
@@ -48,12 +48,12 @@ class PhotoRenderer:
         self.cfg = cfg or PhotoConfig()
         self._side = 2 * NATIVE
 
-    def render(self, state: int, rng: np.random.Generator) -> np.ndarray:
-        """One randomised (size, size, 3) uint8 image of state index `state`."""
+    def render(self, state: int | State, rng: np.random.Generator) -> np.ndarray:
+        """One randomised (size, size, 3) uint8 image of state index `state` (or a scene)."""
         nuisance, pose = rng.integers(0, 2**63, 2)
         return self.render_seeded(state, int(nuisance), int(pose))
 
-    def render_seeded(self, state: int, nuisance: int, pose: int) -> np.ndarray:
+    def render_seeded(self, state: int | State, nuisance: int, pose: int) -> np.ndarray:
         """The image of `state` under the nuisance (background, light, camera, skin) drawn
         from seed `nuisance` and the object and body poses drawn from seed `pose`: two states
         rendered with the same seeds differ only in what the task state changes."""
@@ -65,7 +65,7 @@ class PhotoRenderer:
         img = self._backdrop(look)
         skin = np.array(SKINS[look.integers(len(SKINS))], np.float32) * look.uniform(0.85, 1.1)
         sleeve = look.uniform(20, 235, 3)
-        s = STATES[state]
+        s = state if isinstance(state, State) else STATES[state]
         for k in range(N_OBJECTS):
             if k != s.held:
                 x, y, r = SLOTS[k]
@@ -75,6 +75,8 @@ class PhotoRenderer:
         self._gripper(img, s.held, where(3))
         if s.gesture == HANDOVER:
             self._palm(img, skin, sleeve, where(4))
+        elif s.gesture == NEUTRAL:
+            self._rest(img, skin, sleeve, where(4))
         else:
             self._point(img, s.gesture, skin, sleeve, where(4))
         return self._camera(img, look)
@@ -151,6 +153,13 @@ class PhotoRenderer:
         sk = tuple(float(c) for c in np.clip(skin, 0, 255))
         cv2.circle(img, self._pt(hx + 0.04, hy), self._len(0.055), sk, -1, cv2.LINE_AA)
         cv2.line(img, self._pt(hx + 0.02, hy), self._pt(hx - 0.05, hy - 0.005), sk, self._len(0.03))
+
+    def _rest(self, img, skin, sleeve, rng) -> None:
+        """The arm lowered: a forearm from the lower right edge, a fist off the table."""
+        hx, hy = 0.88 + rng.uniform(-0.03, 0.03), 0.9 + rng.uniform(-0.03, 0.03)
+        cv2.line(img, self._pt(1.08, hy + 0.12), self._pt(hx, hy), tuple(sleeve), self._len(0.09))
+        sk = tuple(float(c) for c in np.clip(skin, 0, 255))
+        cv2.circle(img, self._pt(hx, hy), self._len(0.055), sk, -1, cv2.LINE_AA)
 
     def _palm(self, img, skin, sleeve, rng) -> None:
         """An open palm held up, fingers spread, over the far end of the table."""

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from wmhri.task import HANDOVER, N_OBJECTS, N_STATES, STATES
+from wmhri.task import HANDOVER, N_OBJECTS, N_STATES, NEUTRAL, STATES, State
 
 SUPERSAMPLE = 4  # draw at 4x and downsample with area interpolation, for smooth edges
 SLOT_X = (12.0, 32.0, 52.0)
@@ -42,20 +42,23 @@ class Renderer:
         self.cfg = cfg or RenderConfig()
         self._scale = self.cfg.size * SUPERSAMPLE / 64.0
 
-    def render(self, state: int, rng: np.random.Generator) -> np.ndarray:
-        """One randomised (size, size, 3) uint8 image of state index `state`."""
+    def render(self, state: int | State, rng: np.random.Generator) -> np.ndarray:
+        """One randomised (size, size, 3) uint8 image of state index `state` (or of a scene,
+        a `State` another task shows)."""
         cfg, side = self.cfg, self.cfg.size * SUPERSAMPLE
         img = np.empty((side, side, 3), np.float32)
         img[:] = self._jitter_colour((200, 200, 205), rng)  # wall
         table_top = int(self._px(22 + rng.uniform(-1, 1)))
         img[table_top:] = self._jitter_colour((150, 110, 75), rng)
-        s = STATES[state]
+        s = state if isinstance(state, State) else STATES[state]
         for k in range(N_OBJECTS):
             if k != s.held:
                 self._object(img, k, SLOT_X[k], SLOT_Y, rng)
         self._gripper(img, s.held, rng)
         if s.gesture == HANDOVER:
             self._handover(img, rng)
+        elif s.gesture == NEUTRAL:
+            self._rest(img, rng)
         else:
             self._point(img, s.gesture, rng)
         img = cv2.resize(img, (cfg.size, cfg.size), interpolation=cv2.INTER_AREA)
@@ -127,6 +130,14 @@ class Renderer:
         cv2.line(img, self._pt(bx, by), self._pt(hx, hy), sleeve, int(self._px(7)))
         self._hand(img, hx, hy, 4.5, skin)
         cv2.line(img, self._pt(hx, hy), self._pt(hx, hy - 6), skin, int(self._px(2.5)))
+
+    def _rest(self, img: np.ndarray, rng) -> None:
+        """The arm lowered: a short forearm from the bottom-right corner, a closed fist."""
+        skin = self._jitter_colour(SKIN, rng)
+        sleeve = self._jitter_colour((60, 60, 70), rng)
+        hx, hy = 50 + self._jitter(rng), 58 + self._jitter(rng)
+        cv2.line(img, self._pt(70, 70), self._pt(hx, hy), sleeve, int(self._px(7)))
+        self._hand(img, hx, hy, 4.5, skin)
 
     def _handover(self, img: np.ndarray, rng) -> None:
         """Two large open hands held out over the middle of the table."""

@@ -14,6 +14,7 @@ import numpy as np
 
 N_OBJECTS = 3
 HANDOVER = 3  # action index of "hand over"; actions 0..2 pick/place object 1..3
+NEUTRAL = 4  # a gesture other tasks show (wmhri/tasks): the human's arm lowered, at rest
 N_ACTIONS = 4
 ACTION_NAMES = ("object1", "object2", "object3", "handover")
 
@@ -27,12 +28,14 @@ REWARD_VALUES = (REWARD_WRONG, REWARD_PLACE, REWARD_PICK, REWARD_HANDOVER)
 class State(NamedTuple):
     """A task state: what the human gestures and what the robot holds."""
 
-    gesture: int  # 0..2: points at object gesture+1; 3: asks for a handover
+    gesture: int  # 0..2: points at object gesture+1; 3: asks for a handover; 4: at rest
     held: int  # -1: nothing; 0..2: holds object held+1
 
     @property
     def name(self) -> str:
-        first = "handover" if self.gesture == HANDOVER else f"point{self.gesture + 1}"
+        first = {HANDOVER: "handover", NEUTRAL: "neutral"}.get(
+            self.gesture, f"point{self.gesture + 1}"
+        )
         return f"{first}-{'empty' if self.held < 0 else f'holding{self.held + 1}'}"
 
 
