@@ -23,13 +23,14 @@ plots:
 stages:
   generate-images:
     cmd: >-
-      wmhri generate-images --style ${images.style} --per-state ${images.per_state}
+      wmhri generate-images --task ${task} --style ${images.style} --per-state ${images.per_state}
       --size ${images.size} --val-fraction ${images.val_fraction} --seed ${seed}
     deps:
       - stages/_options.py
       - stages/generate_images.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/env.py
       - wmhri/params.py
       - wmhri/photo.py
       - wmhri/plots.py
@@ -38,7 +39,11 @@ stages:
       - wmhri/scenes.py
       - wmhri/styles.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
     params:
+      - task
       - seed
       - images.style
       - images.per_state
@@ -51,7 +56,7 @@ stages:
 
   generate-test-images:  # the test bank: its own seed, read by evaluate only
     cmd: >-
-      wmhri generate-images --style ${images.style} --per-state ${images.per_state}
+      wmhri generate-images --task ${task} --style ${images.style} --per-state ${images.per_state}
       --size ${images.size} --val-fraction ${images.val_fraction} --seed ${images.test_seed} --role test
       --out data/test-images.h5 --plot data/plots/test-images.png
     deps:
@@ -59,6 +64,7 @@ stages:
       - stages/generate_images.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/env.py
       - wmhri/params.py
       - wmhri/photo.py
       - wmhri/plots.py
@@ -67,7 +73,11 @@ stages:
       - wmhri/scenes.py
       - wmhri/styles.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
     params:
+      - task
       - images
     outs:
       - data/test-images.h5
@@ -96,6 +106,9 @@ stages:
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
       - wmhri/training.py
       - wmhri/vision.py
     params:
@@ -115,7 +128,7 @@ stages:
   collect:
     cmd: >-
       wmhri collect --episodes ${collect.episodes} --policy ${collect.policy}
-      --epsilon ${collect.epsilon} --seed ${seed}
+      --epsilon ${collect.epsilon} --task ${task} --seed ${seed}
     deps:
       - data/images.h5
       - data/vae.h5
@@ -136,9 +149,13 @@ stages:
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
       - wmhri/training.py
       - wmhri/vision.py
     params:
+      - task
       - seed
       - collect
     outs:
@@ -151,7 +168,8 @@ stages:
     cmd: >-
       wmhri train-mdn --components ${mdn.components} --hidden ${mdn.hidden}
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
-      --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble} --seed ${seed}
+      --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble} --arch ${mdn.arch}
+      --rnn-state ${mdn.rnn_state} --seed ${seed}
     deps:
       - data/transitions.h5
       - data/vae.h5
@@ -174,10 +192,14 @@ stages:
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rnn.py
       - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
       - wmhri/training.py
       - wmhri/vision.py
     params:
@@ -199,7 +221,7 @@ stages:
 
   train-controller:  # the sources that act in the env (mixed grows its own M online)
     matrix:
-      source: [real, mixed, baseline]
+      source: [mixed, baseline]
       seed: ${seeds}
     cmd: wmhri train-controller --params params.yaml --source ${item.source} --seed ${item.seed}
     deps:
@@ -226,14 +248,20 @@ stages:
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rnn.py
       - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/sources.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
       - wmhri/training.py
       - wmhri/vision.py
     params:
+        - task
+        - mdn.arch
         - controller.hidden
         - controller.gamma
         - controller.lr
@@ -258,6 +286,76 @@ stages:
           cache: false
     plots:
       - data/plots/controllers/${item.source}-${item.seed}.csv:
+          cache: false
+
+  train-controller-real:  # learns from the env alone; with mdn.arch rnn C reads M's h, and
+    # controller.sources.real.needs must then be data/mdn.h5 (train-controller checks it)
+    matrix:
+      seed: ${seeds}
+    cmd: wmhri train-controller --params params.yaml --source real --seed ${item.seed}
+    deps:
+      - data/images.h5
+      - data/vae.h5
+      - ${controller.sources.real.needs}
+      - stages/_mdn.py
+      - stages/_options.py
+      - stages/_shared.py
+      - stages/train_controller.py
+      - wmhri/artefacts.py
+      - wmhri/atomic.py
+      - wmhri/augment.py
+      - wmhri/checkpoints.py
+      - wmhri/controller.py
+      - wmhri/dyna.py
+      - wmhri/ensemble.py
+      - wmhri/env.py
+      - wmhri/evaluation.py
+      - wmhri/fast_step.py
+      - wmhri/imagination.py
+      - wmhri/learn.py
+      - wmhri/model.py
+      - wmhri/optim.py
+      - wmhri/params.py
+      - wmhri/plots.py
+      - wmhri/render.py
+      - wmhri/rnn.py
+      - wmhri/rollout.py
+      - wmhri/runtime.py
+      - wmhri/scenes.py
+      - wmhri/sources.py
+      - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
+      - wmhri/training.py
+      - wmhri/vision.py
+    params:
+        - task
+        - mdn.arch
+        - controller.hidden
+        - controller.gamma
+        - controller.lr
+        - controller.batch_size
+        - controller.target_every
+        - controller.temperature
+        - controller.parallel
+        - controller.imagined_per_real
+        - controller.imagine_until
+        - controller.model_epochs
+        - controller.model_batch_size
+        - controller.model_lr
+        - controller.model_ensemble
+        - controller.gate_quantile
+        - controller.imagine_epsilon
+        - controller.probe_every
+        - controller.sources.real
+    outs:
+      - data/controllers/real-${item.seed}.h5
+    metrics:
+      - data/metrics/controllers/real-${item.seed}.json:
+          cache: false
+    plots:
+      - data/plots/controllers/real-${item.seed}.csv:
           cache: false
 
   train-controller-dream:  # learns inside M alone: no real interaction
@@ -289,14 +387,20 @@ stages:
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rnn.py
       - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/sources.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
       - wmhri/training.py
       - wmhri/vision.py
     params:
+      - task
+      - mdn.arch
       - controller.hidden
       - controller.gamma
       - controller.lr
@@ -331,7 +435,7 @@ stages:
       - data/test-images.h5
       - data/images.h5
       - data/vae.h5
-      - data/mdn.h5  # read when evaluate.plan > 0
+      - data/mdn.h5  # read when evaluate.plan > 0, or when C reads a recurrent M's h
       - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py
@@ -352,11 +456,15 @@ stages:
       - wmhri/planning.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rnn.py
       - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/sources.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
       - wmhri/training.py
       - wmhri/vision.py
     params:
@@ -395,10 +503,14 @@ stages:
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rnn.py
       - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
       - wmhri/training.py
       - wmhri/vision.py
     params:
@@ -419,10 +531,15 @@ stages:
       - stages/report.py
       - wmhri/artefacts.py
       - wmhri/atomic.py
+      - wmhri/env.py
       - wmhri/params.py
       - wmhri/plots.py
+      - wmhri/render.py
       - wmhri/report.py
       - wmhri/task.py
+      - wmhri/tasks/__init__.py
+      - wmhri/tasks/memory.py
+      - wmhri/tasks/sequence.py
     params:
       - seeds
       - tuning_seeds

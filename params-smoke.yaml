@@ -1,5 +1,6 @@
 # A tiny parameter set for a full real `dvc repro` in well under two minutes (CI uses it:
 # tests/test_pipeline.py). Use it with `make smoke`, or copy it over params.yaml.
+task: pickplace
 seed: 0  # V, M, the training bank and collect; sweep it with `dvc exp run -S seed=1`
 # The controllers are trained and evaluated once per seed here (DVC matrix). These seeds were
 # never used to choose a hyperparameter: sweeps run on `tuning_seeds` (scripts/tune.py).
@@ -36,6 +37,8 @@ mdn:  # train-mdn
   lr: 0.002
   val_fraction: 0.2
   ensemble: 1  # members; > 1 trains an ensemble on bootstrap resamples
+  arch: mlp
+  rnn_state: 32
 
 controller:  # train-controller (C), shared by the sources
   hidden: 32
@@ -60,7 +63,7 @@ controller:  # train-controller (C), shared by the sources
       epsilon_decay: 20
       replay_ratio: 1.0
       epsilon_end: 0.0
-      needs: stages/train_controller.py  # learns from the env alone
+      needs: stages/train_controller.py  # learns from the env alone (mdn.arch rnn: data/mdn.h5)
     dream:
       episodes: 40
       epsilon_decay: 20

@@ -1,5 +1,6 @@
 # The single source of parameter values: dvc.yaml passes them to the CLI, and the CLI's own
 # defaults agree with them (tests/test_params.py). One section per part of the system.
+task: pickplace  # the paper's task; memory and sequence hide the state (wmhri/tasks)
 seed: 0  # V, M, the training bank and collect; sweep it with `dvc exp run -S seed=1`
 # The controllers are trained and evaluated once per seed here (DVC matrix). These seeds were
 # never used to choose a hyperparameter: sweeps run on `tuning_seeds` (scripts/tune.py).
@@ -36,6 +37,8 @@ mdn:  # train-mdn
   lr: 0.002
   val_fraction: 0.2
   ensemble: 1  # members; > 1 trains an ensemble on bootstrap resamples
+  arch: mlp  # mlp: M on (z, a); rnn: an MDN-RNN whose state h C reads beside z
+  rnn_state: 32  # rnn: size of the GRU state h
 
 controller:  # train-controller (C), shared by the sources
   hidden: 64
@@ -60,7 +63,7 @@ controller:  # train-controller (C), shared by the sources
       epsilon_decay: 200
       replay_ratio: 1.0
       epsilon_end: 0.0
-      needs: stages/train_controller.py  # learns from the env alone
+      needs: stages/train_controller.py  # learns from the env alone (mdn.arch rnn: data/mdn.h5)
     dream:
       episodes: 1000
       epsilon_decay: 300

@@ -24,8 +24,10 @@ def imports(path: Path) -> set[Path]:
             names = [a.name for a in node.names]
         for name in names:
             file = ROOT / (name.replace(".", "/") + ".py")
-            if name.split(".")[0] in ("wmhri", "stages") and file.is_file():
-                found.add(file)
+            package = ROOT / name.replace(".", "/") / "__init__.py"
+            for f in (file, package):
+                if name.split(".")[0] in ("wmhri", "stages") and f.is_file():
+                    found.add(f)
     return found
 
 

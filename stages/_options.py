@@ -8,6 +8,7 @@ from typing import Annotated, Any, Literal
 import typer
 
 from wmhri.runtime import DEVICES
+from wmhri.tasks import TASKS
 
 
 def choice(values: Iterable[str]) -> Any:
@@ -19,6 +20,15 @@ def choice(values: Iterable[str]) -> Any:
 DeviceOption = Annotated[
     choice(DEVICES),
     typer.Option(help="Where the networks run: auto (CUDA when present), cpu or cuda."),
+]
+
+
+TaskOption = Annotated[
+    choice(TASKS),
+    typer.Option(
+        help="The task (wmhri/tasks): pickplace, the paper's; memory, whose request is gone "
+        "from the frame on which the robot acts; sequence, an order shown, then asked for."
+    ),
 ]
 
 

@@ -14,7 +14,7 @@ from wmhri.env import ImageBank
 from wmhri.errors import WmhriError
 from wmhri.runtime import device_of
 from wmhri.scenes import refuse_test_bank
-from wmhri.task import INITIAL_STATES
+from wmhri.tasks import get_task
 from wmhri.vision import VAE, encode, load_vae, state_centroids
 
 
@@ -24,15 +24,21 @@ def load_vae_and_bank(
     split: int | None = None,
     device: torch.device | str = "cpu",
     test_bank_ok: bool = False,
+    task: str | None = None,
 ) -> tuple[VAE, ImageBank]:
     """V (on `device`) and the image bank (optionally one split), refusing a bank of another
-    image size, and a test bank unless `test_bank_ok` (only evaluation may show it). M and
-    C loaded for this V go on V's device."""
+    image size or (given `task`) of another task, and a test bank unless `test_bank_ok`
+    (only evaluation may show it). M and C loaded for this V go on V's device."""
     model, _ = load_vae(vae)
     model.to(device)
     bank = ImageBank.load(images, split)
     if not test_bank_ok:
         refuse_test_bank(bank.role, images)
+    if task is not None and bank.task != task:
+        raise WmhriError(
+            f"{images}: is a bank of task '{bank.task}', not of --task {task}; "
+            f"generate-images --task {task} (or give --task {bank.task})"
+        )
     if bank.size != model.cfg.size:
         raise WmhriError(
             f"{images}: images are {bank.size}x{bank.size} but {vae} was trained "
@@ -52,23 +58,43 @@ def made_for(v: VAE, vae: Path, path: Path, loaded, dim: int, mismatch: str, hin
 
 
 def load_controller_for(controller: Path, vae: Path, v: VAE):
-    """C and its artefact, refusing a C whose input size or provenance disagrees with V."""
+    """C and its artefact, refusing a C whose input size or provenance disagrees with V.
+    A C with memory reads [z, h] (`memory` = h's size, from a recurrent M: `memory_for`)."""
     hint = "train the controller on this V"
     q, art = load_controller(controller)
-    made_for(
-        v,
-        vae,
-        controller,
-        (q, art),
-        q.cfg.obs_dim,
-        f"C takes {q.cfg.obs_dim}-dimensional inputs",
-        hint,
-    )
+    latent = q.cfg.obs_dim - art.attrs.get("memory", 0)
+    made_for(v, vae, controller, (q, art), latent, f"C takes {latent}-dimensional latents", hint)
     checkpoints.check_made_from(art, "vae", vae, hint)
     return q, art
 
 
-def latent_landmarks(v: VAE, images: np.ndarray, states: np.ndarray):
-    """The 12 state centroids of V's latents of the bank, and the initial-state latents."""
-    mu = encode(v, images)[0]
-    return state_centroids(mu, states), mu[np.isin(states, INITIAL_STATES)]
+def memory_for(art, controller: Path, model, mdn: Path) -> None:
+    """Refuse to run a C with memory without the recurrent M it was trained with (and a C
+    without memory with one)."""
+    memory, recurrent = art.attrs.get("memory", 0), hasattr(model, "advance")
+    if memory and not recurrent:
+        raise WmhriError(
+            f"{controller}: reads [z, h] of a recurrent M but {mdn} is an mlp M; give "
+            "--mdn the rnn M it was trained with"
+        )
+    if memory:
+        hint = "give --mdn the rnn M the controller was trained with"
+        checkpoints.check_made_from(art, "mdn", mdn, hint)
+        if model.cfg.state != memory:
+            raise WmhriError(f"{mdn}: h has {model.cfg.state} dimensions, C reads {memory}; {hint}")
+
+
+def latent_landmarks(bank: ImageBank, v: VAE):
+    """The centroid of V's latents of each view of the bank, and the latents of the views
+    the task starts in."""
+    mu, task = encode(v, bank.images)[0], get_task(bank.task)
+    starts = [task.view_of[s] for s in task.initial]
+    return state_centroids(mu, bank.states, len(bank.names)), mu[np.isin(bank.states, starts)]
+
+
+def check_task(art, path: Path, task: str, hint: str) -> None:
+    """Refuse an artefact made for another task than `task` (its `task` attribute; older
+    artefacts are pickplace's)."""
+    made = art.attrs.get("task", "pickplace")
+    if made != task:
+        raise WmhriError(f"{path}: was made for task '{made}', not '{task}'; {hint}")

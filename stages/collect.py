@@ -8,17 +8,17 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._options import DeviceOption, choice
+from stages._options import DeviceOption, TaskOption, choice
 from stages._shared import load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import behaviour
-from wmhri.env import HRIPickPlaceEnv
+from wmhri.env import HRIEnv
 from wmhri.params import check_options, rule_of
 from wmhri.plots import save_json
 from wmhri.rollout import Observer, run_episodes
 from wmhri.runtime import resolve_device, seed_everything, set_threads
-from wmhri.task import ACTION_NAMES, STATE_NAMES
+from wmhri.tasks import Task, get_task
 
 POLICIES = rule_of("collect", "policy")[1]  # one list, params.py's
 
@@ -41,6 +41,7 @@ def command(
         float, typer.Option(help="Random-action probability of oracle-epsilon.")
     ] = 0.25,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    task: TaskOption = "pickplace",
     out_path: Annotated[Path, typer.Option("--out", help="Output transitions.")] = Path(
         "data/transitions.h5"
     ),
@@ -62,33 +63,35 @@ def command(
         Path("data/metrics/collect.json") if default_out else out_path.with_suffix(".json")
     )
     artefacts.prepare_outputs(out_path, metrics)
-    model, bank = load_vae_and_bank(vae, images, device=dev)
+    model, bank = load_vae_and_bank(vae, images, device=dev, task=task)
     set_threads()
     seed_everything(seed)
     rng = np.random.default_rng([seed, 1])  # apart from the env's stream (seeded by seed)
-    env, observer = HRIPickPlaceEnv(image_bank=bank), Observer(model, bank.images)
-    choose, on_step = behaviour(policy, rng, epsilon, observer.dim, dev)
+    the_task = get_task(task)
+    env, observer = HRIEnv(task=the_task, image_bank=bank), Observer(model, bank.images)
+    choose, on_step = behaviour(policy, rng, epsilon, observer.dim, dev, the_task.optimal_action)
     bar = lambda it, n: progress(it, n, "collect")  # noqa: E731
     rec = run_episodes(env, observer, choose, episodes, seed, on_step, bar=bar)
-    data = {**rec.arrays(), "coverage": rec.coverage()}
+    data = {**rec.arrays(), "coverage": rec.coverage(the_task.n_states)}
     params = {"episodes": episodes, "policy": policy, "epsilon": epsilon, "seed": seed}
+    params |= {"task": task}
     inputs = artefacts.provenance({"images": images, "vae": vae})
-    attrs = {"success_rate": float(np.mean(rec.successes))}
+    attrs = {"success_rate": float(np.mean(rec.successes)), "task": task}
     artefacts.write(out_path, "transitions", data, params=params, inputs=inputs, attrs=attrs)
     seen = int((data["coverage"] > 0).sum())
     summary = {"episodes": episodes, "real_steps": len(data["action"]), "pairs_seen": seen}
     save_json(metrics, {**summary, "policy": policy, **attrs})
-    _print_coverage(data["coverage"])
+    _print_coverage(data["coverage"], the_task)
     err.print(
         f"wrote {out_path}: {len(data['action'])} transitions, "
-        f"{int((data['coverage'] > 0).sum())}/48 (state, action) pairs seen"
+        f"{seen}/{data['coverage'].size} (state, action) pairs seen"
     )
 
 
-def _print_coverage(coverage: np.ndarray) -> None:
+def _print_coverage(coverage: np.ndarray, task: Task) -> None:
     from rich.table import Table
 
-    table = Table("state", *ACTION_NAMES, title="(state, action) pairs seen")
-    for name, row in zip(STATE_NAMES, coverage, strict=True):
+    table = Table("state", *task.action_names, title="(state, action) pairs seen")
+    for name, row in zip(task.state_names, coverage, strict=True):
         table.add_row(name, *[str(v) if v else "[red]0" for v in row])
     out.print(table)

@@ -18,11 +18,13 @@ from wmhri.console import err
 from wmhri.imagination import rollout
 from wmhri.params import check_options
 from wmhri.plots import grid, save_png
+from wmhri.rnn import RecurrentWorldModel, WithState
 from wmhri.runtime import device_of, resolve_device, seed_everything
-from wmhri.task import INITIAL_STATES, N_ACTIONS
+from wmhri.task import N_ACTIONS
+from wmhri.tasks import get_task
 from wmhri.vision import decode, encode
 
-SHORT = ("obj1", "obj2", "obj3", "hand")
+SHORT = {"object1": "obj1", "object2": "obj2", "object3": "obj3", "handover": "hand"}
 
 
 def command(
@@ -52,17 +54,17 @@ def command(
     artefacts.prepare_outputs(out, plot)
     v, bank = load_vae_and_bank(vae, images, device=dev)
     model, _ = load_mdn_for(mdn, vae, v)
+    if isinstance(model, RecurrentWorldModel):  # C reads [z, h]; V decodes z
+        model = WithState(model)
     inputs = {"images": images, "vae": vae, "mdn": mdn}
     policy = None
     if not random_actions:
         policy, _ = load_controller_for(controller, vae, v)
         inputs["controller"] = controller
-    gen = seed_everything(seed)
-    rng = np.random.default_rng(seed)
-    pool = np.flatnonzero(np.isin(bank.states, INITIAL_STATES))
-    seeds = bank.images[rng.choice(pool, rollouts)]
-    z0 = encode(v, seeds)[0]
-    latents, actions, rewards, dones = _roll(model, policy, z0, steps, temperature, gen, rng)
+    gen, rng = seed_everything(seed), np.random.default_rng(seed)
+    seeds, x0 = _starts(bank, v, model, rollouts, rng)
+    latents, actions, rewards, dones = _roll(model, policy, x0, steps, temperature, gen, rng)
+    latents = latents[..., : v.cfg.latent]  # without h, for a recurrent M
     decoded = decode(v, latents)
     data = {
         "seed_images": seeds,
@@ -80,11 +82,22 @@ def command(
         "seed": seed,
     }
     artefacts.write(out, "dreams", data, params=params, inputs=artefacts.provenance(inputs))
-    save_png(plot, _sheet(seeds, decoded, actions, rewards, dones))
+    short = [SHORT.get(a, a) for a in get_task(bank.task).action_names]
+    save_png(plot, _sheet(seeds, decoded, actions, rewards, dones, short))
     err.print(
         f"wrote {out} and {plot}: {rollouts} rollouts, mean imagined return "
         f"{float(rewards.sum(1).mean()):.2f}"
     )
+
+
+def _starts(bank, v, model, rollouts: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """Real seed images of the views the task starts in, and the inputs M steps from them
+    (the latents; with h = 0 beside them for a recurrent M)."""
+    task = get_task(bank.task)
+    pool = np.flatnonzero(np.isin(bank.states, [task.view_of[s] for s in task.initial]))
+    seeds = bank.images[rng.choice(pool, rollouts)]
+    z0 = encode(v, seeds)[0]
+    return seeds, model.start(z0) if isinstance(model, WithState) else z0
 
 
 @torch.inference_mode()
@@ -115,7 +128,7 @@ def _roll(model, policy, z0: np.ndarray, steps: int, temperature: float, gen, rn
     return torch.stack(latents, 1).numpy(), actions, rewards, dones
 
 
-def _sheet(seeds, decoded, actions, rewards, dones) -> np.ndarray:
+def _sheet(seeds, decoded, actions, rewards, dones, short) -> np.ndarray:
     """One rollout a row: the real seed (marked REAL in green), then imagined frames."""
     rows, labels = [], []
     for i in range(len(seeds)):
@@ -128,7 +141,7 @@ def _sheet(seeds, decoded, actions, rewards, dones) -> np.ndarray:
         end = int(np.argmax(dones[i]))  # the step whose action ended the rollout
         for t in range(1, decoded.shape[1]):
             frames.append(decoded[i, t] if t <= end else np.full_like(seed_img, 255))
-        taken = [f"{SHORT[a]}({rewards[i, t]:+.0f})" for t, a in enumerate(actions[i]) if a >= 0]
+        taken = [f"{short[a]}({rewards[i, t]:+.0f})" for t, a in enumerate(actions[i]) if a >= 0]
         rows.append(np.stack(frames))
         labels.append(" ".join(taken[:4]) + (" ..." if len(taken) > 4 else ""))
     return grid(rows, labels, scale=2, label_width=230)

@@ -12,7 +12,7 @@ from rich.table import Table
 
 from stages._mdn import load_mdn_for
 from stages._options import DeviceOption, choice, on_command_line
-from stages._shared import load_controller_for, load_vae_and_bank
+from stages._shared import check_task, load_controller_for, load_vae_and_bank, memory_for
 from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
@@ -21,7 +21,7 @@ from wmhri.evaluation import evaluate_on_bank
 from wmhri.params import check_options, load_params
 from wmhri.planning import PlanConfig, planning_policy
 from wmhri.plots import save_json
-from wmhri.rollout import Observer
+from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.runtime import resolve_device
 from wmhri.sources import SOURCES
 
@@ -107,13 +107,14 @@ def command(
     if own_images is not None:
         _, own = load_vae_and_bank(vae, own_images, None, dev, test_bank_ok=True)
         banks.append((own, Observer(v, own.images), own_images))
-    model = load_mdn_for(mdn, vae, v)[0] if plan else None
-    results, below = [], []
+    model = _planning_model(mdn, vae, v) if plan else None
+    results, below, rnn = [], [], {}
     for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
         q, art = load_controller_for(ctrl, vae, v)
+        shown = _shown(art, ctrl, banks, (mdn, vae, v), rnn)
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
         policy = _policy(q, model, plan, plan_samples, seed)
-        result = _evaluate(policy, banks, runs, episodes, seed, bar, deterministic=not plan)
+        result = _evaluate(policy, shown, runs, episodes, seed, bar, deterministic=not plan)
         result |= {"split": split, "source": art.attrs.get("source")}
         result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
         result |= _planned(plan, plan_samples, mdn)
@@ -137,6 +138,27 @@ def _jobs(ctx, params: Path | None, one: tuple, paths: tuple, opts: dict):
     p = load_params(params)
     opts |= {k: v for k, v in p["evaluate"].items() if not on_command_line(ctx, k)}
     return [(src, s) for src in p["controller"]["sources"] for s in p["seeds"]], opts
+
+
+def _planning_model(mdn: Path, vae: Path, v):
+    model = load_mdn_for(mdn, vae, v)[0]
+    if hasattr(model, "advance"):
+        raise UsageError(f"--plan plans in an mlp M; {mdn} is an rnn M (train-mdn --arch mlp)")
+    return model
+
+
+def _shown(art, ctrl: Path, banks: list, m: tuple, cache: dict) -> list:
+    """The banks, each with the observer C reads: with memory, V's latent and the h of
+    the recurrent M it was trained with (`m` = mdn, vae, V; loaded once into `cache`)."""
+    for bank, _, images in banks:
+        check_task(art, ctrl, bank.task, f"evaluate it on a bank of its task, not {images}")
+    if not art.attrs.get("memory", 0):
+        return banks
+    mdn, vae, v = m
+    if "rnn" not in cache:
+        cache["rnn"] = load_mdn_for(mdn, vae, v)[0]
+    memory_for(art, ctrl, cache["rnn"], mdn)
+    return [(b, RecurrentObserver(o, cache["rnn"]), p) for b, o, p in banks]
 
 
 def _policy(q, model, depth: int, samples: int, seed: int):

@@ -8,7 +8,7 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._options import choice
+from stages._options import TaskOption, choice
 from wmhri import artefacts
 from wmhri.console import err, progress
 from wmhri.errors import UsageError
@@ -17,7 +17,7 @@ from wmhri.plots import grid, save_png
 from wmhri.render import RenderConfig
 from wmhri.scenes import CROPS, ROLES, contact_rows, import_folder, split_per_state
 from wmhri.styles import renderer
-from wmhri.task import N_STATES, STATE_NAMES
+from wmhri.tasks import get_task
 
 DEFAULTS = RenderConfig()
 
@@ -29,6 +29,7 @@ def command(
         float, typer.Option(help="Fraction of each state's images held out for validation.")
     ] = 0.2,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
+    task: TaskOption = "pickplace",
     style: Annotated[
         choice(rule_of("images", "style")[1]),
         typer.Option(
@@ -59,20 +60,22 @@ def command(
     out: Annotated[Path, typer.Option(help="Output image bank.")] = Path("data/images.h5"),
     plot: Annotated[Path, typer.Option(help="Contact sheet PNG.")] = Path("data/plots/images.png"),
 ) -> None:
-    """Render randomised scenes of the 12 task states (or import photos) into an image bank."""
+    """Render randomised scenes of what the task's camera shows (the 12 states of pickplace)
+    or import photos into an image bank."""
     check_options("images", per_state=per_state, size=size, val_fraction=val_fraction)
     check_options("", seed=seed)
     if min_per_state < 1:
         raise UsageError(f"--min-per-state must be >= 1, got {min_per_state}")
     artefacts.prepare_outputs(out, plot)
-    rng = np.random.default_rng(seed)
+    rng, views = np.random.default_rng(seed), get_task(task).views
+    names = [v.name for v in views]
     if from_dir is not None:
-        images, states = import_folder(from_dir, size, crop, min_per_state)
+        images, states = import_folder(from_dir, size, crop, min_per_state, tuple(names))
     else:
         draw = renderer(style, size)
-        states = np.repeat(np.arange(N_STATES), per_state)
+        states = np.repeat(np.arange(len(views)), per_state)
         images = np.stack(
-            [draw.render(int(s), rng) for s in progress(states, len(states), "rendering")]
+            [draw.render(views[s], rng) for s in progress(states, len(states), "rendering")]
         )
     split = split_per_state(states, val_fraction, rng)
     params = {
@@ -84,15 +87,16 @@ def command(
         "from_dir": str(from_dir) if from_dir else None,
         "crop": crop if from_dir else None,
         "role": role,
+        "task": task,
     }
     artefacts.write(
         out,
         "images",
-        {"images": images, "state": states, "split": split, "state_names": np.array(STATE_NAMES)},
+        {"images": images, "state": states, "split": split, "state_names": np.array(names)},
         params=params,
-        attrs={"role": role},
+        attrs={"role": role, "task": task},
     )
-    save_png(plot, grid(contact_rows(images, states, 8), list(STATE_NAMES)))
+    save_png(plot, grid(contact_rows(images, states, 8), names))
     err.print(
         f"wrote {out} ({role} bank, {len(images)} images, {int(split.sum())} validation) and {plot}"
     )

@@ -9,14 +9,16 @@ from typing import Annotated
 import typer
 
 from stages._mdn import load_mdn_for
-from stages._options import DeviceOption, choice, on_command_line
-from stages._shared import latent_landmarks, load_vae_and_bank
+from stages._options import DeviceOption, TaskOption, choice, on_command_line
+from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.dyna import BAND_NAMES
+from wmhri.errors import UsageError, WmhriError
 from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, from_params, learn
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
+from wmhri.rnn import ARCHS
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.sources import SOURCE_DEFAULTS, SOURCES
 
@@ -101,12 +103,22 @@ def command(
         typer.Option(help="Real: also train M online, 4 epochs per episode, as the paper did."),
     ] = False,
     seed: Annotated[int, typer.Option(help="Random seed (C, its exploration, the env).")] = 0,
+    task: TaskOption = "pickplace",
+    arch: Annotated[
+        choice(ARCHS),
+        typer.Option(
+            help="rnn: C reads [z, h], h the state of --mdn's recurrent M (stepped in the "
+            "dream, run over the real latents in the env; real and dream sources). mixed and "
+            "baseline read z alone either way (mixed grows an MLP M online)."
+        ),
+    ] = "mlp",
     params: Annotated[
         Path | None,
         typer.Option(
             help="Take every setting not given on the command line from this params file: "
-            "its `controller` section and `controller.sources.<source>` (dvc.yaml runs the "
-            "stage so, since a DVC matrix cannot pick a dict entry by a matrix value)."
+            "its `controller` section and `controller.sources.<source>`, `task` and `mdn.arch` "
+            "(dvc.yaml runs the stage so: a DVC matrix cannot pick a dict entry by a matrix "
+            "value)."
         ),
     ] = None,
     probe_every: Annotated[
@@ -134,20 +146,17 @@ def command(
 ) -> None:
     """Train the Q-network controller (C) on real, imagined, mixed or baseline experience."""
     given = {k: v for k, v in locals().items() if k in SETTING_NAMES}
-    if params is not None:
-        from_file = from_params(load_params(params), source) if source in SOURCES else {}
-        given |= {k: v for k, v in from_file.items() if not on_command_line(ctx, k)}
-    s = Settings(**given).resolved()
+    s, task, arch = _settings(ctx, params, given, task, arch, mdn)
     out = out or Path(f"data/controllers/{s.source}-{s.seed}.h5")
     metrics = metrics or Path(f"data/metrics/controllers/{s.source}-{s.seed}.json")
     curve_csv = plots / f"{s.source}-{s.seed}.csv"
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, curve_csv, *([model_out] * s.train_model))
-    v, bank = load_vae_and_bank(vae, images, device=dev)
+    v, bank = load_vae_and_bank(vae, images, device=dev, task=task)
     inputs = {"images": images, "vae": vae}
     model = initial = None
-    if s.source == "dream":
-        model, art = load_mdn_for(mdn, vae, v)
+    if s.source == "dream" or (arch == "rnn" and s.source == "real"):
+        model, art = _load_mdn(mdn, vae, v, arch, task)
         initial, inputs["mdn"] = art["initial_latents"], mdn
     set_threads()
     gen = seed_everything(s.seed)
@@ -156,7 +165,9 @@ def command(
     if s.train_model:
         _save_online_model(run.online, v, bank, model_out, inputs, s.seed)
     summary = run.summary(s)
-    attrs, params = {"source": s.source, "summary": summary}, dataclasses.asdict(s)
+    memory = model.cfg.state if model is not None and arch == "rnn" else 0  # C reads [z, h]
+    attrs = {"source": s.source, "summary": summary, "task": task, "memory": memory}
+    params = dataclasses.asdict(s) | {"task": task, "arch": arch}
     checkpoints.save(
         out, "controller", run.agent.q, run.arrays(), params=params, inputs=inputs, attrs=attrs
     )
@@ -172,9 +183,42 @@ def command(
     )
 
 
+def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: Path):
+    """The run's settings, task and M's arch: those given on the command line, the rest
+    from the params file when there is one (else the defaults). With the rnn arch the real
+    source reads M, so DVC must know it: the params file must name M as real's `needs`."""
+    if params is not None:
+        p, source = load_params(params), given["source"]
+        from_file = from_params(p, source) if source in SOURCES else {}
+        given |= {k: v for k, v in from_file.items() if not on_command_line(ctx, k)}
+        task = task if on_command_line(ctx, "task") else p["task"]
+        arch = arch if on_command_line(ctx, "arch") else p["mdn"]["arch"]
+        needs = p["controller"]["sources"]["real"]["needs"]
+        if arch == "rnn" and source == "real" and Path(needs) != mdn:
+            raise UsageError(
+                f"{params}: with mdn.arch rnn the real source reads {mdn} (C reads M's h); "
+                f"set controller.sources.real.needs: {mdn} so DVC trains M first "
+                f"(dvc exp run -S controller.sources.real.needs={mdn})"
+            )
+    return Settings(**given).resolved(), task, arch
+
+
+def _load_mdn(mdn: Path, vae: Path, v, arch: str, task: str):
+    """M for this V and task, of the arch asked for (a one-line error otherwise)."""
+    model, art = load_mdn_for(mdn, vae, v)
+    check_task(art, mdn, task, f"train M on transitions of task {task}")
+    made = art.attrs.get("arch", "mlp")
+    if made != arch:
+        raise WmhriError(
+            f"{mdn}: is an {made} M but --arch is {arch}; give --arch {made} "
+            f"(or train-mdn --arch {arch})"
+        )
+    return model, art
+
+
 def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> None:
     """The M that real training grew online, as an `mdn` artefact like train-mdn's."""
-    centroids, initial = latent_landmarks(v, bank.images, bank.states)
+    centroids, initial = latent_landmarks(bank, v)
     checkpoints.save(
         path,
         "mdn",
@@ -186,5 +230,6 @@ def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> 
         },
         params={"online": True, "epochs_per_episode": ONLINE_EPOCHS_REAL, "seed": seed},
         inputs=inputs,
+        attrs={"task": bank.task, "arch": "mlp"},
     )
     err.print(f"wrote {path} (M trained online on the real transitions)")

@@ -9,15 +9,18 @@ import numpy as np
 import typer
 
 from stages._mdn import load_transitions_for
-from stages._options import DeviceOption
-from stages._shared import latent_landmarks, load_vae_and_bank
+from stages._options import DeviceOption, choice
+from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
+from wmhri.errors import UsageError
 from wmhri.learn_model import learn_world_model
 from wmhri.model import MDNConfig
 from wmhri.params import check_options
 from wmhri.plots import save_csv, save_json
+from wmhri.rnn import ARCHS, RNNConfig
 from wmhri.runtime import resolve_device, seed_everything, set_threads
+from wmhri.tasks import get_task
 from wmhri.training import FitConfig
 
 D = MDNConfig()
@@ -50,6 +53,16 @@ def command(
             "resample, whose disagreement `step` returns (held-out calibration in the metrics)."
         ),
     ] = D.ensemble,
+    arch: Annotated[
+        choice(ARCHS),
+        typer.Option(
+            help="mlp: M on (z, a), the paper's; rnn: an MDN-RNN (a GRU over whole episodes) "
+            "whose state h C reads beside z, for tasks whose frame hides what to do."
+        ),
+    ] = "mlp",
+    rnn_state: Annotated[
+        int, typer.Option(help="rnn: size of the GRU state h (what C reads beside z).")
+    ] = RNNConfig.state,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     out: Annotated[Path, typer.Option(help="Output world model.")] = Path("data/mdn.h5"),
     metrics: Annotated[Path, typer.Option(help="Metrics JSON.")] = Path("data/metrics/mdn.json"),
@@ -61,38 +74,50 @@ def command(
     check_options(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
+    check_options("mdn", arch=arch, rnn_state=rnn_state)
+    if arch == "rnn" and ensemble > 1:
+        raise UsageError("--ensemble applies to --arch mlp only; give --ensemble 1 with rnn")
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
     v, bank = load_vae_and_bank(vae, images, device=dev)
     tr = load_transitions_for(transitions, vae, v)
+    check_task(tr, transitions, bank.task, f"collect again with --images {images}")
     set_threads()
     gen, rng = seed_everything(seed), np.random.default_rng(seed)
     cfg = MDNConfig(latent=v.cfg.latent, components=components, hidden=hidden, ensemble=ensemble)
-    centroids = latent_landmarks(v, bank.images, bank.states)[0]  # for the diagnostic only
-    m = learn_world_model(
-        tr.data, cfg, FitConfig(epochs, batch_size, lr), val_fraction, centroids, gen, rng, dev
-    )
-    params = {
-        "components": components,
-        "hidden": hidden,
-        "epochs": epochs,
-        "batch_size": batch_size,
-        "lr": lr,
-        "val_fraction": val_fraction,
-        "ensemble": ensemble,
-        "seed": seed,
-    }
+    if arch == "rnn":
+        cfg = RNNConfig(v.cfg.latent, components, hidden, rnn_state)
+    centroids = latent_landmarks(bank, v)[0]  # for the diagnostic only
+    fit_cfg, task = FitConfig(epochs, batch_size, lr), get_task(bank.task)
+    m = learn_world_model(tr.data, cfg, fit_cfg, val_fraction, centroids, gen, rng, dev, task)
+    params = dict(components=components, hidden=hidden, epochs=epochs, batch_size=batch_size)
+    params |= dict(lr=lr, val_fraction=val_fraction, ensemble=ensemble, arch=arch)
+    params |= dict(rnn_state=rnn_state, seed=seed)
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}
     inputs = {"transitions": transitions, "vae": vae, "images": images}
     f = m.report["fidelity"]
-    checkpoints.save(out, "mdn", m.model, data, params=params, inputs=inputs, attrs={"fidelity": f})
-    per_pair = f.pop("tv_per_pair")  # kept in mdn.h5, too long for a table
-    save_json(metrics, m.report)
+    attrs = {"fidelity": f, "task": bank.task, "arch": arch}
+    checkpoints.save(out, "mdn", m.model, data, params=params, inputs=inputs, attrs=attrs)
+    per_pair = f.pop("tv_per_pair") if f else {}  # kept in mdn.h5, too long for a table
+    save_json(metrics, {**m.report, "task": bank.task, "arch": arch})
     save_json(plots / "mdn_fidelity.json", [{"pair": k, "tv": v} for k, v in per_pair.items()])
     save_csv(plots / "mdn_loss.csv", ["epoch", "train_loss", "val_loss"], m.curve)
-    err.print(
-        f"wrote {out}: held-out NLL/dim {m.report['nll_per_dim']:.3f}, reward acc "
-        f"{m.report['reward_accuracy']:.1%}, transition TV mean {f['tv_mean']:.3f} "
-        f"(worst {f['tv_worst']:.3f} at {f['worst_pair']})"
+    err.print(_summary(out, arch, m.report))
+
+
+def _summary(out: Path, arch: str, report: dict) -> str:
+    """The line train-mdn ends with: held-out figures, and the TV where it is measured."""
+    f, hidden = report["fidelity"], report.get("reward_accuracy_hidden")
+    line = (
+        f"wrote {out} ({arch}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
+        f"{report['reward_accuracy']:.1%}"
     )
+    if hidden is not None:
+        line += f", {hidden:.1%} on views several states share"
+    if f:
+        line += (
+            f", transition TV mean {f['tv_mean']:.3f} "
+            f"(worst {f['tv_worst']:.3f} at {f['worst_pair']})"
+        )
+    return line

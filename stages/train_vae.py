@@ -18,7 +18,7 @@ from wmhri.params import check_options
 from wmhri.plots import grid, save_csv, save_json, save_png, scatter
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.scenes import refuse_test_bank
-from wmhri.task import N_STATES, STATE_NAMES
+from wmhri.task import STATE_NAMES
 from wmhri.training import FitConfig
 from wmhri.vision import (
     OBJECTIVES,
@@ -94,13 +94,15 @@ def command(
     gen = seed_everything(seed)
     cfg = VAEConfig(latent=latent, size=size, beta=beta, objective=objective)
     x, s = bank["images"], bank["state"]
-    play = _play(objective, ImageBank(x[train], s[train]), interact, seed)
+    names, task = tuple(str(n) for n in bank["state_names"]), bank.attrs.get("task", "pickplace")
+    play = _play(objective, ImageBank(x[train], s[train], names=names, task=task), interact, seed)
     fit_cfg = FitConfig(epochs, batch_size, lr)
     vae, curve = train_vae(cfg, fit_cfg, x[train], x[val], gen, dev, play)
     predicted = probe_predictions(vae, x[val], x[train], s[train])
     report = validation_metrics(vae, x[val], s[val], predicted)
     report |= _real_cost(play, interact)
-    health = _health(vae.cfg.objective, report, min_probe, probe_confusions(predicted, s[val]))
+    confusions = probe_confusions(predicted, s[val], n_states=len(names))
+    health = _health(vae.cfg.objective, report, min_probe, confusions, names)
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
     params = dict(latent=latent, beta=beta, objective=objective, interact=interact, epochs=epochs)
@@ -111,7 +113,7 @@ def command(
     )
     save_json(metrics, report)
     save_csv(plots / "vae_loss.csv", ["epoch", "train_loss", "val_loss"], curve)
-    _save_pictures(plots, vae, x[val], s[val], report["probe_accuracy"])
+    _save_pictures(plots, vae, x[val], s[val], report["probe_accuracy"], names)
     err.print(
         f"wrote {out}: val recon MSE {report['recon_mse']:.4f}, "
         f"state probe {report['probe_accuracy']:.1%}"
@@ -148,10 +150,11 @@ REMEDIES = {  # what to try next, by the objective that fell short
 }
 
 
-def _health(objective: str, report: dict, min_probe: float, pairs: list) -> dict:
-    """The probe, its worst confusions (`probe_confusions`), and a one-line warning with a
-    remedy when the probe is below `min_probe` (empty when V is healthy)."""
-    named = [[STATE_NAMES[t], STATE_NAMES[p], round(f, 4)] for t, p, f in pairs]
+def _health(objective: str, report: dict, min_probe: float, pairs: list, names=STATE_NAMES) -> dict:
+    """The probe, its worst confusions (`probe_confusions`, by the bank's state `names`),
+    and a one-line warning with a remedy when the probe is below `min_probe` (empty when V
+    is healthy)."""
+    named = [[names[t], names[p], round(f, 4)] for t, p, f in pairs]
     warning = ""
     if report["probe_accuracy"] < min_probe:
         worst = "; ".join(f"{t} read as {p} ({f:.0%})" for t, p, f in named) or "none"
@@ -186,18 +189,18 @@ def _training_bank(images: Path) -> artefacts.Artefact:
     return bank
 
 
-def _save_pictures(plots: Path, vae, images: np.ndarray, states: np.ndarray, probe: float):
+def _save_pictures(plots: Path, vae, images, states, probe: float, names=STATE_NAMES):
     """vae_recon.png (originals over reconstructions) and vae_latents.png (a PCA scatter of
     the validation latents, coloured by state)."""
     save_png(plots / "vae_recon.png", _recon_sheet(vae, images, states))
     title = f"validation latents, PCA (state probe {probe:.1%})"
     points = pca_2d(encode(vae, images)[0])
-    save_png(plots / "vae_latents.png", scatter(points, states, list(STATE_NAMES), title))
+    save_png(plots / "vae_latents.png", scatter(points, states, list(names), title))
 
 
 def _recon_sheet(vae, images: np.ndarray, states: np.ndarray) -> np.ndarray:
     """One column per state: a validation image over its reconstruction."""
-    first = [np.flatnonzero(states == k)[:1] for k in range(N_STATES)]
+    first = [np.flatnonzero(states == k)[:1] for k in range(int(states.max()) + 1)]
     originals = images[np.concatenate(first)]  # states without a validation image are skipped
     recon = decode(vae, encode(vae, originals)[0])
     return grid([originals, recon], ["original", "reconstruction"], scale=2, label_width=110)

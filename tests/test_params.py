@@ -64,7 +64,7 @@ def test_dvc_yaml_passes_every_param():
         for key in values:
             assert f"${{{section}.{key}}}" in dvc, f"{section}.{key} not passed in dvc.yaml"
     stages = _stages()
-    for name in ("train-controller", "train-controller-dream"):
+    for name in ("train-controller", "train-controller-real", "train-controller-dream"):
         listed = set(stages[name]["params"])
         assert "--params params.yaml" in stages[name]["cmd"]
         for key in PARAMS["controller"]:
@@ -72,7 +72,8 @@ def test_dvc_yaml_passes_every_param():
                 assert f"controller.{key}" in listed, f"{name} does not track controller.{key}"
     assert "controller.sources.${item.source}" in stages["train-controller"]["params"]
     assert "controller.sources.dream" in stages["train-controller-dream"]["params"]
-    assert set(stages["train-controller"]["matrix"]["source"]) | {"dream"} == set(
+    assert "controller.sources.real" in stages["train-controller-real"]["params"]
+    assert set(stages["train-controller"]["matrix"]["source"]) | {"real", "dream"} == set(
         PARAMS["controller"]["sources"]
     )
     for name, section in (("evaluate", "evaluate"), ("report", "report")):
@@ -131,9 +132,10 @@ def _imports(path: Path) -> set[Path]:
             names = [a.name for a in node.names]
         for name in names:
             if name.split(".")[0] in ("wmhri", "stages"):
-                file = ROOT / (name.replace(".", "/") + ".py")
-                if file.is_file():
-                    found.add(file)
+                module = ROOT / name.replace(".", "/")
+                for file in (module.with_suffix(".py"), module / "__init__.py"):  # or a package
+                    if file.is_file():
+                        found.add(file)
     return found
 
 

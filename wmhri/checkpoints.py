@@ -83,11 +83,16 @@ def save(
 
 
 def load(
-    path: str | Path, kind: str, cfg_cls: type, module_cls: type
+    path: str | Path, kind: str, cfg_cls: type, module_cls: Any, classes_of: Any = None
 ) -> tuple[Any, artefacts.Artefact]:
-    """Rebuild a `module_cls` from its artefact's `cfg_cls` config and copy its weights in."""
+    """Rebuild a `module_cls` from its artefact's `cfg_cls` config and copy its weights in
+    (`classes_of(config dict) -> (cfg_cls, module_cls)` picks them by the config, for a kind
+    with several architectures)."""
     art = artefacts.read(path, kind)
-    cfg = config_from_json(cfg_cls, _tuples(art.attrs.get("config")), path)
+    raw = _tuples(art.attrs.get("config"))
+    if classes_of is not None and isinstance(raw, dict):
+        cfg_cls, module_cls = classes_of(raw)
+    cfg = config_from_json(cfg_cls, raw, path)
     try:
         module = module_cls(cfg)
     except (ValueError, RuntimeError, TypeError) as exc:

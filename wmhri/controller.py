@@ -208,14 +208,17 @@ def load_controller(path):
     return checkpoints.load(path, "controller", ControllerConfig, QNet)
 
 
-def behaviour(policy: str, rng: np.random.Generator, epsilon: float, obs_dim: int, device):
+def behaviour(
+    policy: str, rng: np.random.Generator, epsilon: float, obs_dim: int, device, optimal=None
+):
     """`collect`'s behaviour policy, as (choose, on_step) for `rollout.run_episodes`:
     `epsilon-greedy` is a DQN learning as it acts (label-free), `random` acts uniformly,
-    `oracle-epsilon` acts optimally from the true state with `epsilon` random actions."""
+    `oracle-epsilon` acts optimally from the true state (`optimal`: the task's optimal
+    action, pickplace's by default) with `epsilon` random actions."""
     if policy == "random":
         return random_chooser(rng), None
     if policy == "oracle-epsilon":
-        return oracle_chooser(rng, epsilon), None
+        return oracle_chooser(rng, epsilon, *([optimal] if optimal else [])), None
     agent = DQN(ControllerConfig(obs_dim=obs_dim), rng, device=device)
 
     def choose(x: np.ndarray, state: int, episode: int) -> int:

@@ -6,9 +6,10 @@ from collections.abc import Callable
 
 import numpy as np
 
-from wmhri.env import HRIPickPlaceEnv, ImageBank
-from wmhri.rollout import Observer, run_episodes
+from wmhri.env import HRIEnv, ImageBank
+from wmhri.rollout import Observer, RecurrentObserver, run_episodes
 from wmhri.task import N_STATES, optimal_action
+from wmhri.tasks import get_task
 
 OPTIMAL = np.array([optimal_action(s) for s in range(N_STATES)])  # state -> the right action
 
@@ -17,8 +18,8 @@ Policy = Callable[[np.ndarray], int]  # latent -> action
 
 def evaluate_policy(
     policy: Policy,
-    env: HRIPickPlaceEnv,
-    observer: Observer,
+    env: HRIEnv,
+    observer: Observer | RecurrentObserver,
     runs: int,
     episodes: int,
     seed: int,
@@ -53,7 +54,7 @@ def policy_accuracy(
 
 def evaluate_on_bank(
     policy: Policy,
-    observer: Observer,
+    observer: Observer | RecurrentObserver,
     bank: ImageBank,
     runs: int,
     episodes: int,
@@ -63,9 +64,13 @@ def evaluate_on_bank(
 ) -> dict[str, object]:
     """The 10 x 100 protocol in an env showing `bank`'s images (`observer` made from V and
     this bank), plus the policy accuracy over every image of the bank (one decision per
-    image). A policy that is not `deterministic` (a planner sampling M) decides afresh at
-    every step of every episode."""
-    env = HRIPickPlaceEnv(image_bank=bank)
+    image; None where the task hides its state or C reads a recurrent M's h, as no image
+    alone then says what is right). A policy that is not `deterministic` (a planner
+    sampling M, or a C with memory) decides afresh at every step of every episode."""
+    env = HRIEnv(task=bank.task, image_bank=bank)
+    if observer.recurrent:
+        result = evaluate_policy(policy, env, observer, runs, episodes, seed, bar)
+        return result | {"policy_accuracy": None}
     # The env shows bank images only, so a deterministic policy's action on each of them,
     # taken once, is all an episode needs: the same actions, without a call per step.
     actions = {x.tobytes(): policy(x) for x in observer.latents}
@@ -75,6 +80,8 @@ def evaluate_on_bank(
         return policy(x) if a is None else a
 
     result = evaluate_policy(act, env, observer, runs, episodes, seed, bar)
+    if not get_task(bank.task).observable:
+        return result | {"policy_accuracy": None}
     table = np.array([actions[x.tobytes()] for x in observer.latents])
     result["policy_accuracy"] = policy_accuracy(lambda _: table, observer.latents, bank.states)
     return result

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from wmhri.env import HRIPickPlaceEnv, ImageBank
+from wmhri.env import HRIEnv, ImageBank
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 
 
@@ -19,7 +19,7 @@ def random_transitions(bank: ImageBank, episodes: int, seed: int) -> dict[str, n
     `reward_class` (index into `task.REWARD_VALUES`) and `done` (the episode ended). The
     env alone knows the states; nothing here returns them.
     """
-    env = HRIPickPlaceEnv(image_bank=bank)
+    env = HRIEnv(task=bank.task, image_bank=bank)
     rng = np.random.default_rng([seed, 2])  # apart from the env's own stream
     rows: list[tuple[int, int, int, int, bool]] = []
     _, info = env.reset(seed=seed)

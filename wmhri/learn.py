@@ -16,7 +16,7 @@ import torch
 
 from wmhri.controller import DQN, ControllerConfig
 from wmhri.dyna import BAND_NAMES, DynaConfig, OnlineModel, train_in_env
-from wmhri.env import HRIPickPlaceEnv, ImageBank
+from wmhri.env import HRIEnv, ImageBank
 from wmhri.errors import UsageError
 from wmhri.evaluation import policy_accuracy
 from wmhri.imagination import (
@@ -28,8 +28,10 @@ from wmhri.imagination import (
 )
 from wmhri.model import MDNConfig, WorldModel
 from wmhri.params import check_options
-from wmhri.rollout import Observer
+from wmhri.rnn import RecurrentWorldModel, WithState
+from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.sources import SOURCE_DEFAULTS, SOURCES
+from wmhri.tasks import get_task
 from wmhri.training import FitConfig
 from wmhri.vision import VAE
 
@@ -170,24 +172,34 @@ def learn(
     bank: ImageBank,
     gen: torch.Generator,
     device: torch.device,
-    model: WorldModel | None = None,
+    model: WorldModel | RecurrentWorldModel | None = None,
     initial: np.ndarray | None = None,
     bar: Callable | None = None,
 ) -> Learnt:
     """Train C as `s.source` says: in the env (real, baseline, mixed) or in `model` (dream,
-    from the `initial` latents). Every `probe_every` episodes the greedy policy is checked
-    on the bank's images against the optimal action, a diagnostic that learns nothing."""
+    from the `initial` latents). With a recurrent `model`, C reads [z, h]: h from stepping
+    it in the dream, from running it over the latents as they arrive in the env (real).
+    Every `probe_every` episodes the greedy policy is checked on the bank's images against
+    the optimal action, a diagnostic that learns nothing (and that only a task whose every
+    state is its own view, read by a C without memory, allows)."""
+    recurrent = isinstance(model, RecurrentWorldModel)
     observer = Observer(v, bank.images)
+    if recurrent and s.source != "dream":
+        observer = RecurrentObserver(observer, model)
     rng = np.random.default_rng([s.seed, AGENT_STREAM])
-    agent = DQN(s.controller_config(v.cfg.latent), rng, device=device)
+    obs_dim = v.cfg.latent + (model.cfg.state if recurrent else 0)
+    agent = DQN(s.controller_config(obs_dim), rng, device=device)
 
-    def probe(a: DQN) -> float:
+    def accuracy(a: DQN) -> float:
         return policy_accuracy(a.greedy, observer.latents, bank.states)
 
+    probe = accuracy if get_task(bank.task).observable and not recurrent else None
     if s.source == "dream":
         dream = DreamConfig(parallel=s.parallel, temperature=s.temperature)
+        dynamics = WithState(model) if recurrent else model
+        start = dynamics.start(initial) if recurrent else initial
         curve, imagined = train_in_dream(
-            agent, model, initial, s.episodes, dream, gen, bar, probe, s.probe_every
+            agent, dynamics, start, s.episodes, dream, gen, bar, probe, s.probe_every
         )
         return Learnt(agent, curve, imagined, None)
     online = None
@@ -206,7 +218,7 @@ def learn(
             gate_quantile=s.gate_quantile,
             imagine_epsilon=s.imagine_epsilon,
         )
-    env = HRIPickPlaceEnv(image_bank=bank)
+    env = HRIEnv(task=bank.task, image_bank=bank)
     curve, imagined, audit = train_in_env(
         agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every
     )

@@ -20,8 +20,16 @@ from wmhri.model import (
     transition_batch,
     transition_fidelity,
 )
+from wmhri.rnn import (
+    RecurrentWorldModel,
+    RNNConfig,
+    episode_batch,
+    recurrent_heldout_metrics,
+    recurrent_loss,
+)
 from wmhri.task import TaskConfig, transition_table
-from wmhri.training import FitConfig
+from wmhri.tasks import Task, pickplace_task
+from wmhri.training import FitConfig, fit
 
 
 def held_out_episodes(episode: np.ndarray, fraction: float, rng: np.random.Generator):
@@ -43,18 +51,28 @@ class LearntModel:
 
 def learn_world_model(
     tr: dict[str, np.ndarray],
-    cfg: MDNConfig,
+    cfg: MDNConfig | RNNConfig,
     fit_cfg: FitConfig,
     val_fraction: float,
     centroids: np.ndarray,
     gen: torch.Generator,
     rng: np.random.Generator,
     device: torch.device | str = "cpu",
+    task: Task | None = None,
 ) -> LearntModel:
-    """Fit M on the training episodes of `tr` (a transitions artefact's arrays), keeping the
-    epoch best on the held-out ones, and measure it there. `centroids` (12, D), V's state
-    centroids, map sampled latents to states for the fidelity diagnostic."""
+    """Fit M (the MLP, or with an `RNNConfig` the recurrent M on whole episodes) on the
+    training episodes of `tr` (a transitions artefact's arrays), keeping the epoch best on
+    the held-out ones, and measure it there. `centroids` (V, D), V's centroid of each view,
+    map sampled latents to states for the fidelity diagnostic (pickplace's, where every
+    state is its own view; None elsewhere). Where the task hides its state
+    (`task.observable` false), `reward_accuracy_hidden` is the reward head's accuracy on
+    the steps from a view several states share: what only a memory can get right."""
+    task = task or pickplace_task()
     is_val = held_out_episodes(tr["episode"], val_fraction, rng)
+    hidden = _hidden_view(task, tr["state"])
+    if isinstance(cfg, RNNConfig):
+        model, curve, report = _learn_recurrent(tr, cfg, fit_cfg, is_val, hidden, gen, device)
+        return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
     batch = transition_batch(
         tr["mu"], tr["action"], tr["reward"], tr["next_mu"], tr["terminated"], tr["logvar"]
     )
@@ -62,7 +80,25 @@ def learn_world_model(
     val = {k: t[torch.from_numpy(is_val)] for k, t in batch.items()}
     model, curve = train_world_model(cfg, fit_cfg, train, val, gen, device=device)
     report = heldout_metrics(model, val)
-    report["fidelity"] = transition_fidelity(
+    if not task.observable and (is_val & hidden).any():
+        held = {k: t[torch.from_numpy(is_val & hidden)] for k, t in batch.items()}
+        report["reward_accuracy_hidden"] = heldout_metrics(model, held)["reward_accuracy"]
+    report["fidelity"] = _fidelity(model, tr, is_val, centroids, task, gen)
+    # dreams start where recorded episodes started: no label picks the start latents
+    return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
+
+
+def _hidden_view(task: Task, state: np.ndarray) -> np.ndarray:
+    """(T,) True where the state's view is shared with another state (diagnostics only)."""
+    counts = np.bincount(task.view_of, minlength=len(task.views))
+    return counts[np.asarray(task.view_of)[state]] > 1
+
+
+def _fidelity(model, tr, is_val, centroids, task: Task, gen) -> dict | None:
+    """M's transition TV against the true table, where states are views (pickplace)."""
+    if not task.observable:
+        return None
+    return transition_fidelity(
         model,
         tr["mu"][is_val],
         tr["state"][is_val],
@@ -72,5 +108,18 @@ def learn_world_model(
         gen,
         data_next=(tr["state"][~is_val], tr["action"][~is_val], tr["next_state"][~is_val]),
     )
-    # dreams start where recorded episodes started: no label picks the start latents
-    return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
+
+
+def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
+    """The recurrent M on whole episodes: its fit, curve and held-out report."""
+    train, val = episode_batch(tr, ~is_val), episode_batch(tr, is_val)
+    model = RecurrentWorldModel(cfg).to(device)
+    loss = lambda b: recurrent_loss(model, b)  # noqa: E731
+    curve = fit(model, loss, train, val, fit_cfg, gen, "train-mdn (rnn)", keep_best=True)
+    report = recurrent_heldout_metrics(model, val)
+    held = episode_batch(tr, is_val)
+    held["mask"] &= episode_batch({**tr, "terminated": hidden}, is_val)["terminated"]
+    if held["mask"].any():
+        report["reward_accuracy_hidden"] = recurrent_heldout_metrics(model, held)["reward_accuracy"]
+    report["fidelity"] = None  # the TV diagnostic is the MLP M's, over pickplace's states
+    return model, curve, report

@@ -76,12 +76,7 @@ class WorldModel(nn.Module):
 
     def mixture(self, z: torch.Tensor, a: torch.Tensor) -> Mixture:
         """The next-latent mixture for latents z (B, D) and actions a (B,)."""
-        k, d = self.cfg.components, self.cfg.latent
-        out = self.mdn(self._input(z, a))
-        logits, mu, raw = out.split([k, k * d, k * d], dim=-1)
-        lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
-        log_sigma = lo + (hi - lo) * torch.sigmoid(raw)
-        return Mixture(logits, mu.view(-1, k, d), log_sigma.view(-1, k, d))
+        return split_mixture(self.mdn(self._input(z, a)), self.cfg)
 
     def nll(self, z: torch.Tensor, a: torch.Tensor, z_next: torch.Tensor) -> torch.Tensor:
         """-log p(z_next | z, a) per sample (B,)."""
@@ -118,23 +113,37 @@ class WorldModel(nn.Module):
         noise: torch.Tensor,
         temperature: float = 1.0,
     ) -> Step:
-        """The imagined step given its random numbers: uniforms u (B, 1), noise (B, D).
-
-        Temperature as in World Models: mixing logits divided by tau, scales times
-        sqrt(tau). The component is the first whose cumulative mixing weight exceeds u.
-        """
-        mix = self.mixture(z, a)
-        weights = torch.softmax(mix.logits / temperature, -1)  # (B, K)
-        cdf = weights.cumsum(-1)
-        pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp(max=len(cdf[0]) - 1)
-        rows = torch.arange(len(z), device=z.device)[:, None]
-        mu, log_sigma = mix.mu[rows, pick, :][:, 0], mix.log_sigma[rows, pick, :][:, 0]  # (B, D)
+        """The imagined step given its random numbers: uniforms u (B, 1), noise (B, D)
+        (temperature as `draw` says)."""
         reward_logits, done_logit = self.heads(z, a)
         return Step(
-            mu + log_sigma.exp() * math.sqrt(temperature) * noise,
+            draw(self.mixture(z, a), u, noise, temperature),
             REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)],
             done_logit > 0,
         )
+
+
+def split_mixture(out: torch.Tensor, cfg) -> Mixture:
+    """A head's raw output (B, K * (1 + 2D)) as a mixture, scales bounded as `cfg` says."""
+    k, d = cfg.components, cfg.latent
+    logits, mu, raw = out.split([k, k * d, k * d], dim=-1)
+    lo, hi = cfg.min_log_sigma, cfg.max_log_sigma
+    log_sigma = lo + (hi - lo) * torch.sigmoid(raw)
+    return Mixture(logits, mu.view(-1, k, d), log_sigma.view(-1, k, d))
+
+
+def draw(mix: Mixture, u: torch.Tensor, noise: torch.Tensor, temperature: float) -> torch.Tensor:
+    """A latent from each row's mixture (B, D), given uniforms u (B, 1) and noise (B, D).
+
+    Temperature as in World Models: mixing logits divided by tau, scales times sqrt(tau).
+    The component is the first whose cumulative mixing weight exceeds u.
+    """
+    weights = torch.softmax(mix.logits / temperature, -1)  # (B, K)
+    cdf = weights.cumsum(-1)
+    pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp(max=len(cdf[0]) - 1)
+    rows = torch.arange(len(cdf), device=cdf.device)[:, None]
+    mu, log_sigma = mix.mu[rows, pick, :][:, 0], mix.log_sigma[rows, pick, :][:, 0]  # (B, D)
+    return mu + log_sigma.exp() * math.sqrt(temperature) * noise
 
 
 def mixture_nll(mix: Mixture, x: torch.Tensor) -> torch.Tensor:
@@ -315,5 +324,14 @@ def transition_fidelity(
 
 
 def load_mdn(path):
-    """M from an `mdn` artefact, and the artefact (its data and attributes)."""
-    return checkpoints.load(path, "mdn", MDNConfig, build_world_model)
+    """M from an `mdn` artefact (the MLP M, an ensemble, or the recurrent M of
+    `wmhri/rnn.py`, as its config says), and the artefact (its data and attributes)."""
+    return checkpoints.load(path, "mdn", MDNConfig, build_world_model, _classes_of)
+
+
+def _classes_of(config: dict):
+    if config.get("arch") == "rnn":
+        from wmhri.rnn import RecurrentWorldModel, RNNConfig
+
+        return RNNConfig, RecurrentWorldModel
+    return MDNConfig, build_world_model

@@ -26,6 +26,7 @@ _SOURCE: dict[str, Rule] = {
 SEEDS = "seeds"  # a non-empty list of distinct seeds, each an int >= 0: checked below
 TARGETS = "targets"  # a list of {source, metric, min | max}: checked below
 SCHEMA: dict[str, Any] = {
+    "task": (str, ("pickplace", "memory", "sequence")),
     "seed": (int, 0, SEED_MAX),
     "seeds": SEEDS,
     "tuning_seeds": SEEDS,
@@ -59,6 +60,8 @@ SCHEMA: dict[str, Any] = {
         "lr": (float, 0.0, None, OPEN),
         "val_fraction": (float, 0.0, 0.9, OPEN),
         "ensemble": (int, 1, 64),
+        "arch": (str, ("mlp", "rnn")),
+        "rnn_state": (int, 1, 1024),
     },
     "controller": {
         "hidden": (int, 1, None),

@@ -105,8 +105,9 @@ def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
         "episodes_to_solve_per_seed": solved,
         "solved_fraction": float(np.mean([s is not None for s in solved])),
         "real_steps_to_solve_mean": float(np.mean(steps)),
-        "policy_accuracy": float(np.mean(accuracy)),
-        "policy_accuracy_per_seed": [float(a) for a in accuracy],
+        # None where no image alone says the right action (a hidden state, a C with memory)
+        "policy_accuracy": float(np.mean(accuracy)) if None not in accuracy else None,
+        "policy_accuracy_per_seed": [None if a is None else float(a) for a in accuracy],
         "episodes_to_accurate_per_seed": [r.train.get("episodes_to_accurate") for r in runs],
         "own_bank_success_mean": float(np.mean(own)) if None not in own else None,
         "bank": runs[0].evaluation.get("bank"),
@@ -127,7 +128,8 @@ def build(
     ratio = compare(sources, "mixed", "baseline")
     e = params["evaluate"]
     results = {
-        "task": "pickplace",
+        "task": params["task"],
+        "arch": params["mdn"]["arch"],
         "bank": next(iter(sources.values()))["bank"],
         "seeds": params["seeds"],
         "tuning_seeds": params["tuning_seeds"],
@@ -196,10 +198,19 @@ def _pct(x: float | None) -> str:
     return "—" if x is None else f"{100 * x:.1f}%"
 
 
+def _accuracy(x: float | None) -> str:
+    return "—" if x is None else f"{100 * x:.2f}%"
+
+
 def markdown(results: dict[str, Any]) -> str:
     """The README's Results table, one row per source, and the targets met or missed."""
     lines = [
-        f"Controllers over seeds {results['seeds']} (mean ± std over seeds; 95% intervals "
+        (
+            ""
+            if (results.get("task"), results.get("arch")) == ("pickplace", "mlp")
+            else f"Task `{results['task']}`, M `{results['arch']}`. "
+        )
+        + f"Controllers over seeds {results['seeds']} (mean ± std over seeds; 95% intervals "
         f"over seeds, percentile bootstrap and Student t); each evaluated with the paper's "
         f"protocol ({results['protocol']}) on the **{results['bank']} bank**, images no stage "
         f"trained on. M's data: `collect --policy {results['collect_policy']}`, "
@@ -220,7 +231,7 @@ def markdown(results: dict[str, Any]) -> str:
             f"| {name} | {_pct(r['success_mean'])} ± {100 * r['success_std']:.1f} | "
             f"[{_pct(lo)}, {_pct(hi)}] | [{_pct(max(tlo, 0))}, {_pct(min(thi, 1))}] | "
             f"{_pct(r['success_worst'])} | {seeds} | "
-            f"{_pct(r['own_bank_success_mean'])} | {100 * r['policy_accuracy']:.2f}% | "
+            f"{_pct(r['own_bank_success_mean'])} | {_accuracy(r['policy_accuracy'])} | "
             f"{r['episodes_to_solve_mean']:.0f} ({solve}) | {r['solved_fraction']:.0%} | "
             f"{steps} |"
         )

@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+import torch
 
-from wmhri.env import HRIPickPlaceEnv
+from wmhri.env import HRIEnv
 from wmhri.task import N_ACTIONS, N_STATES, optimal_action
 from wmhri.vision import VAE, encode
 
@@ -17,12 +18,19 @@ class Observer:
     """Maps env observations to controller inputs: V's latent (mu, logvar), or one-hot state.
 
     Bank images are encoded once, in one batch, and looked up by `info["image_index"]`; any
-    other image is encoded when it is seen.
+    other image is encoded when it is seen. It keeps no memory (`RecurrentObserver` does).
     """
 
-    def __init__(self, vae: VAE | None = None, bank_images: np.ndarray | None = None) -> None:
+    recurrent = False
+
+    def __init__(
+        self,
+        vae: VAE | None = None,
+        bank_images: np.ndarray | None = None,
+        n_states: int = N_STATES,
+    ) -> None:
         self.vae = vae
-        self.dim = vae.cfg.latent if vae is not None else N_STATES
+        self.dim = vae.cfg.latent if vae is not None else n_states
         self._mu = self._logvar = None
         if vae is not None and bank_images is not None:
             self._mu, self._logvar = encode(vae, bank_images)
@@ -34,7 +42,7 @@ class Observer:
 
     def __call__(self, obs: Any, info: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
         if self.vae is None:
-            onehot = np.zeros(N_STATES, np.float32)
+            onehot = np.zeros(self.dim, np.float32)
             onehot[int(obs)] = 1.0
             return onehot, np.zeros_like(onehot)
         idx = info.get("image_index", -1)
@@ -42,6 +50,40 @@ class Observer:
             return self._mu[idx], self._logvar[idx]
         mu, logvar = encode(self.vae, np.asarray(obs)[None])
         return mu[0], logvar[0]
+
+    def reset(self) -> None:
+        """A new episode starts (nothing to forget here)."""
+
+    def advance(self, action: int) -> None:
+        """The action taken on the last observation (nothing to remember here)."""
+
+
+class RecurrentObserver:
+    """C's input [z, h] in the real env: V's latent and a recurrent M's state h, which M
+    updates from each (z, action) as the episode goes, from h = 0 at its start."""
+
+    recurrent = True
+
+    def __init__(self, base: Observer, model) -> None:
+        self.base, self.model = base, model
+        self.dim = base.dim + model.cfg.state
+        self.latents = None  # C's input depends on the past: no lookup table per image
+        self.reset()
+
+    def reset(self) -> None:
+        self._h = self.model.initial_state(1)
+        self._z: np.ndarray | None = None
+
+    def __call__(self, obs: Any, info: dict[str, Any]) -> tuple[np.ndarray, np.ndarray]:
+        z, logvar = self.base(obs, info)
+        self._z = z
+        h = self._h[0].cpu().numpy()
+        return np.concatenate([z, h]), np.concatenate([logvar, np.zeros_like(h)])
+
+    @torch.inference_mode()
+    def advance(self, action: int) -> None:
+        z = torch.from_numpy(self._z[None]).to(self._h.device)
+        self._h = self.model.advance(z, torch.tensor([action], device=z.device), self._h)[0]
 
 
 Chooser = Callable[[np.ndarray, int, int], int]  # (latent, true state, episode) -> action
@@ -91,15 +133,15 @@ class Record:
         }
         return {k: np.asarray(v, dtypes.get(k, np.float32)) for k, v in self.columns.items()}
 
-    def coverage(self) -> np.ndarray:
-        """(12, 4) count of each (state, action) pair seen."""
-        c = np.zeros((N_STATES, N_ACTIONS), np.int64)
+    def coverage(self, n_states: int = N_STATES) -> np.ndarray:
+        """(n_states, 4) count of each (state, action) pair seen."""
+        c = np.zeros((n_states, N_ACTIONS), np.int64)
         np.add.at(c, (self.columns["state"], self.columns["action"]), 1)
         return c
 
 
 def run_episodes(
-    env: HRIPickPlaceEnv,
+    env: HRIEnv,
     observer: Observer,
     choose: Chooser,
     episodes: int,
@@ -110,14 +152,20 @@ def run_episodes(
 ) -> Record:
     """Run `episodes` episodes; `on_step(x, logvar, a, r, x2, terminated)` lets a learner learn."""
     rec, total_steps = Record(), 0
+    # an observer with memory hears of each episode's start and of each action taken
+    reset, advance = getattr(observer, "reset", None), getattr(observer, "advance", None)
     env.reset(seed=seed)
     episode_iter = range(episodes) if bar is None else bar(range(episodes), episodes)
     for ep in episode_iter:
         obs, info = env.reset()
+        if reset is not None:
+            reset()
         x, lv = observer(obs, info)
         ret, t = 0.0, 0
         while True:
             a = int(choose(x, info["state"], ep))
+            if advance is not None:
+                advance(a)
             obs, r, term, trunc, info2 = env.step(a)
             x2, lv2 = observer(obs, info2)
             for key, v in zip(
@@ -147,10 +195,12 @@ def random_chooser(rng: np.random.Generator) -> Chooser:
     return lambda x, s, ep: int(rng.integers(N_ACTIONS))
 
 
-def oracle_chooser(rng: np.random.Generator, epsilon: float) -> Chooser:
+def oracle_chooser(
+    rng: np.random.Generator, epsilon: float, optimal: Callable[[int], int] = optimal_action
+) -> Chooser:
     """The optimal policy (it reads the true state), with epsilon-random actions."""
 
     def choose(x: np.ndarray, state: int, ep: int) -> int:
-        return int(rng.integers(N_ACTIONS)) if rng.random() < epsilon else optimal_action(state)
+        return int(rng.integers(N_ACTIONS)) if rng.random() < epsilon else optimal(state)
 
     return choose

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 from wmhri.errors import WmhriError
-from wmhri.task import N_STATES, STATE_NAMES
+from wmhri.task import STATE_NAMES
 
 PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg")
 ROLES = ("train", "test")  # a bank's `role` attribute: a test bank is for evaluation only
@@ -41,9 +41,14 @@ CROPS = ("center", "none")  # centre-crop to a square, or letterbox (pad) to one
 
 
 def import_folder(
-    root: str | Path, size: int, crop: str = "center", min_per_state: int = 2
+    root: str | Path,
+    size: int,
+    crop: str = "center",
+    min_per_state: int = 2,
+    names: tuple[str, ...] = STATE_NAMES,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Read `root/<state-name>/*.png|*.jpg` into (images (N,size,size,3) RGB, states (N,)).
+    """Read `root/<state-name>/*.png|*.jpg` into (images (N,size,size,3) RGB, states (N,)),
+    one folder per name in `names` (the task's views; pickplace's 12 states by default).
 
     Photos may have any size and aspect (`crop`: centre-crop or letterbox to a square), any
     suffix case (`.JPG`), greyscale, 16-bit or an alpha channel (composited over white);
@@ -54,20 +59,20 @@ def import_folder(
     root = Path(root)
     if not root.is_dir():
         raise WmhriError(f"--from-dir {root}: not a folder; give DIR/<state-name>/*.png")
-    unknown = sorted(p.name for p in root.iterdir() if p.is_dir() and p.name not in STATE_NAMES)
+    unknown = sorted(p.name for p in root.iterdir() if p.is_dir() and p.name not in names)
     if unknown:
         raise WmhriError(
             f"--from-dir {root}: unknown state folder '{unknown[0]}'; "
-            f"folders must be named {', '.join(STATE_NAMES[:2])}, ..."
+            f"folders must be named {', '.join(names[:2])}, ..."
         )
     images, states = [], []
-    for s, name in enumerate(STATE_NAMES):
+    for s, name in enumerate(names):
         folder = root / name
         files = sorted(p for p in folder.iterdir() if p.is_file()) if folder.is_dir() else []
         if len(files) < min_per_state:
             raise WmhriError(
                 f"--from-dir {folder}: {'missing' if not folder.is_dir() else len(files)} "
-                f"image(s); every one of the {N_STATES} states needs at least "
+                f"image(s); every one of the {len(names)} states needs at least "
                 f"--min-per-state {min_per_state} (one to train V on, one to validate it)"
             )
         for f in files:
@@ -110,4 +115,4 @@ def _square(rgb: np.ndarray, size: int, crop: str) -> np.ndarray:
 
 def contact_rows(images: np.ndarray, states: np.ndarray, per_row: int) -> list[np.ndarray]:
     """The first `per_row` images of each state, one row per state."""
-    return [images[states == s][:per_row] for s in range(N_STATES)]
+    return [images[states == s][:per_row] for s in range(int(states.max()) + 1)]

@@ -236,10 +236,11 @@ def validation_metrics(
 
 
 def probe_confusions(
-    predicted: np.ndarray, states: np.ndarray, top: int = 3, n_states: int = 12
+    predicted: np.ndarray, states: np.ndarray, top: int = 3, n_states: int | None = None
 ) -> list[tuple[int, int, float]]:
     """The probe's most frequent mistakes: (true state, predicted state, fraction of the
     true state's images), largest first; empty when the probe makes none."""
+    n_states = n_states or int(max(states.max(), predicted.max())) + 1
     counts = np.zeros((n_states, n_states), np.int64)
     np.add.at(counts, (states, predicted), 1)
     per_state = np.maximum(counts.sum(1, keepdims=True), 1)
@@ -259,8 +260,11 @@ def pca_2d(latents: np.ndarray) -> np.ndarray:
     return (centred @ axes.T).astype(np.float32)
 
 
-def state_centroids(latents: np.ndarray, states: np.ndarray, n_states: int = 12) -> np.ndarray:
-    """(S, D) mean latent of each state."""
+def state_centroids(
+    latents: np.ndarray, states: np.ndarray, n_states: int | None = None
+) -> np.ndarray:
+    """(S, D) mean latent of each state (of each view, in a bank of another task)."""
+    n_states = n_states or int(states.max()) + 1
     return np.stack([latents[states == s].mean(0) for s in range(n_states)]).astype(np.float32)
 
 
