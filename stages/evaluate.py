@@ -212,8 +212,9 @@ def _show(results: list[dict], paths: list, json_out: bool, single: bool) -> Non
         _table(results[0], paths[0][0])
     else:
         for (ctrl, _), r in zip(paths, results, strict=True):
-            accuracy = r["policy_accuracy"]
-            out.print(f"{ctrl}: success {r['success_rate']:.1%}, accuracy {accuracy:.1%}")
+            out.print(
+                f"{ctrl}: success {r['success_rate']:.1%}, accuracy {_pct(r['policy_accuracy'])}"
+            )
 
 
 def _table(result: dict, controller: Path) -> None:
@@ -229,11 +230,16 @@ def _table(result: dict, controller: Path) -> None:
     out.print(table)
     out.print(
         f"mean return {result['mean_return']:.2f}, mean length {result['mean_length']:.2f}, "
-        f"policy accuracy {result['policy_accuracy']:.1%} of the bank's images"
+        f"policy accuracy {_pct(result['policy_accuracy'])} of the bank's images"
     )
     if "own_bank" in result:
         o = result["own_bank"]
         out.print(
             f"training bank: success {o['success_rate']:.1%}, policy accuracy "
-            f"{o['policy_accuracy']:.1%}"
+            f"{_pct(o['policy_accuracy'])}"
         )
+
+
+def _pct(x: float | None) -> str:
+    """A fraction as a percentage; None (no image alone says the right action) as n/a."""
+    return "n/a (the task hides its state)" if x is None else f"{x:.1%}"

@@ -1,0 +1,137 @@
+"""The task and the recurrent M through the CLI: a tiny `memory` chain with an rnn M, and
+the clear refusals when artefacts of one task or arch meet a stage of another."""
+
+import json
+from pathlib import Path
+
+import h5py
+import pytest
+from conftest import Cli
+
+from wmhri import artefacts
+
+
+@pytest.fixture(scope="session")
+def memory_chain(tmp_path_factory) -> dict[str, Path]:
+    """generate-images -> train-vae -> collect -> train-mdn --arch rnn -> C, on `memory`."""
+    d, run = tmp_path_factory.mktemp("memory"), Cli()
+    p = {k: d / f"{k}.h5" for k in ("images", "test", "vae", "transitions", "mdn")}
+    p |= {"dream": d / "dream.h5", "real": d / "real.h5", "dir": d}
+    quiet = ("--plots", d / "plots")
+    steps = [
+        ("generate-images", "--task", "memory", "--per-state", "4", "--out", p["images"],
+         "--plot", d / "images.png"),
+        ("generate-images", "--task", "memory", "--per-state", "3", "--seed", "9", "--role",
+         "test", "--out", p["test"], "--plot", d / "test.png"),
+        ("train-vae", "--images", p["images"], "--epochs", "2", "--out", p["vae"], "--metrics",
+         d / "vae.json", *quiet),
+        ("collect", "--task", "memory", "--images", p["images"], "--vae", p["vae"],
+         "--episodes", "30", "--policy", "oracle-epsilon", "--out", p["transitions"]),
+        ("train-mdn", "--arch", "rnn", "--rnn-state", "8", "--transitions", p["transitions"],
+         "--vae", p["vae"], "--images", p["images"], "--components", "3", "--hidden", "16",
+         "--epochs", "2", "--out", p["mdn"], "--metrics", d / "mdn.json", *quiet),
+    ]  # fmt: skip
+    for source, episodes in (("dream", "20"), ("real", "8")):
+        steps.append(
+            ("train-controller", "--task", "memory", "--arch", "rnn", "--source", source,
+             "--episodes", episodes, "--images", p["images"], "--vae", p["vae"], "--mdn",
+             p["mdn"], "--out", p[source], "--metrics", d / f"{source}.json", *quiet)
+        )  # fmt: skip
+    for args in steps:
+        result = run(*args)
+        assert result.exit_code == 0, (args[0], result.output)
+    return p
+
+
+def test_memory_bank_shows_the_resting_arm(memory_chain):
+    art = artefacts.read(memory_chain["images"], "images")
+    assert art.attrs["task"] == "memory" and art.params["task"] == "memory"
+    assert list(art["state_names"])[-1] == "neutral-empty" and len(art["state_names"]) == 13
+
+
+def test_rnn_m_and_controllers_record_task_arch_and_memory(memory_chain):
+    mdn = artefacts.read(memory_chain["mdn"], "mdn")
+    assert (mdn.attrs["task"], mdn.attrs["arch"]) == ("memory", "rnn")
+    assert mdn.attrs["config"]["state"] == 8 and mdn.attrs["fidelity"] is None
+    metrics = json.loads((memory_chain["dir"] / "mdn.json").read_text())
+    assert "reward_accuracy_hidden" in metrics  # the resting-arm steps, scored apart
+    for source in ("dream", "real"):
+        art = artefacts.read(memory_chain[source], "controller")
+        assert art.attrs["task"] == "memory" and art.attrs["memory"] == 8
+        assert art.attrs["config"]["obs_dim"] == 4 + 8  # C reads [z, h]
+        assert any(i["role"] == "mdn" for i in art.inputs)
+
+
+def test_evaluate_runs_a_controller_with_memory_through_its_m(cli, memory_chain, tmp_path):
+    out = tmp_path / "eval.json"
+    result = cli("evaluate", "--controller", memory_chain["dream"], "--vae",
+                 memory_chain["vae"], "--images", memory_chain["test"], "--mdn",
+                 memory_chain["mdn"], "--runs", "1", "--episodes", "5", "--out", out)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    got = json.loads(out.read_text())
+    assert got["runs"] == 1 and got["policy_accuracy"] is None  # no image alone says it
+
+
+def test_dream_pictures_from_an_rnn_m(cli, memory_chain, tmp_path):
+    out = tmp_path / "dreams.h5"
+    result = cli("dream", "--controller", memory_chain["dream"], "--mdn", memory_chain["mdn"],
+                 "--vae", memory_chain["vae"], "--images", memory_chain["images"], "--rollouts",
+                 "2", "--steps", "3", "--out", out, "--plot", tmp_path / "d.png")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    with h5py.File(out) as f:
+        assert f["latents"].shape == (2, 4, 4)  # z only: h is not a picture
+
+
+def _refused(result, *words: str, code: int = 1) -> None:
+    assert result.exit_code == code, result.output
+    line = result.stderr.strip()
+    assert "\n" not in line and "Traceback" not in line, line
+    for w in words:
+        assert w in line, line
+
+
+def test_a_bank_of_another_task_is_refused_naming_both(cli, memory_chain, tmp_path):
+    out = tmp_path / "t.h5"
+    result = cli("collect", "--task", "pickplace", "--images", memory_chain["images"], "--vae",
+                 memory_chain["vae"], "--episodes", "2", "--out", out)  # fmt: skip
+    _refused(result, "'memory'", "--task pickplace")
+    assert not out.exists()
+
+
+def test_unknown_task_is_a_usage_error(cli, tmp_path):
+    result = cli("generate-images", "--task", "chess", "--out", tmp_path / "x.h5")
+    assert result.exit_code == 2 and "chess" in result.output
+
+
+def test_an_rnn_m_where_an_mlp_one_is_expected_is_refused(cli, memory_chain, tmp_path):
+    base = ("--task", "memory", "--images", memory_chain["images"], "--vae",
+            memory_chain["vae"], "--mdn", memory_chain["mdn"], "--episodes", "2")  # fmt: skip
+    out = tmp_path / "c.h5"
+    result = cli("train-controller", "--source", "dream", *base, "--out", out)
+    _refused(result, "is an rnn M", "--arch rnn")
+    assert not out.exists()
+    result = cli("evaluate", "--controller", memory_chain["dream"], "--vae", memory_chain["vae"],
+                 "--images", memory_chain["test"], "--mdn", memory_chain["mdn"], "--plan", "1",
+                 "--out", tmp_path / "e.json")  # fmt: skip
+    _refused(result, "--plan", "rnn M", code=2)  # a usage error: the option asks the impossible
+
+
+def test_a_controller_of_another_task_is_refused(cli, memory_chain, chain, tmp_path):
+    """A pickplace bank shown to a memory C (both encoded by the memory V)."""
+    result = cli("evaluate", "--controller", memory_chain["dream"], "--vae", memory_chain["vae"],
+                 "--images", chain["images"], "--mdn", memory_chain["mdn"], "--runs", "1",
+                 "--episodes", "2", "--out", tmp_path / "e.json")  # fmt: skip
+    _refused(result, "'memory'", "not 'pickplace'")
+
+
+def test_rnn_real_in_a_params_file_must_name_m_as_its_dependency(cli, memory_chain, tmp_path):
+    import yaml
+
+    root = Path(__file__).resolve().parents[1]
+    params = yaml.safe_load((root / "params-smoke.yaml").read_text())
+    params["task"], params["mdn"]["arch"] = "memory", "rnn"
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(params))
+    result = cli("train-controller", "--params", tmp_path / "p.yaml", "--source", "real",
+                 "--images", memory_chain["images"], "--vae", memory_chain["vae"], "--mdn",
+                 memory_chain["mdn"], "--out", tmp_path / "c.h5")  # fmt: skip
+    assert result.exit_code == 2 and "controller.sources.real.needs" in result.output
