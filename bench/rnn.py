@@ -1,0 +1,64 @@
+"""The recurrent M's imagined step against the machine's matmul limit, beside the MLP M's.
+
+`.venv/bin/python -m bench.rnn`. Both models are randomly initialised at the default size
+(the cost does not depend on the weights); the limit is the FLOPs of every linear layer
+and GRU gate a step runs at the rate of a 2048x2048 float32 matmul timed in the same rounds.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from bench.__main__ import MATMUL, best_of
+from bench.ensemble import ROWS
+from bench.ensemble import flops as linear_flops
+from wmhri.model import MDNConfig, WorldModel
+from wmhri.rnn import RecurrentWorldModel, RNNConfig
+
+
+def flops(model) -> int:
+    """2 x multiply-adds of every linear layer, and of a GRU cell's 3 gates, per row."""
+    total = linear_flops(model)
+    for m in model.modules():
+        if isinstance(m, torch.nn.GRUCell):
+            total += 2 * 3 * m.hidden_size * (m.input_size + m.hidden_size)
+    return total
+
+
+def rnn_vs_limit(rounds: int = 10) -> dict:
+    torch.manual_seed(0)
+    mlp, rnn = WorldModel(MDNConfig(latent=4)), RecurrentWorldModel(RNNConfig(latent=4))
+    gen = torch.Generator().manual_seed(0)
+    z, a = torch.randn(ROWS, 4, generator=gen), torch.randint(0, 4, (ROWS,), generator=gen)
+    h = torch.randn(ROWS, rnn.cfg.state, generator=gen)
+    x, y = torch.randn(MATMUL, MATMUL), torch.randn(MATMUL, MATMUL)
+    cases = {
+        "matmul": lambda: torch.matmul(x, y),
+        "mlp": lambda: mlp.step(z, a, 1.0, gen),
+        "rnn": lambda: rnn.step(z, a, h, 1.0, gen),
+    }
+    for fn in cases.values():  # warm-up
+        fn()
+    best = dict.fromkeys(cases, float("inf"))
+    for _ in range(rounds):  # side by side: every case once per round, the best of each
+        for key, fn in cases.items():
+            best[key] = min(best[key], best_of(fn, 1))
+    peak = 2 * MATMUL**3 / best["matmul"]
+    out = {"rows": ROWS, "matmul_gflops": peak / 1e9}
+    for name, m in (("mlp", mlp), ("rnn", rnn)):
+        rate = ROWS / best[name]
+        out[name] = {
+            "steps_per_s": rate,
+            "flops_per_step": flops(m),
+            "fraction_of_limit": rate / (peak / flops(m)),
+        }
+    return out
+
+
+if __name__ == "__main__":
+    import json
+
+    from wmhri.runtime import set_threads
+
+    set_threads()
+    print(json.dumps(rnn_vs_limit(), indent=2))
