@@ -128,7 +128,8 @@ stages:
   collect:
     cmd: >-
       wmhri collect --episodes ${collect.episodes} --policy ${collect.policy}
-      --epsilon ${collect.epsilon} --task ${task} --seed ${seed}
+      --epsilon ${collect.epsilon} --epsilon-floor ${collect.epsilon_floor} --task ${task}
+      --seed ${seed}
     deps:
       - data/images.h5
       - data/vae.h5

@@ -27,6 +27,7 @@ vae:  # train-vae
 collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning run)
   episodes: 60
   policy: epsilon-greedy
+  epsilon_floor: 0.0
   epsilon: 0.25  # oracle-epsilon only
 
 mdn:  # train-mdn

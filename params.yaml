@@ -28,6 +28,7 @@ collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning
   episodes: 1000
   policy: epsilon-greedy
   epsilon: 0.25  # oracle-epsilon only
+  epsilon_floor: 0.0  # epsilon-greedy: exploration kept after the decay (memory tasks need it)
 
 mdn:  # train-mdn
   components: 48

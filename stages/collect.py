@@ -40,6 +40,14 @@ def command(
     epsilon: Annotated[
         float, typer.Option(help="Random-action probability of oracle-epsilon.")
     ] = 0.25,
+    epsilon_floor: Annotated[
+        float,
+        typer.Option(
+            help="Exploration epsilon-greedy keeps after its decay (0: the paper's recipe). "
+            "A task that hides its state needs some: a collector without memory settles on "
+            "one guess where the frame is ambiguous, and M never sees the others."
+        ),
+    ] = 0.0,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     task: TaskOption = "pickplace",
     out_path: Annotated[Path, typer.Option("--out", help="Output transitions.")] = Path(
@@ -56,6 +64,7 @@ def command(
 ) -> None:
     """Record real transitions, each observation encoded by V, for M to learn from."""
     check_options("collect", episodes=episodes, epsilon=epsilon, policy=policy)
+    check_options("collect", epsilon_floor=epsilon_floor)
     check_options("", seed=seed)
     dev = resolve_device(device)
     default_out = out_path == Path("data/transitions.h5")
@@ -69,12 +78,13 @@ def command(
     rng = np.random.default_rng([seed, 1])  # apart from the env's stream (seeded by seed)
     the_task = get_task(task)
     env, observer = HRIEnv(task=the_task, image_bank=bank), Observer(model, bank.images)
-    choose, on_step = behaviour(policy, rng, epsilon, observer.dim, dev, the_task.optimal_action)
+    optimal = the_task.optimal_action
+    choose, on_step = behaviour(policy, rng, epsilon, observer.dim, dev, optimal, epsilon_floor)
     bar = lambda it, n: progress(it, n, "collect")  # noqa: E731
     rec = run_episodes(env, observer, choose, episodes, seed, on_step, bar=bar)
     data = {**rec.arrays(), "coverage": rec.coverage(the_task.n_states)}
     params = {"episodes": episodes, "policy": policy, "epsilon": epsilon, "seed": seed}
-    params |= {"task": task}
+    params |= {"task": task, "epsilon_floor": epsilon_floor}
     inputs = artefacts.provenance({"images": images, "vae": vae})
     attrs = {"success_rate": float(np.mean(rec.successes)), "task": task}
     artefacts.write(out_path, "transitions", data, params=params, inputs=inputs, attrs=attrs)

@@ -209,17 +209,24 @@ def load_controller(path):
 
 
 def behaviour(
-    policy: str, rng: np.random.Generator, epsilon: float, obs_dim: int, device, optimal=None
+    policy: str,
+    rng: np.random.Generator,
+    epsilon: float,
+    obs_dim: int,
+    device,
+    optimal=None,
+    epsilon_floor: float = 0.0,
 ):
     """`collect`'s behaviour policy, as (choose, on_step) for `rollout.run_episodes`:
-    `epsilon-greedy` is a DQN learning as it acts (label-free), `random` acts uniformly,
-    `oracle-epsilon` acts optimally from the true state (`optimal`: the task's optimal
-    action, pickplace's by default) with `epsilon` random actions."""
+    `epsilon-greedy` is a DQN learning as it acts (label-free; its exploration decays to
+    `epsilon_floor`), `random` acts uniformly, `oracle-epsilon` acts optimally from the true
+    state (`optimal`: the task's optimal action, pickplace's by default) with `epsilon`
+    random actions."""
     if policy == "random":
         return random_chooser(rng), None
     if policy == "oracle-epsilon":
         return oracle_chooser(rng, epsilon, *([optimal] if optimal else [])), None
-    agent = DQN(ControllerConfig(obs_dim=obs_dim), rng, device=device)
+    agent = DQN(ControllerConfig(obs_dim=obs_dim, epsilon_end=epsilon_floor), rng, device=device)
 
     def choose(x: np.ndarray, state: int, episode: int) -> int:
         return int(agent.act(x, agent.epsilon(episode))[0])

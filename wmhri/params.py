@@ -51,6 +51,7 @@ SCHEMA: dict[str, Any] = {
         "episodes": (int, 1, None),
         "policy": (str, ("random", "epsilon-greedy", "oracle-epsilon")),
         "epsilon": (float, 0.0, 1.0),
+        "epsilon_floor": (float, 0.0, 1.0),
     },
     "mdn": {
         "components": (int, 1, None),
