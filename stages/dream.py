@@ -66,22 +66,12 @@ def command(
     latents, actions, rewards, dones = _roll(model, policy, x0, steps, temperature, gen, rng)
     latents = latents[..., : v.cfg.latent]  # without h, for a recurrent M
     decoded = decode(v, latents)
-    data = {
-        "seed_images": seeds,
-        "latents": latents,
-        "actions": actions,
-        "rewards": rewards,
-        "dones": dones,
-        "images": decoded,
-    }
-    params = {
-        "rollouts": rollouts,
-        "steps": steps,
-        "temperature": temperature,
-        "random_actions": random_actions,
-        "seed": seed,
-    }
-    artefacts.write(out, "dreams", data, params=params, inputs=artefacts.provenance(inputs))
+    data = dict(seed_images=seeds, latents=latents, actions=actions, rewards=rewards)
+    data |= dict(dones=dones, images=decoded)
+    params = dict(rollouts=rollouts, steps=steps, temperature=temperature)
+    params |= dict(random_actions=random_actions, seed=seed)
+    inputs = artefacts.provenance(inputs)
+    artefacts.write(out, "dreams", data, params=params, inputs=inputs, attrs={"task": bank.task})
     short = [SHORT.get(a, a) for a in get_task(bank.task).action_names]
     save_png(plot, _sheet(seeds, decoded, actions, rewards, dones, short))
     err.print(

@@ -19,6 +19,9 @@ def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]
     meta = Table(title=str(file), show_header=False)
     for key in ("kind", "schema_version", "wmhri_version"):
         meta.add_row(key, str(attrs.get(key)))
+    for key in ("task", "arch", "memory"):  # what it was made for (absent: pickplace, mlp)
+        if key in attrs:
+            meta.add_row(key, str(attrs[key]))
     meta.add_row("params", json.dumps(attrs.get("params", {})))
     for item in attrs.get("inputs", []):
         meta.add_row(

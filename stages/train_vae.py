@@ -107,7 +107,7 @@ def command(
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
     params = dict(latent=latent, beta=beta, objective=objective, interact=interact, epochs=epochs)
     params |= dict(batch_size=batch_size, lr=lr, seed=seed)
-    inputs, attrs = {"images": images}, {"health": health}
+    inputs, attrs = {"images": images}, {"health": health, "task": task}
     checkpoints.save(
         out, "vae", vae, {"loss_curve": curve}, params=params, inputs=inputs, attrs=attrs
     )

@@ -135,3 +135,11 @@ def test_rnn_real_in_a_params_file_must_name_m_as_its_dependency(cli, memory_cha
                  "--images", memory_chain["images"], "--vae", memory_chain["vae"], "--mdn",
                  memory_chain["mdn"], "--out", tmp_path / "c.h5")  # fmt: skip
     assert result.exit_code == 2 and "controller.sources.real.needs" in result.output
+
+
+def test_inspect_shows_the_task_and_arch(cli, memory_chain):
+    result = cli("inspect", memory_chain["mdn"])
+    assert result.exit_code == 0, result.output
+    rows = {line.split("│")[1].strip(): line.split("│")[2].strip()
+            for line in result.stdout.splitlines() if line.count("│") >= 3}  # fmt: skip
+    assert rows["task"] == "memory" and rows["arch"] == "rnn"
