@@ -28,6 +28,30 @@ def flops(model) -> int:
     return total
 
 
+def against_limit(steps: dict, rounds: int) -> dict:
+    """Imagined steps/s of each `steps` entry (name -> (step function over ROWS rows, FLOPs
+    per row)) and its share of the matmul limit, timed side by side: every case once per
+    round, the best of each."""
+    x, y = torch.randn(MATMUL, MATMUL), torch.randn(MATMUL, MATMUL)
+    cases = {"matmul": lambda: torch.matmul(x, y)} | {k: fn for k, (fn, _) in steps.items()}
+    for fn in cases.values():  # warm-up
+        fn()
+    best = dict.fromkeys(cases, float("inf"))
+    for _ in range(rounds):
+        for key, fn in cases.items():
+            best[key] = min(best[key], best_of(fn, 1))
+    peak = 2 * MATMUL**3 / best["matmul"]
+    out = {"rows": ROWS, "matmul_gflops": peak / 1e9}
+    for name, (_, per_row) in steps.items():
+        rate = ROWS / best[name]
+        out[name] = {
+            "steps_per_s": rate,
+            "flops_per_step": per_row,
+            "fraction_of_limit": rate / (peak / per_row),
+        }
+    return out
+
+
 def ensemble_vs_limit(members: int = 5, rounds: int = 10) -> dict:
     torch.manual_seed(0)
     models = {
@@ -36,25 +60,8 @@ def ensemble_vs_limit(members: int = 5, rounds: int = 10) -> dict:
     }
     gen = torch.Generator().manual_seed(0)
     z, a = torch.randn(ROWS, 4, generator=gen), torch.randint(0, 4, (ROWS,), generator=gen)
-    x, y = torch.randn(MATMUL, MATMUL), torch.randn(MATMUL, MATMUL)
-    cases = {"matmul": lambda: torch.matmul(x, y)}
-    cases |= {name: (lambda m=m: m.step(z, a, 1.0, gen)) for name, m in models.items()}
-    for fn in cases.values():  # warm-up
-        fn()
-    best = dict.fromkeys(cases, float("inf"))
-    for _ in range(rounds):  # side by side: every case once per round, the best of each
-        for key, fn in cases.items():
-            best[key] = min(best[key], best_of(fn, 1))
-    peak = 2 * MATMUL**3 / best["matmul"]
-    out = {"rows": ROWS, "matmul_gflops": peak / 1e9}
-    for name, m in models.items():
-        rate = ROWS / best[name]
-        out[name] = {
-            "steps_per_s": rate,
-            "flops_per_step": flops(m),
-            "fraction_of_limit": rate / (peak / flops(m)),
-        }
-    return out
+    steps = {k: ((lambda m=m: m.step(z, a, 1.0, gen)), flops(m)) for k, m in models.items()}
+    return against_limit(steps, rounds)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import torch
 
-from bench.__main__ import MATMUL, best_of
-from bench.ensemble import ROWS
+from bench.ensemble import ROWS, against_limit
 from bench.ensemble import flops as linear_flops
 from wmhri.model import MDNConfig, WorldModel
 from wmhri.rnn import RecurrentWorldModel, RNNConfig
@@ -31,28 +30,11 @@ def rnn_vs_limit(rounds: int = 10) -> dict:
     gen = torch.Generator().manual_seed(0)
     z, a = torch.randn(ROWS, 4, generator=gen), torch.randint(0, 4, (ROWS,), generator=gen)
     h = torch.randn(ROWS, rnn.cfg.state, generator=gen)
-    x, y = torch.randn(MATMUL, MATMUL), torch.randn(MATMUL, MATMUL)
-    cases = {
-        "matmul": lambda: torch.matmul(x, y),
-        "mlp": lambda: mlp.step(z, a, 1.0, gen),
-        "rnn": lambda: rnn.step(z, a, h, 1.0, gen),
+    steps = {
+        "mlp": (lambda: mlp.step(z, a, 1.0, gen), flops(mlp)),
+        "rnn": (lambda: rnn.step(z, a, h, 1.0, gen), flops(rnn)),
     }
-    for fn in cases.values():  # warm-up
-        fn()
-    best = dict.fromkeys(cases, float("inf"))
-    for _ in range(rounds):  # side by side: every case once per round, the best of each
-        for key, fn in cases.items():
-            best[key] = min(best[key], best_of(fn, 1))
-    peak = 2 * MATMUL**3 / best["matmul"]
-    out = {"rows": ROWS, "matmul_gflops": peak / 1e9}
-    for name, m in (("mlp", mlp), ("rnn", rnn)):
-        rate = ROWS / best[name]
-        out[name] = {
-            "steps_per_s": rate,
-            "flops_per_step": flops(m),
-            "fraction_of_limit": rate / (peak / flops(m)),
-        }
-    return out
+    return against_limit(steps, rounds)
 
 
 if __name__ == "__main__":

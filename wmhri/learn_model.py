@@ -24,6 +24,7 @@ from wmhri.rnn import (
     RecurrentWorldModel,
     RNNConfig,
     episode_batch,
+    pad,
     recurrent_heldout_metrics,
     recurrent_loss,
 )
@@ -118,7 +119,7 @@ def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
     curve = fit(model, loss, train, val, fit_cfg, gen, "train-mdn (rnn)", keep_best=True)
     report = recurrent_heldout_metrics(model, val)
     held = episode_batch(tr, is_val)
-    held["mask"] &= episode_batch({**tr, "terminated": hidden}, is_val)["terminated"]
+    held["mask"] &= pad(tr, hidden, is_val)  # the steps from a view several states share
     if held["mask"].any():
         report["reward_accuracy_hidden"] = recurrent_heldout_metrics(model, held)["reward_accuracy"]
     report["fidelity"] = None  # the TV diagnostic is the MLP M's, over pickplace's states

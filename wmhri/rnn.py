@@ -113,24 +113,21 @@ def episode_batch(tr: dict[str, np.ndarray], keep: np.ndarray | None = None) -> 
     """A transitions artefact's arrays as padded episodes: every tensor (E, T, ...) with
     `mask` (E, T) marking real steps. `keep` (T,) selects transitions (whole episodes)."""
     keep = np.ones(len(tr["action"]), bool) if keep is None else keep
+    names = {"z": "mu", "z_logvar": "logvar", "a": "action", "reward": "reward"}
+    names |= {"z_next": "next_mu", "terminated": "terminated"}
+    out = {k: pad(tr, tr[key], keep) for k, key in names.items()}
+    return out | {"mask": pad(tr, np.ones(len(keep), bool), keep)}
+
+
+def pad(tr: dict[str, np.ndarray], values: np.ndarray, keep: np.ndarray) -> torch.Tensor:
+    """Per-transition `values` (T, ...) of the kept transitions as (E, T_max, ...) by their
+    episode and step, zero (False) past each episode's end."""
     episode, step = tr["episode"][keep], tr["step"][keep]
     ids, row = np.unique(episode, return_inverse=True)
     length = int(step.max()) + 1 if len(step) else 1
-    out: Batch = {"mask": torch.zeros(len(ids), length, dtype=torch.bool)}
-    out["mask"][row, step] = True
-    for name, key in (
-        ("z", "mu"),
-        ("z_logvar", "logvar"),
-        ("a", "action"),
-        ("reward", "reward"),
-        ("z_next", "next_mu"),
-        ("terminated", "terminated"),
-    ):
-        values = tr[key][keep]
-        padded = np.zeros((len(ids), length, *values.shape[1:]), values.dtype)
-        padded[row, step] = values
-        out[name] = torch.from_numpy(padded)
-    return out
+    padded = np.zeros((len(ids), length, *values.shape[1:]), values.dtype)
+    padded[row, step] = values[keep]
+    return torch.from_numpy(padded)
 
 
 def _terms(model: RecurrentWorldModel, batch: Batch):
