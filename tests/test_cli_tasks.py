@@ -143,3 +143,26 @@ def test_inspect_shows_the_task_and_arch(cli, memory_chain):
     rows = {line.split("│")[1].strip(): line.split("│")[2].strip()
             for line in result.stdout.splitlines() if line.count("│") >= 3}  # fmt: skip
     assert rows["task"] == "memory" and rows["arch"] == "rnn"
+
+
+def test_recollect_appends_what_a_trained_c_saw(cli, memory_chain, tmp_path):
+    """World Models' iterative procedure: the dream-trained C (with its M's h) acts, and its
+    transitions follow the earlier ones, episodes numbered on, coverage summed."""
+    out = tmp_path / "tr2.h5"
+    args = ("recollect", "--controller", memory_chain["dream"], "--mdn", memory_chain["mdn"],
+            "--transitions", memory_chain["transitions"], "--images", memory_chain["images"],
+            "--vae", memory_chain["vae"], "--episodes", "5", "--epsilon", "0.5")  # fmt: skip
+    result = cli(*args, "--out", out)
+    assert result.exit_code == 0, result.output
+    old = artefacts.read(memory_chain["transitions"], "transitions")
+    new = artefacts.read(out, "transitions")
+    n = len(old["action"])
+    assert (new["action"][:n] == old["action"]).all() and len(new["action"]) > n
+    assert new["episode"][n:].min() == old["episode"].max() + 1
+    assert new["episode"].max() == old["episode"].max() + 5
+    assert new["coverage"].sum() == len(new["action"])
+    assert {i["role"] for i in new.inputs} >= {"controller", "appended", "vae"}
+    totals = json.loads(out.with_suffix(".json").read_text())
+    assert totals["episodes"] == 35 and totals["new_episodes"] == 5
+    same = cli(*args, "--out", memory_chain["transitions"])
+    assert same.exit_code == 2 and "--out must differ" in same.output

@@ -119,6 +119,7 @@ def _register() -> None:
         export,
         generate_images,
         inspect,
+        recollect,
         report,
         train_controller,
         train_mdn,
@@ -128,6 +129,7 @@ def _register() -> None:
     app.command("generate-images")(generate_images.command)
     app.command("train-vae")(train_vae.command)
     app.command("collect")(collect.command)
+    app.command("recollect")(recollect.command)
     app.command("train-mdn")(train_mdn.command)
     app.command("train-controller")(train_controller.command)
     app.command("dream")(dream.command)
