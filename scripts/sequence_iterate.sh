@@ -26,7 +26,7 @@ done
 for s in 10 11 12 13 14; do  # reported: the test bank, evaluation seed 5000 (10 x 100)
   dream 10000 5000 "$s" m4.h5 "dream-$s.h5"  # the budget chosen on tuning seeds 1-2
   "$W" evaluate --controller "dream-$s.h5" --vae vae.h5 --images test-images.h5 --mdn m4.h5 --out "dream-$s-eval.json"
-  "$W" train-controller --source real --task sequence --arch rnn --episodes 3000 --epsilon-decay 1500 \
+  "$W" train-controller --source real --task sequence --arch rnn --episodes 5000 --epsilon-decay 2500 \
     --seed "$s" "${common[@]}" --mdn m4.h5 --out "real-$s.h5" --metrics "real-$s.h5.json" --plots plots
   "$W" evaluate --controller "real-$s.h5" --vae vae.h5 --images test-images.h5 --mdn m4.h5 --out "real-$s-eval.json"
 done
