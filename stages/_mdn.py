@@ -46,3 +46,24 @@ def load_transitions_for(transitions: Path, vae: Path, v: VAE) -> artefacts.Arte
             "(one to train on, one held out): collect more --episodes"
         )
     return tr
+
+
+def memory_model_for(art, controller: Path, mdn: Path, vae: Path, v: VAE, cache: dict):
+    """The recurrent M whose h a C with memory reads (None for a C without), loaded once
+    into `cache`; refused unless it is an rnn M of h's size that C was trained with."""
+    memory = art.attrs.get("memory", 0)
+    if not memory:
+        return None
+    if mdn not in cache:
+        cache[mdn] = load_mdn_for(mdn, vae, v)[0]
+    model = cache[mdn]
+    if not hasattr(model, "advance"):
+        raise WmhriError(
+            f"{controller}: reads [z, h] of a recurrent M but {mdn} is an mlp M; give "
+            "--mdn the rnn M it was trained with"
+        )
+    hint = "give --mdn the rnn M the controller was trained with"
+    checkpoints.check_made_from(art, "mdn", mdn, hint)
+    if model.cfg.state != memory:
+        raise WmhriError(f"{mdn}: h has {model.cfg.state} dimensions, C reads {memory}; {hint}")
+    return model

@@ -59,29 +59,13 @@ def made_for(v: VAE, vae: Path, path: Path, loaded, dim: int, mismatch: str, hin
 
 def load_controller_for(controller: Path, vae: Path, v: VAE):
     """C and its artefact, refusing a C whose input size or provenance disagrees with V.
-    A C with memory reads [z, h] (`memory` = h's size, from a recurrent M: `memory_for`)."""
+    A C with memory reads [z, h] (`memory` = h's size; its M: `_mdn.memory_model_for`)."""
     hint = "train the controller on this V"
     q, art = load_controller(controller)
     latent = q.cfg.obs_dim - art.attrs.get("memory", 0)
     made_for(v, vae, controller, (q, art), latent, f"C takes {latent}-dimensional latents", hint)
     checkpoints.check_made_from(art, "vae", vae, hint)
     return q, art
-
-
-def memory_for(art, controller: Path, model, mdn: Path) -> None:
-    """Refuse to run a C with memory without the recurrent M it was trained with (and a C
-    without memory with one)."""
-    memory, recurrent = art.attrs.get("memory", 0), hasattr(model, "advance")
-    if memory and not recurrent:
-        raise WmhriError(
-            f"{controller}: reads [z, h] of a recurrent M but {mdn} is an mlp M; give "
-            "--mdn the rnn M it was trained with"
-        )
-    if memory:
-        hint = "give --mdn the rnn M the controller was trained with"
-        checkpoints.check_made_from(art, "mdn", mdn, hint)
-        if model.cfg.state != memory:
-            raise WmhriError(f"{mdn}: h has {model.cfg.state} dimensions, C reads {memory}; {hint}")
 
 
 def latent_landmarks(bank: ImageBank, v: VAE):

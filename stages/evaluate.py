@@ -10,9 +10,9 @@ import torch
 import typer
 from rich.table import Table
 
-from stages._mdn import load_mdn_for
+from stages._mdn import load_mdn_for, memory_model_for
 from stages._options import DeviceOption, choice, on_command_line
-from stages._shared import check_task, load_controller_for, load_vae_and_bank, memory_for
+from stages._shared import check_task, load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
@@ -152,13 +152,8 @@ def _shown(art, ctrl: Path, banks: list, m: tuple, cache: dict) -> list:
     the recurrent M it was trained with (`m` = mdn, vae, V; loaded once into `cache`)."""
     for bank, _, images in banks:
         check_task(art, ctrl, bank.task, f"evaluate it on a bank of its task, not {images}")
-    if not art.attrs.get("memory", 0):
-        return banks
-    mdn, vae, v = m
-    if "rnn" not in cache:
-        cache["rnn"] = load_mdn_for(mdn, vae, v)[0]
-    memory_for(art, ctrl, cache["rnn"], mdn)
-    return [(b, RecurrentObserver(o, cache["rnn"]), p) for b, o, p in banks]
+    rnn = memory_model_for(art, ctrl, *m, cache)
+    return banks if rnn is None else [(b, RecurrentObserver(o, rnn), p) for b, o, p in banks]
 
 
 def _policy(q, model, depth: int, samples: int, seed: int):

@@ -14,9 +14,9 @@ from typing import Annotated
 import numpy as np
 import typer
 
-from stages._mdn import load_mdn_for, load_transitions_for
+from stages._mdn import load_transitions_for, memory_model_for
 from stages._options import DeviceOption
-from stages._shared import check_task, load_controller_for, load_vae_and_bank, memory_for
+from stages._shared import check_task, load_controller_for, load_vae_and_bank
 from wmhri import artefacts
 from wmhri.console import err, progress
 from wmhri.controller import greedy_policy
@@ -86,12 +86,8 @@ def _actor(controller: Path, mdn: Path, vae: Path, v, bank):
     """C and what it reads: V's latents, and with memory the h of its rnn M."""
     q, art = load_controller_for(controller, vae, v)
     check_task(art, controller, bank.task, "give a C trained on this task")
-    observer = Observer(v, bank.images)
-    if not art.attrs.get("memory", 0):
-        return q, observer
-    m = load_mdn_for(mdn, vae, v)[0]
-    memory_for(art, controller, m, mdn)
-    return q, RecurrentObserver(observer, m)
+    observer, m = Observer(v, bank.images), memory_model_for(art, controller, mdn, vae, v, {})
+    return q, observer if m is None else RecurrentObserver(observer, m)
 
 
 def _appended(old: dict, new: dict) -> dict:

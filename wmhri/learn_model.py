@@ -118,8 +118,7 @@ def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
     loss = lambda b: recurrent_loss(model, b)  # noqa: E731
     curve = fit(model, loss, train, val, fit_cfg, gen, "train-mdn (rnn)", keep_best=True)
     report = recurrent_heldout_metrics(model, val)
-    held = episode_batch(tr, is_val)
-    held["mask"] &= pad(tr, hidden, is_val)  # the steps from a view several states share
+    held = val | {"mask": val["mask"] & pad(tr, hidden, is_val)}  # views several states share
     if held["mask"].any():
         report["reward_accuracy_hidden"] = recurrent_heldout_metrics(model, held)["reward_accuracy"]
     report["fidelity"] = None  # the TV diagnostic is the MLP M's, over pickplace's states
