@@ -169,7 +169,8 @@ stages:
     cmd: >-
       wmhri train-mdn --components ${mdn.components} --hidden ${mdn.hidden}
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
-      --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble} --arch ${mdn.arch}
+      --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble}
+      --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --arch ${mdn.arch}
       --rnn-state ${mdn.rnn_state} --seed ${seed}
     deps:
       - data/transitions.h5
@@ -184,6 +185,7 @@ stages:
       - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dropout.py
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/fast_step.py
@@ -237,6 +239,7 @@ stages:
       - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dropout.py
       - wmhri/dyna.py
       - wmhri/ensemble.py
       - wmhri/env.py
@@ -276,6 +279,7 @@ stages:
         - controller.model_batch_size
         - controller.model_lr
         - controller.model_ensemble
+        - controller.model_uncertainty
         - controller.gate_quantile
         - controller.imagine_epsilon
         - controller.probe_every
@@ -307,6 +311,7 @@ stages:
       - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dropout.py
       - wmhri/dyna.py
       - wmhri/ensemble.py
       - wmhri/env.py
@@ -346,6 +351,7 @@ stages:
         - controller.model_batch_size
         - controller.model_lr
         - controller.model_ensemble
+        - controller.model_uncertainty
         - controller.gate_quantile
         - controller.imagine_epsilon
         - controller.probe_every
@@ -376,6 +382,7 @@ stages:
       - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dropout.py
       - wmhri/dyna.py
       - wmhri/ensemble.py
       - wmhri/env.py
@@ -415,6 +422,7 @@ stages:
       - controller.model_batch_size
       - controller.model_lr
       - controller.model_ensemble
+      - controller.model_uncertainty
       - controller.gate_quantile
       - controller.imagine_epsilon
       - controller.probe_every
@@ -446,6 +454,7 @@ stages:
       - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dropout.py
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
@@ -495,6 +504,7 @@ stages:
       - wmhri/augment.py
       - wmhri/checkpoints.py
       - wmhri/controller.py
+      - wmhri/dropout.py
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/fast_step.py

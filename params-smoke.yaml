@@ -38,6 +38,8 @@ mdn:  # train-mdn
   lr: 0.002
   val_fraction: 0.2
   ensemble: 1  # members; > 1 trains an ensemble on bootstrap resamples
+  uncertainty: ensemble  # ensemble > 1: bootstrap members, or dropout (E MC-dropout masks)
+  dropout: 0.1  # uncertainty dropout: probability a hidden unit is dropped
   arch: mlp
   rnn_state: 32
 
@@ -55,6 +57,7 @@ controller:  # train-controller (C), shared by the sources
   model_batch_size: 64  # M online (mixed, real --train-model): minibatch
   model_lr: 0.002  # M online: Adam learning rate
   model_ensemble: 1  # mixed: members of the online M (an ensemble on bootstrap resamples)
+  model_uncertainty: ensemble  # mixed: members as bootstrap models, or dropout masks
   gate_quantile: 0.0  # mixed: imagine only within this quantile of M's disagreement (0: off)
   imagine_epsilon: 1.0  # mixed: epsilon of imagined actions (1: random)
   probe_every: 5

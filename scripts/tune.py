@@ -14,6 +14,7 @@ import argparse
 import dataclasses
 import itertools
 import json
+import time
 from pathlib import Path
 
 import numpy as np
@@ -63,13 +64,15 @@ def main() -> None:
         for seed in params["tuning_seeds"]:
             s = dataclasses.replace(base, seed=seed, **setting).resolved()
             gen = seed_everything(seed)
+            start = time.perf_counter()
             run = learn(s, v, bank, gen, dev, model, initial)
+            seconds = time.perf_counter() - start
             ev = evaluate_on_bank(
                 greedy_policy(run.agent.q), val_observer, val_bank, 10, 100, TUNING_EVAL_SEED
             )
             summary = run.summary(s)
             solved = summary["episodes_to_solve"] or s.episodes
-            per_seed.append((ev["success_rate"], solved, summary["episodes_to_solve"]))
+            per_seed.append((ev["success_rate"], solved, summary["episodes_to_solve"], seconds))
         success, solved = np.array([p[0] for p in per_seed]), [p[1] for p in per_seed]
         rows.append(
             {
@@ -77,11 +80,13 @@ def main() -> None:
                 "success": success.tolist(),
                 "to_solve": solved,
                 "solved": [p[2] is not None for p in per_seed],
+                "seconds": [round(p[3], 1) for p in per_seed],
             }
         )
         print(
             f"{setting}: success {success.mean():.3f} (worst {success.min():.3f}), "
-            f"episodes to solve {np.mean(solved):.0f} {solved}",
+            f"episodes to solve {np.mean(solved):.0f} {solved}, "
+            f"training {[round(p[3], 1) for p in per_seed]} s",
             flush=True,
         )
     out = Path(args.out)

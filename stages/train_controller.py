@@ -16,6 +16,7 @@ from wmhri.console import err, progress
 from wmhri.dyna import BAND_NAMES
 from wmhri.errors import UsageError, WmhriError
 from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, from_params, learn
+from wmhri.model import UNCERTAINTIES
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
 from wmhri.rnn import ARCHS
@@ -84,6 +85,13 @@ def command(
     model_ensemble: Annotated[
         int, typer.Option(help="Mixed: members of the online M (2+ to gate imagination).")
     ] = S.model_ensemble,
+    model_uncertainty: Annotated[
+        choice(UNCERTAINTIES),
+        typer.Option(
+            help="Mixed, with --model-ensemble 2+: the members are bootstrap models "
+            "(ensemble) or MC-dropout masks of one M (dropout: one M to refit)."
+        ),
+    ] = S.model_uncertainty,
     gate_quantile: Annotated[
         float,
         typer.Option(

@@ -15,7 +15,7 @@ from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import UsageError
 from wmhri.learn_model import learn_world_model
-from wmhri.model import MDNConfig
+from wmhri.model import UNCERTAINTIES, MDNConfig
 from wmhri.params import check_options
 from wmhri.plots import save_csv, save_json
 from wmhri.rnn import ARCHS, RNNConfig
@@ -53,6 +53,16 @@ def command(
             "resample, whose disagreement `step` returns (held-out calibration in the metrics)."
         ),
     ] = D.ensemble,
+    uncertainty: Annotated[
+        choice(UNCERTAINTIES),
+        typer.Option(
+            help="With --ensemble 2+: ensemble (bootstrap members) or dropout (one M trained "
+            "with dropout; its disagreement over --ensemble MC-dropout masks per step)."
+        ),
+    ] = D.uncertainty,
+    dropout: Annotated[
+        float, typer.Option(help="--uncertainty dropout: probability a hidden unit is dropped.")
+    ] = D.dropout,
     arch: Annotated[
         choice(ARCHS),
         typer.Option(
@@ -74,7 +84,7 @@ def command(
     check_options(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
-    check_options("mdn", arch=arch, rnn_state=rnn_state)
+    check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
     if arch == "rnn" and ensemble > 1:
         raise UsageError("--ensemble applies to --arch mlp only; give --ensemble 1 with rnn")
     check_options("", seed=seed)
@@ -85,15 +95,16 @@ def command(
     check_task(tr, transitions, bank.task, f"collect again with --images {images}")
     set_threads()
     gen, rng = seed_everything(seed), np.random.default_rng(seed)
-    cfg = MDNConfig(latent=v.cfg.latent, components=components, hidden=hidden, ensemble=ensemble)
+    kind = dict(ensemble=ensemble, uncertainty=uncertainty, dropout=dropout)
+    cfg = MDNConfig(v.cfg.latent, components, hidden, **kind)
     if arch == "rnn":
         cfg = RNNConfig(v.cfg.latent, components, hidden, rnn_state)
     centroids = latent_landmarks(bank, v)[0]  # for the diagnostic only
     fit_cfg, task = FitConfig(epochs, batch_size, lr), get_task(bank.task)
     m = learn_world_model(tr.data, cfg, fit_cfg, val_fraction, centroids, gen, rng, dev, task)
     params = dict(components=components, hidden=hidden, epochs=epochs, batch_size=batch_size)
-    params |= dict(lr=lr, val_fraction=val_fraction, ensemble=ensemble, arch=arch)
-    params |= dict(rnn_state=rnn_state, seed=seed)
+    params |= dict(lr=lr, val_fraction=val_fraction, arch=arch, rnn_state=rnn_state, seed=seed)
+    params |= kind
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}
     inputs = {"transitions": transitions, "vae": vae, "images": images}
     f = m.report["fidelity"]

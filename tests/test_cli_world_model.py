@@ -129,10 +129,34 @@ def test_options_out_of_range(cli, chain, tmp_path):
         (("train-mdn", "--components", "0"), "--components"),
         (("train-vae", "--latent", "-1"), "--latent"),
         (("collect", "--episodes", "-1"), "--episodes"),
+        (("train-mdn", "--dropout", "1.5"), "--dropout"),
     ]:
         r = cli(*args, "--out", tmp_path / "x.h5")
         assert r.exit_code == 2 and r.stderr.startswith(f"error: {needle}"), r.stderr
         assert not (tmp_path / "x.h5").exists()
+
+
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+def test_train_mdn_with_members_writes_their_calibration(cli, chain, tmp_path, uncertainty):
+    """--ensemble 3 (bootstrap members or MC-dropout masks) writes an M that loads back as
+    that kind, and mdn.json carries how well its disagreement ranks M's errors."""
+    out, metrics = tmp_path / "m.h5", tmp_path / "m.json"
+    r = cli(
+        "train-mdn",
+        *("--transitions", chain["transitions"], "--vae", chain["vae"]),
+        *("--images", chain["images"], "--components", "4", "--hidden", "16"),
+        *("--epochs", "2", "--ensemble", "3", "--uncertainty", uncertainty),
+        *("--out", out, "--metrics", metrics, "--plots", tmp_path),
+    )
+    assert r.exit_code == 0, r.stderr
+    model, art = load_mdn(out)
+    assert type(model).__name__ == {"ensemble": "EnsembleWorldModel"}.get(
+        uncertainty, "DropoutWorldModel"
+    )
+    assert model.cfg.uncertainty == art.params["uncertainty"] == uncertainty
+    report = json.loads(metrics.read_text())
+    assert "spread_nll_spearman" in report and 0 <= report["reward_ece"] <= 1
+    assert "spread_tv_spearman" in report["fidelity"]  # (NaN here: too few held-out rows)
 
 
 CHOICES = [
@@ -142,6 +166,8 @@ CHOICES = [
     ("evaluate", "--split", ("all", "train", "val")),
     ("generate-images", "--role", ("train", "test")),
     ("train-mdn", "--device", ("auto", "cpu", "cuda")),
+    ("train-mdn", "--uncertainty", ("ensemble", "dropout")),
+    ("train-controller", "--model-uncertainty", ("ensemble", "dropout")),
     ("train-vae", "--objective", ("reconstruct", "augment", "predictive", "predictive-augment")),
 ]
 

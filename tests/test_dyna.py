@@ -3,6 +3,7 @@
 import dataclasses
 
 import numpy as np
+import pytest
 import torch
 
 from wmhri.controller import DQN, ControllerConfig
@@ -72,14 +73,14 @@ def test_the_gate_threshold_is_the_quantile_of_the_disagreement_on_real_data():
     assert (gate.latent, gate.reward) == (90.0, 180.0)
 
 
-def test_a_gated_mixed_run_audits_every_imagined_transition():
-    """A real ensemble M grown online: the audit's bands add up to every imagined row, of
-    which the learnt ones are those within the threshold."""
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+def test_a_gated_mixed_run_audits_every_imagined_transition(uncertainty):
+    """A real ensemble (or MC-dropout) M grown online: the audit's bands add up to every
+    imagined row, of which the learnt ones are those within the threshold."""
     agent = DQN(dataclasses.replace(CFG, batch_size=8), np.random.default_rng(0))
     gen = torch.Generator().manual_seed(0)
-    online = OnlineModel(
-        MDNConfig(latent=N_STATES, components=2, hidden=8, ensemble=3), FitConfig(2, 16, 1e-3), gen
-    )
+    cfg = MDNConfig(latent=N_STATES, components=2, hidden=8, ensemble=3, uncertainty=uncertainty)
+    online = OnlineModel(cfg, FitConfig(2, 16, 1e-3), gen)
     dyna = DynaConfig(imagined_per_real=2, warmup_episodes=1, imagine_until=1.0, gate_quantile=0.8)
     curve, imagined, audit = train_in_env(
         agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 8, 0, online, dyna

@@ -54,8 +54,9 @@ class DynaConfig:
 
 
 class OnlineModel:
-    """M (one, or an ensemble) trained online on the real transitions so far (Adam state
-    kept); an ensemble's members each refit their own bootstrap resample every time."""
+    """M (one, an ensemble or MC dropout) trained online on the real transitions so far
+    (Adam state kept); an ensemble's members each refit their own bootstrap resample every
+    time."""
 
     def __init__(
         self,
@@ -101,10 +102,9 @@ class OnlineModel:
         self.seen = len(batch["a"])
         loss = lambda b: world_model_loss(self.model, b)  # noqa: E731
         if self.cfg.ensemble > 1:
-            from wmhri.ensemble import bootstrap, ensemble_loss, repeat_members
+            from wmhri.ensemble import ensemble_loss, member_data
 
-            e = self.cfg.ensemble
-            batch, new = bootstrap(batch, e, self.gen), repeat_members(new, e)
+            batch, new = member_data(self.cfg, batch, new, self.gen)
             loss = lambda b: ensemble_loss(self.model, b)  # noqa: E731
         unseen = evaluate(self.model, loss, new, self.fit_cfg)  # eval mode: draws nothing
         curve = fit(

@@ -84,14 +84,17 @@ class EnsembleWorldModel(nn.Module):
     ) -> tuple[Mixture, torch.Tensor, torch.Tensor]:
         """Every member's mixture (logits (E, B, K), mu and log_sigma (E, B, K, D)),
         reward-class logits (E, B, 4) and termination logit (E, B)."""
-        e, k, d = self.cfg.ensemble, self.cfg.components, self.cfg.latent
-        x = self._input(z, a)
-        logits, mu, raw = self.mdn(x).split([k, k * d, k * d], dim=-1)
+        head, reward_logits, done_logit = self.raw(self._input(z, a))
+        return self.split(head), reward_logits, done_logit
+
+    def split(self, head: torch.Tensor) -> Mixture:
+        """The mixtures in raw heads (E, B, K(1 + 2D)), scales squashed into their bounds."""
+        k, d = self.cfg.components, self.cfg.latent
+        logits, mu, raw = head.split([k, k * d, k * d], dim=-1)
         lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
         log_sigma = lo + (hi - lo) * torch.sigmoid(raw)
-        n = x.shape[1]
-        mix = Mixture(logits, mu.view(e, n, k, d), log_sigma.view(e, n, k, d))
-        return mix, self.reward(x), self.done(x).squeeze(-1)
+        e, n = head.shape[:2]
+        return Mixture(logits, mu.view(e, n, k, d), log_sigma.view(e, n, k, d))
 
     @torch.inference_mode()
     def step(
@@ -112,10 +115,10 @@ class EnsembleWorldModel(nn.Module):
         noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
-        k, x = self.cfg.components, self._input(zd, ad)
-        head = self.mdn(x)  # (E, B, K(1 + 2D)) raw
-        reward_logits, done_logit = self.reward(x), self.done(x).squeeze(-1)
+        x = self._input(zd, ad)
+        head, reward_logits, done_logit = self.raw(x, generator)  # (E, B, ...) each
         rows = torch.arange(n, device=device)
+        k = self.cfg.components
         # each row's next latent from its own member's mixture, as the single M draws it
         z_next = draw(head[member, rows], u, noise * math.sqrt(temperature), temperature, self.cfg)
         # every member's mean next latent, sum_k pi_k mu_k, as one batched matmul
@@ -131,6 +134,19 @@ class EnsembleWorldModel(nn.Module):
         )
         return EnsembleStep(*(t.to(z.device) for t in out))
 
+    def raw(
+        self, x: torch.Tensor, generator: torch.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Every member's raw mixture head (E, B, K(1 + 2D)), reward-class logits (E, B, 4)
+        and termination logit (E, B), for inputs x (E, B, D + A)."""
+        return self.mdn(x), self.reward(x), self.done(x).squeeze(-1)
+
+    def members(
+        self, z: torch.Tensor, a: torch.Tensor
+    ) -> tuple[Mixture, torch.Tensor, torch.Tensor]:
+        """What the E members predict (`forward`), the view calibration scores."""
+        return self(z, a)
+
 
 def member(model: EnsembleWorldModel, e: int):
     """Member `e` as a single `WorldModel` (the same function, its own weights)."""
@@ -144,6 +160,15 @@ def member(model: EnsembleWorldModel, e: int):
                     mine.weight.copy_(theirs.weight[e].t())
                     mine.bias.copy_(theirs.bias[e, 0])
     return single.to(model.reward[0].weight.device).eval()
+
+
+def member_data(cfg: MDNConfig, train: Batch, val: Batch, gen: torch.Generator):
+    """(N, E, ...) training and held-out columns: an ensemble's members each fit their own
+    bootstrap resample of `train` and are all scored on the whole of `val`; MC dropout's
+    one network fits all of `train` (one column of each)."""
+    if cfg.uncertainty == "dropout":
+        return repeat_members(train, 1), repeat_members(val, 1)
+    return bootstrap(train, cfg.ensemble, gen), repeat_members(val, cfg.ensemble)
 
 
 def bootstrap(batch: Batch, members: int, gen: torch.Generator) -> Batch:
@@ -167,7 +192,7 @@ def ensemble_loss(model: EnsembleWorldModel, batch: Batch) -> torch.Tensor:
         z = z + torch.randn_like(z) * (0.5 * cols["z_logvar"]).exp()
     mix, reward_logits, done_logit = model(z, a)
     nll = member_nll(mix, cols["z_next"])  # (E, B)
-    e = model.cfg.ensemble
+    e = z.shape[0]  # members (MC dropout trains one column)
     ce = F.cross_entropy(
         reward_logits.reshape(-1, len(REWARD_VALUES)),
         reward_class(cols["reward"]).reshape(-1),
@@ -206,7 +231,7 @@ def calibration(model: EnsembleWorldModel, val: Batch, bins: int = 10) -> dict[s
     how often it is right, in `bins` equal-width bins).
     """
     model.eval()
-    mix, reward_logits, _ = model(val["z"], val["a"])
+    mix, reward_logits, _ = model.members(val["z"], val["a"])
     mean = (torch.softmax(mix.logits, -1).unsqueeze(-1) * mix.mu).sum(-2)  # (E, B, D)
     spread = mean.var(0, unbiased=False).mean(-1).sqrt()  # (B,)
     error = mixture_of_members_nll(mix, val["z_next"])  # (B,)
@@ -248,7 +273,7 @@ def ensemble_heldout_metrics(model: EnsembleWorldModel, val: Batch) -> dict[str,
     """`model.heldout_metrics` for an ensemble, with the calibration of its disagreement."""
     model.eval()
     val = {k: v.to(model.reward[0].weight.device) for k, v in val.items()}
-    mix, reward_logits, done_logit = model(val["z"], val["a"])
+    mix, reward_logits, done_logit = model.members(val["z"], val["a"])
     live = ~val["terminated"]
     nll = mixture_of_members_nll(mix, val["z_next"])  # (B,)
     probs = reward_logits.softmax(-1).mean(0)

@@ -61,6 +61,7 @@ class Settings:
     model_batch_size: int = DynaConfig.model_batch_size  # M online: minibatch
     model_lr: float = DynaConfig.model_lr  # M online: Adam learning rate
     model_ensemble: int = 1  # mixed: members of the online M (2+ for a gate; others ignore)
+    model_uncertainty: str = "ensemble"  # mixed: members as bootstrap models or dropout masks
     gate_quantile: float = DynaConfig.gate_quantile  # mixed: the gate's quantile (0: none)
     imagine_epsilon: float = DynaConfig.imagine_epsilon  # mixed: imagined actions' epsilon
     train_model: bool = False  # real: also grow M online, as the paper did
@@ -207,7 +208,7 @@ def learn(
         epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
         fit_cfg = FitConfig(epochs, s.model_batch_size, s.model_lr)
         members = s.model_ensemble if s.source == "mixed" else 1
-        cfg = MDNConfig(latent=v.cfg.latent, ensemble=members)
+        cfg = MDNConfig(latent=v.cfg.latent, ensemble=members, uncertainty=s.model_uncertainty)
         online = OnlineModel(cfg, fit_cfg, gen, device)
     dyna = None
     if s.source == "mixed":

@@ -22,6 +22,7 @@ from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch, FitConfig, fit
 
 REWARDS = torch.tensor(REWARD_VALUES)
+UNCERTAINTIES = ("ensemble", "dropout")  # where a multi-member M's disagreement comes from
 LOG_2PI = math.log(2 * math.pi)
 
 
@@ -35,6 +36,10 @@ class MDNConfig:
     min_log_sigma: float = -4.0  # bounds on each component's log scale, so the NLL stays
     max_log_sigma: float = 1.0  # finite and cannot run off to -inf on repeated latents
     ensemble: int = 1  # members: 1 is the single M; more, an ensemble (wmhri/ensemble.py)
+    # With ensemble > 1, where the disagreement comes from: "ensemble" (E members, each on
+    # its own bootstrap resample) or "dropout" (one M; E MC-dropout masks per step)
+    uncertainty: str = "ensemble"
+    dropout: float = 0.1  # MC dropout: the probability that a hidden unit is dropped
 
 
 def mlp(inp: int, hidden: int, out: int) -> nn.Sequential:
@@ -190,7 +195,14 @@ def transition_batch(
 
 
 def build_world_model(cfg: MDNConfig) -> nn.Module:
-    """The single M, or an ensemble of `cfg.ensemble` members."""
+    """The single M, or one that measures its disagreement: an ensemble of `cfg.ensemble`
+    members, or MC dropout with `cfg.ensemble` masks per step."""
+    if cfg.uncertainty not in UNCERTAINTIES:
+        raise ValueError(f"uncertainty must be one of {UNCERTAINTIES}, got {cfg.uncertainty!r}")
+    if cfg.ensemble > 1 and cfg.uncertainty == "dropout":
+        from wmhri.dropout import DropoutWorldModel
+
+        return DropoutWorldModel(cfg)
     if cfg.ensemble > 1:
         from wmhri.ensemble import EnsembleWorldModel
 
@@ -211,13 +223,13 @@ def train_world_model(
     """Fit M (new, or `model` further) on transitions; returns it and its loss curve.
 
     An ensemble's members each fit their own bootstrap resample of `train` (drawn from
-    `gen`) and are all scored on the whole of `val`."""
+    `gen`) and are all scored on the whole of `val` (`ensemble.member_data`)."""
     model = model or build_world_model(cfg).to(device)
     loss = lambda b: world_model_loss(model, b)  # noqa: E731
     if cfg.ensemble > 1:
-        from wmhri.ensemble import bootstrap, ensemble_loss, repeat_members
+        from wmhri.ensemble import ensemble_loss, member_data
 
-        train, val = bootstrap(train, cfg.ensemble, gen), repeat_members(val, cfg.ensemble)
+        train, val = member_data(cfg, train, val, gen)
         loss = lambda b: ensemble_loss(model, b)  # noqa: E731
     curve = fit(
         model,
