@@ -1,9 +1,10 @@
-"""The ensemble M's imagined step against the machine's matmul limit, beside the single M's.
+"""The ensemble and MC-dropout Ms' imagined step against the matmul limit, beside the single M's.
 
 `.venv/bin/python -m bench.ensemble` (also part of `make bench`). Both models are randomly
 initialised at the default size (the cost does not depend on the weights); the limit is
-the FLOPs of every linear layer a step runs (all E members for the ensemble) at the rate
-of a 2048x2048 float32 matmul timed in the same rounds.
+the FLOPs of every linear layer a step runs (all E members for the ensemble, all E masked
+sub-networks for MC dropout) at the rate of a 2048x2048 float32 matmul timed in the same
+rounds.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from __future__ import annotations
 import torch
 
 from bench.__main__ import MATMUL, best_of
+from wmhri.dropout import DropoutWorldModel
 from wmhri.ensemble import EnsembleWorldModel, StackedLinear
 from wmhri.model import MDNConfig, WorldModel
 
@@ -18,14 +20,15 @@ ROWS = 4096  # rows per imagined step (Dyna takes 256; dream training 32 x many)
 
 
 def flops(model) -> int:
-    """2 x multiply-adds of every linear layer one step runs."""
+    """2 x multiply-adds of every linear layer one step runs (MC dropout runs its one set
+    of layers once per mask)."""
     total = 0
     for m in model.modules():
         if isinstance(m, torch.nn.Linear):
             total += 2 * m.in_features * m.out_features
         elif isinstance(m, StackedLinear):
             total += 2 * m.weight.numel()
-    return total
+    return total * (model.cfg.ensemble if isinstance(model, DropoutWorldModel) else 1)
 
 
 def against_limit(steps: dict, rounds: int) -> dict:
@@ -57,6 +60,9 @@ def ensemble_vs_limit(members: int = 5, rounds: int = 10) -> dict:
     models = {
         "single": WorldModel(MDNConfig(latent=4)),
         f"ensemble_{members}": EnsembleWorldModel(MDNConfig(latent=4, ensemble=members)),
+        f"dropout_{members}": DropoutWorldModel(
+            MDNConfig(latent=4, ensemble=members, uncertainty="dropout")
+        ),
     }
     gen = torch.Generator().manual_seed(0)
     z, a = torch.randn(ROWS, 4, generator=gen), torch.randint(0, 4, (ROWS,), generator=gen)

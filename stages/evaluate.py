@@ -21,6 +21,7 @@ from wmhri.evaluation import evaluate_on_bank
 from wmhri.params import check_options, load_params
 from wmhri.planning import PlanConfig, planning_policy
 from wmhri.plots import save_json
+from wmhri.rnn import WithState
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.runtime import resolve_device
 from wmhri.sources import SOURCES
@@ -78,7 +79,8 @@ def command(
         int,
         typer.Option(
             help="Plan each decision by an expectimax lookahead of this depth in --mdn, with "
-            "C's Q-values at the leaves (0: act greedily on C alone)."
+            "C's Q-values at the leaves (0: act greedily on C alone); in an rnn M the tree "
+            "carries M's h, for a C that reads it."
         ),
     ] = 0,
     plan_samples: Annotated[
@@ -112,6 +114,7 @@ def command(
     for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
         q, art = load_controller_for(ctrl, vae, v)
         shown = _shown(art, ctrl, banks, (mdn, vae, v), rnn)
+        _check_plan(model, art, ctrl, mdn)
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
         policy = _policy(q, model, plan, plan_samples, seed)
         result = _evaluate(policy, shown, runs, episodes, seed, bar, deterministic=not plan)
@@ -141,10 +144,19 @@ def _jobs(ctx, params: Path | None, one: tuple, paths: tuple, opts: dict):
 
 
 def _planning_model(mdn: Path, vae: Path, v):
+    """M to plan in: the MLP M over z, or an rnn M as dynamics over [z, h] (`WithState`),
+    for a C that reads that M's h."""
     model = load_mdn_for(mdn, vae, v)[0]
-    if hasattr(model, "advance"):
-        raise UsageError(f"--plan plans in an mlp M; {mdn} is an rnn M (train-mdn --arch mlp)")
-    return model
+    return WithState(model) if hasattr(model, "advance") else model
+
+
+def _check_plan(model, art, ctrl: Path, mdn: Path) -> None:
+    """A planner in an rnn M values its leaves [z', h'] with C: C must read that h."""
+    if isinstance(model, WithState) and not art.attrs.get("memory", 0):
+        raise UsageError(
+            f"--plan in the rnn M {mdn} needs a C that reads its h; {ctrl} reads z alone "
+            "(train-controller --arch rnn, or plan in an mlp M)"
+        )
 
 
 def _shown(art, ctrl: Path, banks: list, m: tuple, cache: dict) -> list:

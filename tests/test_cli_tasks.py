@@ -110,10 +110,24 @@ def test_an_rnn_m_where_an_mlp_one_is_expected_is_refused(cli, memory_chain, tmp
     result = cli("train-controller", "--source", "dream", *base, "--out", out)
     _refused(result, "is an rnn M", "--arch rnn")
     assert not out.exists()
-    result = cli("evaluate", "--controller", memory_chain["dream"], "--vae", memory_chain["vae"],
-                 "--images", memory_chain["test"], "--mdn", memory_chain["mdn"], "--plan", "1",
-                 "--out", tmp_path / "e.json")  # fmt: skip
-    _refused(result, "--plan", "rnn M", code=2)  # a usage error: the option asks the impossible
+
+
+def test_planning_in_an_rnn_m_carries_h_and_needs_a_c_that_reads_it(cli, memory_chain, tmp_path):
+    plan = ("--vae", memory_chain["vae"], "--images", memory_chain["test"], "--mdn",
+            memory_chain["mdn"], "--plan", "1", "--plan-samples", "2", "--runs", "1",
+            "--episodes", "3")  # fmt: skip
+    out = tmp_path / "e.json"
+    result = cli("evaluate", "--controller", memory_chain["dream"], *plan, "--out", out)
+    assert result.exit_code == 0, result.output
+    assert json.loads(out.read_text())["plan"]["depth"] == 1
+    z_only = tmp_path / "z.h5"  # a C on z alone: the planner's leaves [z', h'] do not fit it
+    result = cli("train-controller", "--task", "memory", "--source", "real", "--episodes", "2",
+                 "--images", memory_chain["images"], "--vae", memory_chain["vae"], "--out",
+                 z_only, "--metrics", tmp_path / "z.json", "--plots", tmp_path)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    result = cli("evaluate", "--controller", z_only, *plan, "--out", tmp_path / "f.json")
+    _refused(result, "--plan", "rnn M", "reads z alone", code=2)
+    assert not (tmp_path / "f.json").exists()
 
 
 def test_a_controller_of_another_task_is_refused(cli, memory_chain, chain, tmp_path):

@@ -11,6 +11,7 @@ from wmhri.env import HRIEnv
 from wmhri.evaluation import evaluate_policy
 from wmhri.imagination import DreamConfig, train_in_dream
 from wmhri.model import Step, draw
+from wmhri.planning import PlanConfig, planning_policy
 from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState, episode_batch, recurrent_loss
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.task import sample_next
@@ -206,3 +207,21 @@ def test_dream_training_in_an_exact_recurrent_model_solves_memory_in_the_real_en
 
     memoryless = evaluate_policy(act, env, forgetful, 2, 100, seed=0)
     assert memoryless["success_rate"] < 0.6
+
+
+def test_planning_in_an_exact_recurrent_model_carries_the_request_in_h():
+    """Expectimax over [view, h] in the exact model acts optimally in the real env (one
+    step suffices: the right action is the only one without -5); with h held at 0 the
+    same planner cannot know what the resting arm hides."""
+    model = ExactMemoryModel()
+    env = HRIEnv(task="memory", obs_mode="state")
+    act = planning_policy(model, None, PlanConfig(depth=1, samples=4), torch.Generator())
+    observer = RecurrentObserver(_ViewObserver(), model)
+    assert evaluate_policy(act, env, observer, 2, 50, seed=0)["success_rate"] == 1.0
+    view = _ViewObserver()
+
+    def forgetful(obs, info):
+        x, lv = view(obs, info)
+        return np.concatenate([x, np.zeros(3, np.float32)]), lv
+
+    assert evaluate_policy(act, env, forgetful, 2, 50, seed=0)["success_rate"] < 0.6
