@@ -250,6 +250,7 @@ stages:
       - wmhri/model.py
       - wmhri/optim.py
       - wmhri/params.py
+      - wmhri/planning.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rnn.py
@@ -282,6 +283,8 @@ stages:
         - controller.model_uncertainty
         - controller.gate_quantile
         - controller.imagine_epsilon
+        - controller.act_plan
+        - controller.act_plan_samples
         - controller.probe_every
         - controller.sources.${item.source}
     outs:
@@ -322,6 +325,7 @@ stages:
       - wmhri/model.py
       - wmhri/optim.py
       - wmhri/params.py
+      - wmhri/planning.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rnn.py
@@ -354,6 +358,8 @@ stages:
         - controller.model_uncertainty
         - controller.gate_quantile
         - controller.imagine_epsilon
+        - controller.act_plan
+        - controller.act_plan_samples
         - controller.probe_every
         - controller.sources.real
     outs:
@@ -393,6 +399,7 @@ stages:
       - wmhri/model.py
       - wmhri/optim.py
       - wmhri/params.py
+      - wmhri/planning.py
       - wmhri/plots.py
       - wmhri/render.py
       - wmhri/rnn.py
@@ -425,6 +432,8 @@ stages:
       - controller.model_uncertainty
       - controller.gate_quantile
       - controller.imagine_epsilon
+      - controller.act_plan
+      - controller.act_plan_samples
       - controller.probe_every
       - controller.sources.dream
     outs:

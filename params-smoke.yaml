@@ -60,6 +60,8 @@ controller:  # train-controller (C), shared by the sources
   model_uncertainty: ensemble  # mixed: members as bootstrap models, or dropout masks
   gate_quantile: 0.0  # mixed: imagine only within this quantile of M's disagreement (0: off)
   imagine_epsilon: 1.0  # mixed: epsilon of imagined actions (1: random)
+  act_plan: 0  # mixed: plan each real action this deep in the online M (0: C's epsilon-greedy)
+  act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
   probe_every: 5
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:

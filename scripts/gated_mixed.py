@@ -7,13 +7,16 @@ For each seed, through the CLI:
     wmhri evaluate --controller C --seed <evaluate.seed> --json        # the test bank
 
 (the settings chosen on the tuning seeds, README). Needs the pipeline's artefacts (`dvc
-repro` first). Prints a Markdown table and writes data/metrics/gated_mixed.json.
+repro` first). Prints a Markdown table and writes data/metrics/gated_mixed.json; with
+`--uncertainty dropout` the online M is MC dropout (`--model-uncertainty dropout`) and the
+file is data/metrics/gated_mixed-dropout.json.
 
-    .venv/bin/python scripts/gated_mixed.py
+    .venv/bin/python scripts/gated_mixed.py [--uncertainty ensemble|dropout] [SEED ...]
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -34,7 +37,7 @@ def run(*args: object) -> None:
     subprocess.run([WMHRI, *map(str, args)], check=True, stdout=subprocess.DEVNULL)
 
 
-def main(seeds: list[int] | None = None) -> None:
+def main(seeds: list[int] | None = None, uncertainty: str = "ensemble") -> None:
     params = yaml.safe_load(Path("params.yaml").read_text())
     seeds, eval_seed = seeds or params["seeds"], params["evaluate"]["seed"]
     rows = []
@@ -44,7 +47,8 @@ def main(seeds: list[int] | None = None) -> None:
             c, m, e = d / f"c-{seed}.h5", d / f"m-{seed}.json", d / f"e-{seed}.json"
             run(
                 *("train-controller", "--params", "params.yaml", "--source", "mixed"),
-                *("--seed", seed, *GATE, "--out", c, "--metrics", m, "--plots", d),
+                *("--seed", seed, *GATE, "--model-uncertainty", uncertainty),
+                *("--out", c, "--metrics", m, "--plots", d),
             )
             run("evaluate", "--controller", c, "--seed", eval_seed, "--out", e, "--json")
             train, ev = json.loads(m.read_text()), json.loads(e.read_text())
@@ -69,9 +73,15 @@ def main(seeds: list[int] | None = None) -> None:
         f"| gated | {100 * s.mean():.1f} ± {100 * s.std(ddof=1):.1f}% | [{100 * lo:.1f}, "
         f"{100 * hi:.1f}]% | {100 * s.min():.1f}% | {np.mean(solve):.0f} {solve} |"
     )
-    out = Path("data/metrics/gated_mixed.json")
-    out.write_text(json.dumps({"seeds": seeds, "settings": GATE, "runs": rows}, indent=2))
+    name = "gated_mixed" + ("" if uncertainty == "ensemble" else f"-{uncertainty}")
+    out = Path(f"data/metrics/{name}.json")
+    settings = (*GATE, "--model-uncertainty", uncertainty)
+    out.write_text(json.dumps({"seeds": seeds, "settings": settings, "runs": rows}, indent=2))
 
 
 if __name__ == "__main__":
-    main([int(x) for x in sys.argv[1:]] or None)
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--uncertainty", choices=("ensemble", "dropout"), default="ensemble")
+    parser.add_argument("seeds", nargs="*", type=int)
+    args = parser.parse_args()
+    main(args.seeds or None, args.uncertainty)

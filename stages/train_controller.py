@@ -103,6 +103,16 @@ def command(
         float,
         typer.Option(help="Mixed: epsilon of imagined actions (1: random; below, C's own)."),
     ] = S.imagine_epsilon,
+    act_plan: Annotated[
+        int,
+        typer.Option(
+            help="Mixed: choose each greedy real action by an expectimax of this depth in the "
+            "online M, C's values at the leaves (epsilon-greedy around it; 0: C's own)."
+        ),
+    ] = S.act_plan,
+    act_plan_samples: Annotated[
+        int, typer.Option(help="Mixed, --act-plan: next latents drawn from M per branch.")
+    ] = S.act_plan_samples,
     model_out: Annotated[
         Path, typer.Option(help="Real with --train-model: where M is written.")
     ] = Path("data/mdn-online.h5"),

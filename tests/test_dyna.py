@@ -118,3 +118,35 @@ def test_the_metrics_total_the_audit_per_band():
         "gate_bands": dict(zip(BAND_NAMES, [11, 2, 3, 4, 6], strict=True))
     }
     assert Learnt(agent=None, curve=None, imagined=0, online=None).audit_summary() == {}
+
+
+def _learner(act_depth: int):
+    """A mixed learner past its exploration, whose online M is the exact task."""
+    from tests.test_planning import ExactTask
+    from wmhri.dyna import _EnvLearner
+    from wmhri.imagination import Curve
+
+    cfg = dataclasses.replace(CFG, epsilon_decay=1, epsilon_end=0.0)
+    agent = DQN(cfg, np.random.default_rng(0))  # untrained: its greedy actions are arbitrary
+    online = OnlineModel(MDNConfig(latent=N_STATES), FitConfig(1, 8, 1e-3), torch.Generator())
+    online.model = ExactTask()
+    dyna = DynaConfig(act_depth=act_depth, act_samples=4)
+    learner = _EnvLearner(agent, online, dyna, 10, Curve(), None, 5, model_ready=True)
+    return learner, agent
+
+
+def test_planned_real_actions_follow_m_not_the_untrained_c():
+    from wmhri.task import optimal_action
+
+    eye = np.eye(N_STATES, dtype=np.float32)
+    learner, agent = _learner(act_depth=1)
+    assert [learner.choose(eye[s], s, 5) for s in range(N_STATES)] == [
+        optimal_action(s) for s in range(N_STATES)
+    ]
+    learner, agent = _learner(act_depth=0)  # without planning: C's own greedy action
+    assert [learner.choose(eye[s], s, 5) for s in range(N_STATES)] == [
+        int(agent.greedy(eye[s])[0]) for s in range(N_STATES)
+    ]
+    assert [int(agent.greedy(eye[s])[0]) for s in range(N_STATES)] != [
+        optimal_action(s) for s in range(N_STATES)
+    ]

@@ -21,6 +21,7 @@ from wmhri.env import HRIPickPlaceEnv
 from wmhri.imagination import Curve, Probe, rollout
 from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
 from wmhri.optim import Adam
+from wmhri.planning import PlanConfig, planning_policy
 from wmhri.rollout import Observer, run_episodes
 from wmhri.task import N_ACTIONS
 from wmhri.training import FitConfig, evaluate, fit
@@ -51,6 +52,11 @@ class DynaConfig:
     # Exploration of imagined actions: 1 acts at random; below 1, epsilon-greedy with
     # max(this, C's current epsilon), so rollouts follow the policy being learnt.
     imagine_epsilon: float = 1.0
+    # Real actions: 0 takes C's epsilon-greedy action; D > 0 plans each greedy choice by a
+    # depth-D expectimax in the online M with C's values at the leaves (`wmhri.planning`),
+    # so what M has learnt acts at once, before C has caught up with it.
+    act_depth: int = 0
+    act_samples: int = 8  # planning: next latents drawn from M per branch
 
 
 class OnlineModel:
@@ -196,14 +202,30 @@ class _EnvLearner:
     model_ready: bool = False  # M has been trained at least once
     imagined: int = 0  # imagined transitions learnt from
     gate: Gate | None = None  # the gate of the M trained last
+    planner: Callable | None = None  # real actions planned in M (DynaConfig.act_depth)
     audit: list = field(default_factory=list)  # per episode: [episode, *count per band]
 
     def imagining(self, episode: int) -> bool:
         """Mixed learning imagines until `imagine_until` of the episodes have passed."""
         return self.dyna is not None and episode < self.dyna.imagine_until * self.episodes
 
+    def needs_model(self, episode: int) -> bool:
+        """M keeps learning while C imagines in it or plans its real actions in it."""
+        return self.imagining(episode) or (self.dyna is not None and self.dyna.act_depth > 0)
+
     def choose(self, x, state, ep: int) -> int:
-        return int(self.agent.act(x, self.agent.epsilon(ep))[0])
+        epsilon = self.agent.epsilon(ep)
+        if self.dyna is None or not self.model_ready or self.dyna.act_depth == 0:
+            return int(self.agent.act(x, epsilon)[0])
+        if self.agent.rng.random() < epsilon:  # explore as C's epsilon-greedy would
+            return int(self.agent.rng.integers(0, N_ACTIONS))
+        if self.planner is None:  # the online M is trained in place: one planner serves
+            cfg = PlanConfig(self.dyna.act_depth, self.dyna.act_samples, self.agent.cfg.gamma)
+            seed = int(self.agent.rng.integers(2**63))
+            self.planner = planning_policy(
+                self.online.model, self.agent.q, cfg, torch.Generator().manual_seed(seed)
+            )
+        return self.planner(x)
 
     def on_step(self, x, lv, a, r, x2, term) -> None:
         self.agent.observe(x, a, r, x2, float(term))
@@ -224,9 +246,9 @@ class _EnvLearner:
         if self.dyna is None:  # real with --train-model: M grows after every episode
             self.online.train()
             self.model_ready = True
-        # M trained after episode ep first serves episode ep + 1; once imagination has
-        # stopped no M is needed any more (mixed does not keep it), so none is trained
-        elif self.imagining(ep + 1) and ep + 1 >= self.dyna.warmup_episodes:
+        # M trained after episode ep first serves episode ep + 1; once neither imagination
+        # nor planning needs it (mixed does not keep it), none is trained
+        elif self.needs_model(ep + 1) and ep + 1 >= self.dyna.warmup_episodes:
             self.online.train()
             self.model_ready = True
             if self.dyna.gate_quantile > 0:

@@ -64,6 +64,8 @@ class Settings:
     model_uncertainty: str = "ensemble"  # mixed: members as bootstrap models or dropout masks
     gate_quantile: float = DynaConfig.gate_quantile  # mixed: the gate's quantile (0: none)
     imagine_epsilon: float = DynaConfig.imagine_epsilon  # mixed: imagined actions' epsilon
+    act_plan: int = DynaConfig.act_depth  # mixed: plan real actions this deep in M (0: C's)
+    act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
     train_model: bool = False  # real: also grow M online, as the paper did
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
@@ -218,6 +220,8 @@ def learn(
             temperature=s.temperature,
             gate_quantile=s.gate_quantile,
             imagine_epsilon=s.imagine_epsilon,
+            act_depth=s.act_plan,
+            act_samples=s.act_plan_samples,
         )
     env = HRIEnv(task=bank.task, image_bank=bank)
     curve, imagined, audit = train_in_env(

@@ -83,6 +83,8 @@ SCHEMA: dict[str, Any] = {
         "model_uncertainty": (str, ("ensemble", "dropout")),
         "gate_quantile": (float, 0.0, 1.0),
         "imagine_epsilon": (float, 0.0, 1.0),
+        "act_plan": (int, 0, 4),
+        "act_plan_samples": (int, 1, 64),
         "probe_every": (int, 1, None),
         "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
     },
