@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 import torch
-
 from test_ensemble import _bimodal
+
 from wmhri import checkpoints
 from wmhri.dropout import DropoutWorldModel, through
 from wmhri.model import MDNConfig, build_world_model, heldout_metrics, load_mdn, train_world_model

@@ -123,6 +123,7 @@ def test_the_metrics_total_the_audit_per_band():
 def _learner(act_depth: int):
     """A mixed learner past its exploration, whose online M is the exact task."""
     from test_planning import ExactTask
+
     from wmhri.dyna import _EnvLearner
     from wmhri.imagination import Curve
 
