@@ -101,3 +101,17 @@ def test_held_out_metrics_of_a_dropout_m_repeat_and_carry_its_calibration():
     first, second = heldout_metrics(model, val), heldout_metrics(model, val)
     assert first == second  # the masks scored are seed 0's, every time
     assert {"spread_nll_spearman", "reward_ece"} <= set(first)
+
+
+def test_every_step_draws_fresh_masks_and_a_seed_repeats_them():
+    """Imagination steps M without a generator (torch's seeded global one): each step must
+    see new sub-networks, or the disagreement is that of 5 fixed networks forever."""
+    model = DropoutWorldModel(CFG)
+    z, a = torch.randn(64, 2), torch.randint(0, 4, (64,))
+    torch.manual_seed(0)
+    first, second = model.step(z, a).latent_spread, model.step(z, a).latent_spread
+    assert not torch.allclose(first, second)
+    torch.manual_seed(0)
+    assert torch.equal(model.step(z, a).latent_spread, first)
+    seeded = [model.step(z, a, 1.0, torch.Generator().manual_seed(5)) for _ in range(2)]
+    assert torch.equal(seeded[0].latent_spread, seeded[1].latent_spread)

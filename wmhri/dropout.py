@@ -65,10 +65,10 @@ class DropoutWorldModel(EnsembleWorldModel):
         self, x: torch.Tensor, generator: torch.Generator | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """The E sub-networks' raw outputs for x (E, B, D + A): member e keeps the same
-        units for every row (mask e of each hidden layer, drawn from `generator`, on the
-        CPU; seed 0 without one, so held-out figures repeat)."""
-        gen = generator if generator is not None else torch.Generator().manual_seed(0)
-        e, p, h = x.shape[0], self.cfg.dropout, self.cfg.hidden
+        units for every row (mask e of each hidden layer, drawn afresh on every call from
+        `generator` on the CPU, or without one from torch's seeded global generator, as
+        the ensemble's `step` draws its members)."""
+        gen, e, p, h = generator, x.shape[0], self.cfg.dropout, self.cfg.hidden
         out = []
         for net in (self.mdn, self.reward, self.done):
             keep = [torch.rand((e, 1, h), generator=gen) >= p for _ in range(2)]
@@ -81,5 +81,7 @@ class DropoutWorldModel(EnsembleWorldModel):
     ) -> tuple[Mixture, torch.Tensor, torch.Tensor]:
         """What the E masked sub-networks predict (seed-0 masks), the view calibration and
         the held-out figures score."""
-        head, reward_logits, done_logit = self.raw(self._input(z, a))
+        head, reward_logits, done_logit = self.raw(
+            self._input(z, a), torch.Generator().manual_seed(0)
+        )
         return self.split(head), reward_logits, done_logit
