@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -76,7 +77,9 @@ def main(seeds: list[int] | None = None, uncertainty: str = "ensemble") -> None:
     name = "gated_mixed" + ("" if uncertainty == "ensemble" else f"-{uncertainty}")
     out = Path(f"data/metrics/{name}.json")
     settings = (*GATE, "--model-uncertainty", uncertainty)
-    out.write_text(json.dumps({"seeds": seeds, "settings": settings, "runs": rows}, indent=2))
+    threads = os.environ.get("OMP_NUM_THREADS", "2 (unset)")  # the results depend on it
+    record = {"seeds": seeds, "settings": settings, "omp_num_threads": threads, "runs": rows}
+    out.write_text(json.dumps(record, indent=2))
 
 
 if __name__ == "__main__":
