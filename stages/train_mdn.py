@@ -114,14 +114,18 @@ def command(
     save_json(metrics, {**m.report, "task": bank.task, "arch": arch})
     save_json(plots / "mdn_fidelity.json", [{"pair": k, "tv": v} for k, v in per_pair.items()])
     save_csv(plots / "mdn_loss.csv", ["epoch", "train_loss", "val_loss"], m.curve)
-    err.print(_summary(out, arch, m.report))
+    err.print(_summary(out, cfg, m.report))
 
 
-def _summary(out: Path, arch: str, report: dict) -> str:
-    """The line train-mdn ends with: held-out figures, and the TV where it is measured."""
+def _summary(out: Path, cfg, report: dict) -> str:
+    """The line train-mdn ends with: held-out figures, and the TV where it is measured (and
+    for an ensemble or MC-dropout M, how well its disagreement ranks the pairs by it)."""
     f, hidden = report["fidelity"], report.get("reward_accuracy_hidden")
+    kind = "rnn" if isinstance(cfg, RNNConfig) else "mlp"
+    if getattr(cfg, "ensemble", 1) > 1:
+        kind += f", {cfg.uncertainty} of {cfg.ensemble}"
     line = (
-        f"wrote {out} ({arch}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
+        f"wrote {out} ({kind}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
         f"{report['reward_accuracy']:.1%}"
     )
     if hidden is not None:
@@ -131,4 +135,6 @@ def _summary(out: Path, arch: str, report: dict) -> str:
             f", transition TV mean {f['tv_mean']:.3f} "
             f"(worst {f['tv_worst']:.3f} at {f['worst_pair']})"
         )
+    if f and "spread_tv_spearman" in f:
+        line += f"; disagreement vs TV by pair: Spearman {f['spread_tv_spearman']:.2f}"
     return line

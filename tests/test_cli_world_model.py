@@ -149,6 +149,7 @@ def test_train_mdn_with_members_writes_their_calibration(cli, chain, tmp_path, u
         *("--out", out, "--metrics", metrics, "--plots", tmp_path),
     )
     assert r.exit_code == 0, r.stderr
+    assert f"(mlp, {uncertainty} of 3)" in " ".join(r.stderr.split())
     model, art = load_mdn(out)
     assert type(model).__name__ == {"ensemble": "EnsembleWorldModel"}.get(
         uncertainty, "DropoutWorldModel"
