@@ -17,7 +17,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from wmhri.ensemble import EnsembleWorldModel
-from wmhri.model import MDNConfig, Mixture, mlp
+from wmhri.model import MDNConfig, Mixture, mlp, split_mixture
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 
 
@@ -59,7 +59,7 @@ class DropoutWorldModel(EnsembleWorldModel):
         x = self._input(z, a)
         p = self.cfg.dropout if self.training else 0.0
         heads = [through(net, x, None, p) for net in (self.mdn, self.reward, self.done)]
-        return self.split(heads[0]), heads[1], heads[2].squeeze(-1)
+        return split_mixture(heads[0], self.cfg), heads[1], heads[2].squeeze(-1)
 
     def raw(
         self, x: torch.Tensor, generator: torch.Generator | None = None
@@ -84,4 +84,4 @@ class DropoutWorldModel(EnsembleWorldModel):
         head, reward_logits, done_logit = self.raw(
             self._input(z, a), torch.Generator().manual_seed(0)
         )
-        return self.split(head), reward_logits, done_logit
+        return split_mixture(head, self.cfg), reward_logits, done_logit

@@ -24,7 +24,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from wmhri.fast_step import draw
-from wmhri.model import LOG_2PI, REWARDS, MDNConfig, Mixture, reward_class
+from wmhri.model import LOG_2PI, REWARDS, MDNConfig, Mixture, reward_class, split_mixture
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch
 
@@ -85,16 +85,7 @@ class EnsembleWorldModel(nn.Module):
         """Every member's mixture (logits (E, B, K), mu and log_sigma (E, B, K, D)),
         reward-class logits (E, B, 4) and termination logit (E, B)."""
         head, reward_logits, done_logit = self.raw(self._input(z, a))
-        return self.split(head), reward_logits, done_logit
-
-    def split(self, head: torch.Tensor) -> Mixture:
-        """The mixtures in raw heads (E, B, K(1 + 2D)), scales squashed into their bounds."""
-        k, d = self.cfg.components, self.cfg.latent
-        logits, mu, raw = head.split([k, k * d, k * d], dim=-1)
-        lo, hi = self.cfg.min_log_sigma, self.cfg.max_log_sigma
-        log_sigma = lo + (hi - lo) * torch.sigmoid(raw)
-        e, n = head.shape[:2]
-        return Mixture(logits, mu.view(e, n, k, d), log_sigma.view(e, n, k, d))
+        return split_mixture(head, self.cfg), reward_logits, done_logit
 
     @torch.inference_mode()
     def step(

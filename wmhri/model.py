@@ -129,12 +129,15 @@ class WorldModel(nn.Module):
 
 
 def split_mixture(out: torch.Tensor, cfg) -> Mixture:
-    """A head's raw output (B, K * (1 + 2D)) as a mixture, scales bounded as `cfg` says."""
+    """A head's raw output (..., K * (1 + 2D)) as a mixture (logits (..., K), mu and
+    log_sigma (..., K, D)), scales bounded as `cfg` says; any leading axes (an ensemble's
+    members (E, B), or rows (B,)) are kept."""
     k, d = cfg.components, cfg.latent
     logits, mu, raw = out.split([k, k * d, k * d], dim=-1)
     lo, hi = cfg.min_log_sigma, cfg.max_log_sigma
     log_sigma = lo + (hi - lo) * torch.sigmoid(raw)
-    return Mixture(logits, mu.view(-1, k, d), log_sigma.view(-1, k, d))
+    lead = out.shape[:-1]
+    return Mixture(logits, mu.view(*lead, k, d), log_sigma.view(*lead, k, d))
 
 
 def draw(mix: Mixture, u: torch.Tensor, noise: torch.Tensor, temperature: float) -> torch.Tensor:
