@@ -5,9 +5,8 @@ import pytest
 import torch
 from test_ensemble import _bimodal
 
-from wmhri import checkpoints
 from wmhri.dropout import DropoutWorldModel, through
-from wmhri.model import MDNConfig, build_world_model, heldout_metrics, load_mdn, train_world_model
+from wmhri.model import MDNConfig, build_world_model, heldout_metrics, train_world_model
 from wmhri.training import FitConfig
 
 CFG = MDNConfig(latent=2, components=3, hidden=16, ensemble=4, uncertainty="dropout", dropout=0.2)
@@ -77,22 +76,6 @@ def test_through_drops_at_its_rate_and_scales_what_it_keeps():
     y = through(net, x, None, 0.3)
     assert (y == 0).float().mean().item() == pytest.approx(1 - 0.7 * 0.7, abs=0.01)
     assert torch.allclose(y[y > 0], torch.tensor(1 / 0.7**2))
-
-
-def test_a_dropout_artefact_loads_back_and_steps_the_same(tmp_path):
-    model = DropoutWorldModel(CFG)
-    data = {
-        "centroids": np.zeros((12, 2), np.float32),
-        "initial_latents": np.zeros((3, 2), np.float32),
-        "loss_curve": np.zeros((1, 3), np.float32),
-    }
-    checkpoints.save(tmp_path / "m.h5", "mdn", model, data, params={}, inputs={})
-    back, _ = load_mdn(tmp_path / "m.h5")
-    assert isinstance(back, DropoutWorldModel) and back.cfg == CFG
-    z, a = torch.randn(50, 2), torch.randint(0, 4, (50,))
-    one = model.step(z, a, 1.0, torch.Generator().manual_seed(0))
-    two = back.step(z, a, 1.0, torch.Generator().manual_seed(0))
-    assert all(torch.equal(x, y) for x, y in zip(one, two, strict=True))
 
 
 def test_held_out_metrics_of_a_dropout_m_repeat_and_carry_its_calibration():

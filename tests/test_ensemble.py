@@ -1,5 +1,6 @@
 """The ensemble M: stacked members that each fit, step together, and disagree honestly."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -8,7 +9,7 @@ import torch
 
 from wmhri import checkpoints
 from wmhri.ensemble import EnsembleWorldModel, bootstrap, member, spearman
-from wmhri.model import MDNConfig, load_mdn, train_world_model
+from wmhri.model import MDNConfig, build_world_model, load_mdn, train_world_model
 from wmhri.training import FitConfig
 
 CFG = MDNConfig(latent=2, components=3, hidden=16, ensemble=4)
@@ -94,8 +95,11 @@ def test_members_that_agree_have_no_spread_and_members_that_differ_do():
     assert torch.allclose(same.reward_spread, torch.zeros(64), atol=1e-6)
 
 
-def test_an_ensemble_artefact_loads_back_as_the_same_ensemble(tmp_path):
-    model = EnsembleWorldModel(CFG)
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+def test_an_ensemble_artefact_loads_back_as_the_same_ensemble(tmp_path, uncertainty):
+    """Bootstrap members or MC dropout: the artefact rebuilds that kind, stepping the same."""
+    cfg = dataclasses.replace(CFG, uncertainty=uncertainty)
+    model = build_world_model(cfg)
     data = {
         "centroids": np.zeros((12, 2), np.float32),
         "initial_latents": np.zeros((3, 2), np.float32),
@@ -103,7 +107,7 @@ def test_an_ensemble_artefact_loads_back_as_the_same_ensemble(tmp_path):
     }
     checkpoints.save(tmp_path / "m.h5", "mdn", model, data, params={}, inputs={})
     back, _ = load_mdn(tmp_path / "m.h5")
-    assert isinstance(back, EnsembleWorldModel) and back.cfg == CFG
+    assert type(back) is type(model) and back.cfg == cfg
     z, a = torch.randn(50, 2), torch.randint(0, 4, (50,))
     one = model.step(z, a, 1.0, torch.Generator().manual_seed(0))
     two = back.step(z, a, 1.0, torch.Generator().manual_seed(0))
