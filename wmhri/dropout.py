@@ -68,20 +68,10 @@ class DropoutWorldModel(EnsembleWorldModel):
         units for every row (mask e of each hidden layer, drawn afresh on every call from
         `generator` on the CPU, or without one from torch's seeded global generator, as
         the ensemble's `step` draws its members)."""
-        gen, e, p, h = generator, x.shape[0], self.cfg.dropout, self.cfg.hidden
+        e, p, h = x.shape[0], self.cfg.dropout, self.cfg.hidden
         out = []
         for net in (self.mdn, self.reward, self.done):
-            keep = [torch.rand((e, 1, h), generator=gen) >= p for _ in range(2)]
+            keep = [torch.rand((e, 1, h), generator=generator) >= p for _ in range(2)]
             masks = [m.to(x.device, x.dtype) / (1 - p) for m in keep]  # (E, 1, H)
             out.append(through(net, x, masks, p))
         return out[0], out[1], out[2].squeeze(-1)
-
-    def members(
-        self, z: torch.Tensor, a: torch.Tensor
-    ) -> tuple[Mixture, torch.Tensor, torch.Tensor]:
-        """What the E masked sub-networks predict (seed-0 masks), the view calibration and
-        the held-out figures score."""
-        head, reward_logits, done_logit = self.raw(
-            self._input(z, a), torch.Generator().manual_seed(0)
-        )
-        return split_mixture(head, self.cfg), reward_logits, done_logit

@@ -84,8 +84,7 @@ class EnsembleWorldModel(nn.Module):
     ) -> tuple[Mixture, torch.Tensor, torch.Tensor]:
         """Every member's mixture (logits (E, B, K), mu and log_sigma (E, B, K, D)),
         reward-class logits (E, B, 4) and termination logit (E, B)."""
-        head, reward_logits, done_logit = self.raw(self._input(z, a))
-        return split_mixture(head, self.cfg), reward_logits, done_logit
+        return self.members(z, a)
 
     @torch.inference_mode()
     def step(
@@ -135,8 +134,11 @@ class EnsembleWorldModel(nn.Module):
     def members(
         self, z: torch.Tensor, a: torch.Tensor
     ) -> tuple[Mixture, torch.Tensor, torch.Tensor]:
-        """What the E members predict (`forward`), the view calibration scores."""
-        return self(z, a)
+        """What the E members predict, the view calibration and the held-out figures
+        score (members that draw, as MC dropout's masks, draw from seed 0: they repeat)."""
+        x = self._input(z, a)
+        head, reward_logits, done_logit = self.raw(x, torch.Generator().manual_seed(0))
+        return split_mixture(head, self.cfg), reward_logits, done_logit
 
 
 def member(model: EnsembleWorldModel, e: int):
