@@ -48,7 +48,9 @@ def command(
             help="reconstruct: the paper's VAE; augment: encode randomly shifted, zoomed and "
             "colour-jittered copies and reconstruct the originals; predictive: also predict, "
             "from (z, action), the reward, the episode's end and the next latent of --interact "
-            "random-action episodes (rewards only, no state labels); predictive-augment: both."
+            "random-action episodes (rewards only, no state labels); predictive-augment: both; "
+            "multistep: also the second step's reward and the last action, from pairs of "
+            "steps; multistep-free: that, with the reconstruction kept out of the latent."
         ),
     ] = D.objective,
     interact: Annotated[
@@ -145,8 +147,14 @@ REMEDIES = {  # what to try next, by the objective that fell short
     "predictive": "try --objective predictive-augment (the heads then cannot memorise single "
     "images), more --epochs (150 helped on the photo style), more images per state, or "
     "--latent 8 (a fallback: the paper's V has 4)",
-    "predictive-augment": "try more --epochs (150 helped on the photo style), more images per "
-    "state, or --latent 8 (a fallback: the paper's V has 4)",
+    "predictive-augment": "try --objective multistep (tells apart states that pay alike), "
+    "more --epochs (150 helped on the photo style), more images per state, or --latent 8 (a "
+    "fallback: the paper's V has 4)",
+    "multistep": "try --objective multistep-free (the background then cannot take the latent), "
+    "more --epochs or --interact, more images per state, or --latent 8 (a fallback: the "
+    "paper's V has 4)",
+    "multistep-free": "try more --epochs or --interact, more images per state, or --latent 8 (a "
+    "fallback: the paper's V has 4)",
 }
 
 

@@ -7,7 +7,7 @@ from wmhri.explore import random_transitions
 from wmhri.params import rule_of
 from wmhri.task import REWARD_VALUES, STATES, TaskConfig, outcome
 from wmhri.training import FitConfig
-from wmhri.vision import OBJECTIVES, VAE, VAEConfig, to_tensor, train_vae
+from wmhri.vision import OBJECTIVES, VAE, VAEConfig, step_pairs, to_tensor, train_vae
 
 
 def _bank(per_state=3, side=16, seed=0) -> ImageBank:
@@ -91,3 +91,80 @@ def test_predictive_v_learns_the_reward_and_stays_bounded(objective):
     accuracy = (logits.argmax(1).numpy() == play["reward_class"]).mean()
     assert accuracy > 0.95  # the majority class alone is about 0.5
     assert float(mu.abs().max()) < 20
+
+
+def test_step_pairs_join_consecutive_steps_of_one_episode():
+    play = random_transitions(_bank(), 400, seed=3)
+    pairs = step_pairs(play)
+    assert len(pairs) > 20  # a right first action (1 in 4) lets an episode go on
+    assert (play["done"][pairs] == 0).all()
+    assert np.array_equal(play["image_index"][pairs + 1], play["next_image_index"][pairs])
+    ends = np.flatnonzero(play["done"] == 1)
+    assert not np.isin(ends, pairs).any()  # never across an episode's end
+    assert len(step_pairs({k: v[:1] for k, v in play.items()})) == 0
+
+
+def _two_step_task(n=64, side=16, seed=0):
+    """First images red or blue pay 0 for either first action and go on to an image coloured
+    by that action; the second action pays +1 where it matches the first image's colour:
+    one step's reward cannot tell red from blue, the second step's can."""
+    rng = np.random.default_rng(seed)
+    colour = rng.integers(0, 2, n)
+    base = np.where(colour[:, None], [[30, 30, 200]], [[200, 30, 30]])[:, None, None, :]
+    images = np.clip(base + rng.integers(-60, 60, (n, side, side, 3)), 0, 255).astype(np.uint8)
+    first = rng.integers(0, n, 300)
+    a1, a2 = rng.integers(0, 2, 300), rng.integers(0, 2, 300)
+    after = np.array([rng.choice(np.flatnonzero(colour == a)) for a in a1])
+    rows = np.stack([first, after], 1).ravel()
+    nxt = np.stack([after, rng.integers(0, n, 300)], 1).ravel()
+    right = np.where(a2 == colour[first], REWARD_VALUES.index(1.0), REWARD_VALUES.index(-5.0))
+    play = {
+        "image_index": rows.astype(np.int64),
+        "action": np.stack([a1, a2], 1).ravel().astype(np.int64),
+        "reward_class": np.stack([np.full(300, REWARD_VALUES.index(0.0)), right], 1).ravel(),
+        "next_image_index": nxt.astype(np.int64),
+        "done": np.tile([0.0, 1.0], 300).astype(np.float32),
+    }
+    return images, play, colour
+
+
+def test_multistep_v_learns_what_the_second_step_pays_and_the_last_action():
+    images, play, colour = _two_step_task()
+    pairs = step_pairs(play)
+    assert len(pairs) == 300
+    torch.manual_seed(0)
+    cfg = VAEConfig(latent=2, size=16, objective="multistep")
+    vae, curve = train_vae(cfg, FitConfig(40, 8, 2e-3), images, images[:8],
+                           torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
+    assert np.isfinite(curve).all()
+    with torch.no_grad():
+        mu, _ = vae.encode(to_tensor(images[play["image_index"][pairs]]))
+        acts = torch.from_numpy(np.stack([play["action"][pairs], play["action"][pairs + 1]], 1))
+        both = torch.nn.functional.one_hot(acts, 4).float().flatten(1)
+        second = vae.second(torch.cat([mu, both], -1))[:, :4].argmax(1).numpy()
+        mu2, _ = vae.encode(to_tensor(images[play["next_image_index"][pairs]]))
+        recalled = vae.recall(mu2).argmax(1).numpy()
+    assert (second == play["reward_class"][pairs + 1]).mean() > 0.9  # chance: about 0.5
+    assert (recalled == play["action"][pairs]).mean() > 0.9  # the after image shows it
+
+
+def test_multistep_free_keeps_the_reconstruction_out_of_the_latent():
+    x = to_tensor(np.random.default_rng(0).integers(0, 255, (4, 16, 16, 3), dtype=np.uint8))
+    for objective, reaches in (("multistep", True), ("multistep-free", False)):
+        torch.manual_seed(0)
+        vae = VAE(VAEConfig(latent=2, size=16, objective=objective))
+        recon, _ = vae.loss(x)
+        recon.sum().backward()
+        encoder = sum(float(p.grad.abs().sum()) for p in vae.encoder.parameters()
+                      if p.grad is not None)  # fmt: skip
+        decoder = sum(float(p.grad.abs().sum()) for p in vae.decoder.parameters())
+        assert decoder > 0 and (encoder > 0) == reaches
+
+
+def test_multistep_objectives_need_pairs_of_steps():
+    images, play = _two_colour_task()
+    play["done"][:] = 1.0  # every episode one step long
+    cfg = VAEConfig(latent=2, size=16, objective="multistep")
+    with pytest.raises(ValueError, match="two steps or more"):
+        train_vae(cfg, FitConfig(1, 8, 1e-3), images, images[:8],
+                  torch.Generator().manual_seed(0), transitions=play)  # fmt: skip

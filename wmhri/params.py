@@ -40,7 +40,17 @@ SCHEMA: dict[str, Any] = {
     "vae": {
         "latent": (int, 1, 64),
         "beta": (float, 0.0, None),
-        "objective": (str, ("reconstruct", "augment", "predictive", "predictive-augment")),
+        "objective": (
+            str,
+            (
+                "reconstruct",
+                "augment",
+                "predictive",
+                "predictive-augment",
+                "multistep",
+                "multistep-free",
+            ),  # fmt: skip
+        ),
         "interact": (int, 0, None),
         "epochs": (int, 1, None),
         "batch_size": (int, 1, None),

@@ -16,9 +16,13 @@ from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch, FitConfig, fit
 
-OBJECTIVES = ("reconstruct", "augment", "predictive", "predictive-augment")
-AUGMENTED = ("augment", "predictive-augment")  # encode jittered copies (augment.py)
-PREDICTIVE = ("predictive", "predictive-augment")  # learn from rewards too (explore.py)
+OBJECTIVES = (
+    "reconstruct", "augment", "predictive", "predictive-augment", "multistep", "multistep-free"
+)  # fmt: skip
+MULTISTEP = ("multistep", "multistep-free")  # also the second step's reward, the last action
+AUGMENTED = ("augment", "predictive-augment", *MULTISTEP)  # encode jittered copies (augment.py)
+PREDICTIVE = ("predictive", "predictive-augment", *MULTISTEP)  # learn from rewards (explore.py)
+FREE = ("multistep-free",)  # the decoder learns from the latent; the latent not from the decoder
 
 
 @dataclass(frozen=True)
@@ -33,6 +37,17 @@ class VAEConfig:
     predict_weight: float = 300.0  # predictive: weight of the reward and episode-end terms
     consistency_weight: float = 1.0  # predictive: weight of the next-latent term (larger diverges)
     head_hidden: int = 64  # predictive: hidden units of the heads on (z, action)
+    head_batch: int = 0  # predictive: transitions per minibatch of images (0: as many)
+
+
+def _mlp(n_in: int, width: int, n_out: int) -> nn.Module:
+    return nn.Sequential(
+        nn.Linear(n_in, width),
+        nn.ReLU(),
+        nn.Linear(width, width),
+        nn.ReLU(),
+        nn.Linear(width, n_out),
+    )
 
 
 def _conv_block(cin: int, cout: int) -> nn.Module:
@@ -69,6 +84,9 @@ class VAE(nn.Module):
                 nn.ReLU(),
                 nn.Linear(width, len(REWARD_VALUES) + 1 + cfg.latent),
             )
+        if cfg.objective in MULTISTEP:  # the second step's reward and end; the last action
+            self.second = _mlp(cfg.latent + 2 * N_ACTIONS, cfg.head_hidden, len(REWARD_VALUES) + 1)
+            self.recall = _mlp(cfg.latent, cfg.head_hidden, N_ACTIONS)
 
     def encode(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """x (B, 3, H, W) in [0, 1] -> mu, logvar (B, D)."""
@@ -87,7 +105,8 @@ class VAE(nn.Module):
         `seen` (an augmented copy of x) when given, x itself otherwise."""
         mu, logvar = self.encode(x if seen is None else seen)
         z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
-        recon = ((self.decode(z) - x) ** 2).flatten(1).sum(1)
+        drawn = z.detach() if self.cfg.objective in FREE else z
+        recon = ((self.decode(drawn) - x) ** 2).flatten(1).sum(1)
         kl = 0.5 * (mu**2 + logvar.exp() - 1 - logvar).sum(1)
         return recon, kl
 
@@ -115,6 +134,35 @@ class VAE(nn.Module):
             target = self.encode(x_next)[0]
         consistency = ((out[:, k + 1 :] - target) ** 2).sum(-1) * (1 - done)
         return ce + end, consistency
+
+    def multistep_loss(
+        self,
+        x: torch.Tensor,
+        actions: torch.Tensor,
+        second_reward: torch.Tensor,
+        second_done: torch.Tensor,
+        x_next: torch.Tensor,
+    ) -> torch.Tensor:
+        """Per-sample (B,) losses of what one step's reward cannot tell apart, on pairs of
+        consecutive real steps: the cross-entropy of the second step's reward class and end
+        given (z of the first image, both actions), and that of the first action given the
+        second image's z alone (what the robot just did, such as the object it now holds).
+
+        Two states that pay the same for every action (pointing at 1 or at 2 while holding
+        3: put 3 back) differ in what the next action pays, and states after which every
+        action pays the same (a handover asked while holding 1, 2 or 3) differ in what led
+        there. Actions and rewards only: no state label."""
+        mu, logvar = self.encode(x)
+        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
+        both = F.one_hot(actions, N_ACTIONS).to(z.dtype).flatten(1)  # (B, 2 * A)
+        out = self.second(torch.cat([z, both], -1))
+        k = len(REWARD_VALUES)
+        ce = F.cross_entropy(out[:, :k], second_reward, reduction="none")
+        end = F.binary_cross_entropy_with_logits(out[:, k], second_done, reduction="none")
+        mu2, logvar2 = self.encode(x_next)
+        z2 = mu2 + torch.randn_like(mu2) * (0.5 * logvar2).exp()
+        recall = F.cross_entropy(self.recall(z2), actions[:, 0], reduction="none")
+        return ce + end + recall
 
 
 def to_tensor(images: np.ndarray) -> torch.Tensor:
@@ -171,6 +219,9 @@ def train_vae(
     `consistency_weight`) on a random minibatch of `transitions`
     (explore.random_transitions; indices into `train_images`): rewards and episode ends,
     never state labels. `predictive-augment` does both, jittering the heads' images too.
+    `multistep` adds `VAE.multistep_loss` (same weight) on a minibatch of consecutive step
+    pairs; `multistep-free` also stops the reconstruction's gradient at the latent, so only
+    the heads and the KL shape it and the decoder learns to draw what they kept.
     The validation loss is the VAE's alone.
     """
     vae = VAE(cfg).to(device)
@@ -179,6 +230,9 @@ def train_vae(
             raise ValueError("the predictive objective needs real transitions")
         bank = to_tensor(train_images).to(device)
         play = {k: torch.from_numpy(v).to(device) for k, v in transitions.items()}
+        pairs = torch.from_numpy(step_pairs(transitions)).to(device)
+        if cfg.objective in MULTISTEP and len(pairs) == 0:
+            raise ValueError("the multistep objectives need episodes of two steps or more")
 
     def loss_fn(batch: Batch) -> torch.Tensor:
         x = batch["x"]
@@ -187,7 +241,8 @@ def train_vae(
         recon, kl = vae.loss(x, seen)
         loss = (recon + cfg.beta * kl).mean()
         if cfg.objective in PREDICTIVE and vae.training:
-            i = torch.randint(len(play["action"]), (len(x),), generator=gen).to(bank.device)
+            n = cfg.head_batch or len(x)
+            i = torch.randint(len(play["action"]), (n,), generator=gen).to(bank.device)
             now = bank[play["image_index"][i]]
             outcome, consistency = vae.predictive_loss(
                 augment(now, gen) if cfg.objective in AUGMENTED else now,
@@ -198,6 +253,17 @@ def train_vae(
             )
             loss = loss + cfg.predict_weight * outcome.mean()
             loss = loss + cfg.consistency_weight * consistency.mean()
+        if cfg.objective in MULTISTEP and vae.training:
+            n = cfg.head_batch or len(x)
+            j = pairs[torch.randint(len(pairs), (n,), generator=gen).to(bank.device)]
+            ahead = vae.multistep_loss(
+                augment(bank[play["image_index"][j]], gen),
+                torch.stack([play["action"][j], play["action"][j + 1]], -1),
+                play["reward_class"][j + 1],
+                play["done"][j + 1],
+                augment(bank[play["next_image_index"][j]], gen),
+            )
+            loss = loss + cfg.predict_weight * ahead.mean()
         return loss
 
     curve = fit(
@@ -210,6 +276,16 @@ def train_vae(
         "train-vae",
     )
     return vae, curve
+
+
+def step_pairs(transitions: dict[str, np.ndarray]) -> np.ndarray:
+    """Indices i of `transitions` (explore.random_transitions, in episode order) whose row
+    i + 1 is the next step of the same episode."""
+    if len(transitions["action"]) < 2:
+        return np.zeros(0, np.int64)
+    went_on = transitions["done"][:-1] == 0
+    joined = transitions["image_index"][1:] == transitions["next_image_index"][:-1]
+    return np.flatnonzero(went_on & joined).astype(np.int64)
 
 
 def probe_predictions(
