@@ -19,6 +19,7 @@ vae:  # train-vae
   beta: 1.0
   objective: reconstruct  # the paper's VAE; augment: encode jittered copies (wmhri/augment.py)
   interact: 0  # predictive only: real random-action episodes V learns rewards from
+  head_batch: 128  # predictive only: transitions the heads learn from per minibatch of images
   epochs: 60
   batch_size: 32
   lr: 0.001

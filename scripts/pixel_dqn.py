@@ -53,6 +53,7 @@ def main() -> None:
     ap.add_argument("--batch-size", type=int, default=64)
     ap.add_argument("--epsilon-decay", type=int, default=200)
     ap.add_argument("--no-jitter", action="store_true", help="no DrQ augmentation")
+    ap.add_argument("--out", type=Path, default=OUT, help="rows (JSON), appended to")
     args = ap.parse_args()
     set_threads()
     params = yaml.safe_load(Path("params.yaml").read_text())
@@ -61,7 +62,7 @@ def main() -> None:
         obs_dim=1, hidden=c["hidden"], gamma=c["gamma"], lr=args.lr, batch_size=args.batch_size,
         target_every=c["target_every"], epsilon_decay=args.epsilon_decay,
     )  # fmt: skip
-    rows = json.loads(OUT.read_text())["runs"] if OUT.exists() else []
+    rows = json.loads(args.out.read_text())["runs"] if args.out.exists() else []
     with tempfile.TemporaryDirectory() as tmp:
         test = ImageBank.load(bank(Path(tmp), args.style, params["images"]["test_seed"], "test"))
         for seed in map(int, args.seeds.split(",")):
@@ -80,7 +81,7 @@ def main() -> None:
                 "threads": os.environ.get("OMP_NUM_THREADS", "unset"),
             })  # fmt: skip
             print(json.dumps(rows[-1]), flush=True)
-            OUT.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
+            args.out.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
     got = [r for r in rows if r["style"] == args.style]
     s = np.array([r["test_success"] for r in got])
     lo, hi = np.clip(t_interval(s), 0, 1) if len(s) > 1 else (np.nan, np.nan)

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -69,7 +70,8 @@ def one_run(
     w.mkdir()
     longer = ("--epochs", epochs) if epochs else ()
     t0 = time.perf_counter()
-    interact = ("--interact", INTERACT) if objective.startswith("predictive") else ()
+    predictive = objective.startswith(("predictive", "multistep"))
+    interact = ("--interact", INTERACT) if predictive else ()
     run("train-vae", "--images", bank, "--objective", objective, *interact, *longer, "--seed", seed,
         "--out", w / "vae.h5", "--metrics", w / "vae.json", "--plots", w)  # fmt: skip
     v_seconds = time.perf_counter() - t0
@@ -94,6 +96,8 @@ def one_run(
         "dream_success": json.loads((w / "e.json").read_text())["success_rate"],
         "train_vae_seconds": round(v_seconds, 1),
         "vae_real_episodes": json.loads((w / "vae.json").read_text())["real_episodes"],
+        "head_batch": load_vae(w / "vae.h5")[0].cfg.head_batch if predictive else None,
+        "threads": os.environ.get("OMP_NUM_THREADS", "unset"),
     }
 
 
@@ -127,9 +131,10 @@ def main() -> None:
     ap.add_argument("--objectives", default="reconstruct,augment,predictive-augment")
     ap.add_argument("--seeds", default="10,11,12")
     ap.add_argument("--epochs", type=int, help="V's epochs, if not params.yaml's")
+    ap.add_argument("--out", type=Path, default=OUT, help="rows (JSON), appended to")
     args = ap.parse_args()
     params = yaml.safe_load(Path("params.yaml").read_text())
-    rows = json.loads(OUT.read_text())["runs"] if OUT.exists() else []
+    rows = json.loads(args.out.read_text())["runs"] if args.out.exists() else []
     done = {(r["style"], r["objective"], r["seed"]) for r in rows}
     with tempfile.TemporaryDirectory() as tmp:
         for style in args.styles.split(","):
@@ -140,7 +145,7 @@ def main() -> None:
                         continue
                     rows.append(one_run(Path(tmp), style, objective, seed, params, args.epochs))
                     print(json.dumps(rows[-1]), flush=True)
-                    OUT.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
+                    args.out.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
     print(table(rows))
 
 

@@ -60,6 +60,13 @@ def command(
             "interaction in the metrics)."
         ),
     ] = 0,
+    head_batch: Annotated[
+        int,
+        typer.Option(
+            help="predictive: real transitions (and pairs of steps) the heads learn from per "
+            "minibatch of images."
+        ),
+    ] = D.head_batch,
     epochs: Annotated[int, typer.Option(help="Training epochs.")] = 60,
     batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 32,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
@@ -83,7 +90,7 @@ def command(
 ) -> None:
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
     check_options("vae", latent=latent, beta=beta, epochs=epochs, batch_size=batch_size, lr=lr)
-    check_options("vae", min_probe=min_probe, interact=interact)
+    check_options("vae", min_probe=min_probe, interact=interact, head_batch=head_batch)
     if objective in PREDICTIVE and interact < 1:
         raise UsageError(f"--objective {objective} needs --interact EPISODES (e.g. 2000)")
     check_options("", seed=seed)
@@ -94,7 +101,7 @@ def command(
     train, val = bank["split"] == 0, bank["split"] == 1
     set_threads()
     gen = seed_everything(seed)
-    cfg = VAEConfig(latent=latent, size=size, beta=beta, objective=objective)
+    cfg = VAEConfig(latent, size, beta=beta, objective=objective, head_batch=head_batch)
     x, s = bank["images"], bank["state"]
     names, task = tuple(str(n) for n in bank["state_names"]), bank.attrs.get("task", "pickplace")
     play = _play(objective, ImageBank(x[train], s[train], names=names, task=task), interact, seed)
@@ -108,7 +115,7 @@ def command(
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
     params = dict(latent=latent, beta=beta, objective=objective, interact=interact, epochs=epochs)
-    params |= dict(batch_size=batch_size, lr=lr, seed=seed)
+    params |= dict(head_batch=head_batch, batch_size=batch_size, lr=lr, seed=seed)
     inputs, attrs = {"images": images}, {"health": health, "task": task}
     checkpoints.save(
         out, "vae", vae, {"loss_curve": curve}, params=params, inputs=inputs, attrs=attrs

@@ -52,6 +52,7 @@ SCHEMA: dict[str, Any] = {
             ),  # fmt: skip
         ),
         "interact": (int, 0, None),
+        "head_batch": (int, 1, None),
         "epochs": (int, 1, None),
         "batch_size": (int, 1, None),
         "lr": (float, 0.0, None, OPEN),

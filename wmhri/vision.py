@@ -37,7 +37,7 @@ class VAEConfig:
     predict_weight: float = 300.0  # predictive: weight of the reward and episode-end terms
     consistency_weight: float = 1.0  # predictive: weight of the next-latent term (larger diverges)
     head_hidden: int = 64  # predictive: hidden units of the heads on (z, action)
-    head_batch: int = 0  # predictive: transitions per minibatch of images (0: as many)
+    head_batch: int = 128  # predictive: transitions (and step pairs) per minibatch of images
 
 
 def _mlp(n_in: int, width: int, n_out: int) -> nn.Module:
@@ -241,7 +241,7 @@ def train_vae(
         recon, kl = vae.loss(x, seen)
         loss = (recon + cfg.beta * kl).mean()
         if cfg.objective in PREDICTIVE and vae.training:
-            n = cfg.head_batch or len(x)
+            n = cfg.head_batch
             i = torch.randint(len(play["action"]), (n,), generator=gen).to(bank.device)
             now = bank[play["image_index"][i]]
             outcome, consistency = vae.predictive_loss(
@@ -254,7 +254,7 @@ def train_vae(
             loss = loss + cfg.predict_weight * outcome.mean()
             loss = loss + cfg.consistency_weight * consistency.mean()
         if cfg.objective in MULTISTEP and vae.training:
-            n = cfg.head_batch or len(x)
+            n = cfg.head_batch
             j = pairs[torch.randint(len(pairs), (n,), generator=gen).to(bank.device)]
             ahead = vae.multistep_loss(
                 augment(bank[play["image_index"][j]], gen),
