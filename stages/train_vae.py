@@ -144,24 +144,18 @@ def _real_cost(play: dict | None, episodes: int) -> dict[str, int]:
     return {"real_episodes": episodes if play is not None else 0, "real_steps": steps}
 
 
-_TO_PREDICTIVE = (
-    "try --objective predictive-augment --interact 2000 (learns what predicts rewards), more "
-    "images per state or --epochs, or --latent 8 (a fallback: the paper's V has 4)"
+_FALLBACK = "more images per state, or --latent 8 (a fallback: the paper's V has 4)"
+_TO_MULTISTEP = (
+    "try --objective multistep --interact 2000 (learns what the next two steps pay and what "
+    f"was just done), more --epochs, {_FALLBACK}"
 )
 REMEDIES = {  # what to try next, by the objective that fell short
-    "reconstruct": _TO_PREDICTIVE,
-    "augment": _TO_PREDICTIVE,
-    "predictive": "try --objective predictive-augment (the heads then cannot memorise single "
-    "images), more --epochs (150 helped on the photo style), more images per state, or "
-    "--latent 8 (a fallback: the paper's V has 4)",
-    "predictive-augment": "try --objective multistep (tells apart states that pay alike), "
-    "more --epochs (150 helped on the photo style), more images per state, or --latent 8 (a "
-    "fallback: the paper's V has 4)",
-    "multistep": "try --objective multistep-free (the background then cannot take the latent), "
-    "more --epochs or --interact, more images per state, or --latent 8 (a fallback: the "
-    "paper's V has 4)",
-    "multistep-free": "try more --epochs or --interact, more images per state, or --latent 8 (a "
-    "fallback: the paper's V has 4)",
+    "reconstruct": _TO_MULTISTEP,
+    "augment": _TO_MULTISTEP,
+    "predictive": _TO_MULTISTEP,
+    "predictive-augment": _TO_MULTISTEP,
+    "multistep": f"try more --epochs or --interact, {_FALLBACK}",
+    "multistep-free": f"try --objective multistep (keeps what the decoder draws), {_FALLBACK}",
 }
 
 

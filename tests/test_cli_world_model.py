@@ -169,7 +169,18 @@ CHOICES = [
     ("train-mdn", "--device", ("auto", "cpu", "cuda")),
     ("train-mdn", "--uncertainty", ("ensemble", "dropout")),
     ("train-controller", "--model-uncertainty", ("ensemble", "dropout")),
-    ("train-vae", "--objective", ("reconstruct", "augment", "predictive", "predictive-augment")),
+    (
+        "train-vae",
+        "--objective",
+        (
+            "reconstruct",
+            "augment",
+            "predictive",
+            "predictive-augment",
+            "multistep",
+            "multistep-free",
+        ),
+    ),  # fmt: skip
 ]
 
 
@@ -218,7 +229,7 @@ def test_vae_health_check_warns_and_strict_fails(cli, tiny_bank, tmp_path):
     assert r.exit_code == 0, r.stderr
     warning = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
     assert len(warning) == 1 and "below --min-probe 99%" in warning[0]
-    assert " read as " in warning[0] and "--objective predictive-augment" in warning[0]
+    assert " read as " in warning[0] and "--objective multistep --interact" in warning[0]
     png = cv2.imread(str(plots / "vae_latents.png"))
     assert png is not None and png.shape[0] >= 400
     shown = " ".join(cli("inspect", out).stdout.split())
@@ -253,7 +264,7 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     args = ("train-vae", "--images", tiny_bank, "--epochs", "1", "--plots", tmp_path)
     r = cli(*args, "--objective", "predictive", "--out", tmp_path / "v.h5")
     assert r.exit_code == 2 and "--interact" in r.stderr and not (tmp_path / "v.h5").exists()
-    r = cli(*args, "--objective", "predictive-augment", "--interact", "15",
+    r = cli(*args, "--objective", "multistep", "--interact", "15", "--head-batch", "16",
             "--out", tmp_path / "v.h5", "--metrics", tmp_path / "v.json")  # fmt: skip
     assert r.exit_code == 0, r.stderr
     warning = r.stderr[r.stderr.index("warning:") :]  # one epoch: the health check fails
@@ -261,4 +272,8 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     metrics = json.loads((tmp_path / "v.json").read_text())
     assert metrics["real_episodes"] == 15 and metrics["real_steps"] >= 15
     vae, art = load_vae(tmp_path / "v.h5")
-    assert hasattr(vae, "heads") and art.params["interact"] == 15
+    assert hasattr(vae, "heads") and hasattr(vae, "second") and art.params["interact"] == 15
+    assert vae.cfg.head_batch == 16 and art.params["head_batch"] == 16
+    r = cli(*args, "--objective", "multistep", "--interact", "15", "--head-batch", "0",
+            "--out", tmp_path / "v2.h5")  # fmt: skip
+    assert r.exit_code == 2 and "--head-batch" in r.stderr and not (tmp_path / "v2.h5").exists()
