@@ -74,6 +74,7 @@ def main() -> None:
             result = evaluate_pixels(agent, test, ev["runs"], ev["episodes"], ev["seed"])
             rows.append({
                 "style": args.style, "seed": seed, "jitter": not args.no_jitter,
+                "role": "tuning" if seed in params["tuning_seeds"] else "reporting",
                 "lr": args.lr, "batch_size": args.batch_size, **summary(curve),
                 "test_success": result["success_rate"],
                 "test_policy_accuracy": result["policy_accuracy"],
@@ -82,7 +83,7 @@ def main() -> None:
             })  # fmt: skip
             print(json.dumps(rows[-1]), flush=True)
             args.out.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
-    got = [r for r in rows if r["style"] == args.style]
+    got = rows[len(rows) - len(args.seeds.split(",")) :]  # this invocation's seeds
     s = np.array([r["test_success"] for r in got])
     lo, hi = np.clip(t_interval(s), 0, 1) if len(s) > 1 else (np.nan, np.nan)
     solved = [r["episodes_to_solve"] for r in got]

@@ -17,6 +17,9 @@ and a Markdown table is printed.
 
     .venv/bin/python scripts/vae_ablation.py [--styles render,photo]
         [--objectives reconstruct,augment,predictive-augment] [--seeds 10,11,12] [--epochs N]
+
+The predictive objectives' heads learn from params.yaml's `vae.head_batch` transitions per
+minibatch (the table labels each row with it; rows made before it existed had 32).
 """
 
 from __future__ import annotations
@@ -101,17 +104,23 @@ def one_run(
     }
 
 
+def label(row: dict) -> str:
+    """The objective, with the heads' batch for the predictive ones (rows from before
+    --head-batch existed had 32)."""
+    if not row["objective"].startswith(("predictive", "multistep")):
+        return row["objective"]
+    return f"{row['objective']} (head batch {row.get('head_batch') or 32})"
+
+
 def table(rows: list[dict]) -> str:
     lines = [
         "| style | objective | seeds | V probe, test bank | M's TV (mean / worst) "
         "| dream-only success (mean ± std) | 95% t |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    cells = sorted(
-        {(r["style"], r["objective"]) for r in rows}, key=lambda c: (c[0] != "render", c)
-    )
+    cells = sorted({(r["style"], label(r)) for r in rows}, key=lambda c: (c[0] != "render", c))
     for style, objective in cells:
-        got = [r for r in rows if (r["style"], r["objective"]) == (style, objective)]
+        got = [r for r in rows if (r["style"], label(r)) == (style, objective)]
         probe = np.array([r["test_probe"] for r in got])
         s = np.array([r["dream_success"] for r in got])
         lo, hi = np.clip(t_interval(s), 0, 1) if len(s) > 1 else (float("nan"), float("nan"))
@@ -135,12 +144,13 @@ def main() -> None:
     args = ap.parse_args()
     params = yaml.safe_load(Path("params.yaml").read_text())
     rows = json.loads(args.out.read_text())["runs"] if args.out.exists() else []
-    done = {(r["style"], r["objective"], r["seed"]) for r in rows}
+    done = {(r["style"], label(r), r["seed"]) for r in rows}
     with tempfile.TemporaryDirectory() as tmp:
         for style in args.styles.split(","):
             for seed in map(int, args.seeds.split(",")):
                 for objective in args.objectives.split(","):
                     tag = objective + (f", {args.epochs} epochs" if args.epochs else "")
+                    tag = label({"objective": tag, "head_batch": params["vae"]["head_batch"]})
                     if (style, tag, seed) in done:
                         continue
                     rows.append(one_run(Path(tmp), style, objective, seed, params, args.epochs))

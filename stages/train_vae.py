@@ -21,6 +21,7 @@ from wmhri.scenes import refuse_test_bank
 from wmhri.task import STATE_NAMES
 from wmhri.training import FitConfig
 from wmhri.vision import (
+    MULTISTEP,
     OBJECTIVES,
     PREDICTIVE,
     VAEConfig,
@@ -29,6 +30,7 @@ from wmhri.vision import (
     pca_2d,
     probe_confusions,
     probe_predictions,
+    step_pairs,
     train_vae,
     validation_metrics,
 )
@@ -135,7 +137,11 @@ def _play(objective: str, bank: ImageBank, episodes: int, seed: int) -> dict | N
     """The random-action transitions a predictive V learns from (None for the others)."""
     if objective not in PREDICTIVE:
         return None
-    return random_transitions(bank, episodes, seed)
+    play = random_transitions(bank, episodes, seed)
+    if objective in MULTISTEP and len(step_pairs(play)) == 0:
+        raise UsageError(f"--interact {episodes}: no episode of two steps; --objective "
+                         f"{objective} learns from pairs of steps: play more")  # fmt: skip
+    return play
 
 
 def _real_cost(play: dict | None, episodes: int) -> dict[str, int]:

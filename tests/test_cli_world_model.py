@@ -277,3 +277,6 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     r = cli(*args, "--objective", "multistep", "--interact", "15", "--head-batch", "0",
             "--out", tmp_path / "v2.h5")  # fmt: skip
     assert r.exit_code == 2 and "--head-batch" in r.stderr and not (tmp_path / "v2.h5").exists()
+    r = cli(*args, "--objective", "multistep", "--interact", "1", "--out", tmp_path / "v3.h5")
+    assert r.exit_code == 2 and "no episode of two steps" in r.stderr  # one random step ends it
+    assert "Traceback" not in r.stderr and not (tmp_path / "v3.h5").exists()

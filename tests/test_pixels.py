@@ -52,9 +52,21 @@ def test_pixel_dqn_learns_to_read_the_pixels():
     cfg = ControllerConfig(obs_dim=1, hidden=32, lr=3e-3, batch_size=32, epsilon_decay=100)
     agent, curve = train_pixel_dqn(bank, 400, cfg, seed=0, jitter=False, probe_every=20)
     got = summary(curve)
-    assert agent.target.gen is None  # the target network rates next images unjittered
     assert got["episodes"] == 400 and got["real_steps"] == curve.real_steps[-1]
     assert curve.probe_values[0] <= 0.34 and got["final_probe"] >= 0.5, curve.probe_values
     result = evaluate_pixels(agent, bank, runs=2, episodes=20, seed=5)
     assert result["policy_accuracy"] == got["final_probe"]  # the same greedy policy
     assert 0.0 <= result["success_rate"] <= 1.0 and len(result["per_run"]) == 2
+
+
+def test_jittered_training_runs_and_keeps_the_target_clean():
+    """The reported runs' path: DrQ jitter inside DQN's updates, the target synced by
+    state dict (the image table is not part of it, so each net keeps its bank)."""
+    bank = colour_bank()
+    cfg = ControllerConfig(obs_dim=1, hidden=16, batch_size=16, target_every=5, learning_starts=8)
+    agent, _ = train_pixel_dqn(bank, 40, cfg, seed=1, jitter=True, probe_every=20)
+    assert agent.updates > 10 and agent.q.gen is not None
+    assert "images" not in agent.q.state_dict()
+    idx = torch.tensor([[0.0], [7.0]])
+    with torch.no_grad():  # how the target is used: no jitter, so repeatable
+        assert torch.equal(agent.target(idx), agent.target(idx))

@@ -7,7 +7,7 @@ with a Q-network that reads images instead of latents. The replay buffer stores 
 observation as its index into the bank (one float), so 50,000 transitions cost 400 kB, not
 600 MB; the network looks the images up. As DrQ does, every image a gradient step sees is
 randomly shifted, zoomed and colour-jittered (`augment.augment`); acting and the target
-network see the images as they are.
+network (always under no_grad) see the images as they are.
 """
 
 from __future__ import annotations
@@ -90,8 +90,7 @@ def train_pixel_dqn(
     gen = torch.Generator().manual_seed(seed)
     torch.manual_seed(seed)
     q = PixelQNet(bank.images, cfg.hidden, gen if jitter else None)
-    agent = DQN(cfg, np.random.default_rng([seed, 1]), q=q)
-    agent.target.gen = None  # the target rates next images as they are
+    agent = DQN(cfg, np.random.default_rng([seed, 1]), q=q)  # its target runs under no_grad
     observer = IndexObserver(len(bank.images))
 
     def probe(a: DQN) -> float:
