@@ -6,7 +6,7 @@ import pytest
 
 from wmhri import artefacts, checkpoints
 from wmhri.model import load_mdn
-from wmhri.vision import VAE, VAEConfig, load_vae
+from wmhri.vision import OBJECTIVES, VAE, VAEConfig, load_vae
 
 
 def test_chain_writes_every_artefact(chain):
@@ -169,18 +169,7 @@ CHOICES = [
     ("train-mdn", "--device", ("auto", "cpu", "cuda")),
     ("train-mdn", "--uncertainty", ("ensemble", "dropout")),
     ("train-controller", "--model-uncertainty", ("ensemble", "dropout")),
-    (
-        "train-vae",
-        "--objective",
-        (
-            "reconstruct",
-            "augment",
-            "predictive",
-            "predictive-augment",
-            "multistep",
-            "multistep-free",
-        ),
-    ),  # fmt: skip
+    ("train-vae", "--objective", OBJECTIVES),
 ]
 
 
