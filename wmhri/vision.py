@@ -76,14 +76,8 @@ class VAE(nn.Module):
             *[_deconv_block(a, b, i == len(rev) - 2) for i, (a, b) in enumerate(pairwise(rev))]
         )
         if cfg.objective in PREDICTIVE:  # reward class (4), end (1) and next latent (D)
-            width = cfg.head_hidden
-            self.heads = nn.Sequential(
-                nn.Linear(cfg.latent + N_ACTIONS, width),
-                nn.ReLU(),
-                nn.Linear(width, width),
-                nn.ReLU(),
-                nn.Linear(width, len(REWARD_VALUES) + 1 + cfg.latent),
-            )
+            out = len(REWARD_VALUES) + 1 + cfg.latent
+            self.heads = _mlp(cfg.latent + N_ACTIONS, cfg.head_hidden, out)
         if cfg.objective in MULTISTEP:  # the second step's reward and end; the last action
             self.second = _mlp(cfg.latent + 2 * N_ACTIONS, cfg.head_hidden, len(REWARD_VALUES) + 1)
             self.recall = _mlp(cfg.latent, cfg.head_hidden, N_ACTIONS)
@@ -92,6 +86,11 @@ class VAE(nn.Module):
         """x (B, 3, H, W) in [0, 1] -> mu, logvar (B, D)."""
         mu, logvar = self.to_stats(self.encoder(x)).chunk(2, dim=-1)
         return mu, logvar.clamp(-12.0, 6.0)
+
+    def draw(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """A latent drawn from q(z|x) by the reparameterisation, and q's mu and logvar."""
+        mu, logvar = self.encode(x)
+        return mu + torch.randn_like(mu) * (0.5 * logvar).exp(), mu, logvar
 
     def decode(self, z: torch.Tensor) -> torch.Tensor:
         """z (B, D) -> reconstruction (B, 3, H, W) in [0, 1]."""
@@ -103,8 +102,7 @@ class VAE(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Per-sample (reconstruction of x summed over pixels, KL), each (B,), encoding
         `seen` (an augmented copy of x) when given, x itself otherwise."""
-        mu, logvar = self.encode(x if seen is None else seen)
-        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
+        z, mu, logvar = self.draw(x if seen is None else seen)
         drawn = z.detach() if self.cfg.objective in FREE else z
         recon = ((self.decode(drawn) - x) ** 2).flatten(1).sum(1)
         kl = 0.5 * (mu**2 + logvar.exp() - 1 - logvar).sum(1)
@@ -124,8 +122,7 @@ class VAE(nn.Module):
         next image's latent mean, held fixed as in TD-MPC's latent consistency). What a
         background or a light changes predicts none of these, so the latent has no reason to
         keep it."""
-        mu, logvar = self.encode(x)
-        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()  # (B, D)
+        z = self.draw(x)[0]  # (B, D)
         out = self.heads(torch.cat([z, F.one_hot(action, N_ACTIONS).to(z.dtype)], -1))
         k = len(REWARD_VALUES)
         ce = F.cross_entropy(out[:, :k], reward_class, reduction="none")
@@ -152,16 +149,13 @@ class VAE(nn.Module):
         3: put 3 back) differ in what the next action pays, and states after which every
         action pays the same (a handover asked while holding 1, 2 or 3) differ in what led
         there. Actions and rewards only: no state label."""
-        mu, logvar = self.encode(x)
-        z = mu + torch.randn_like(mu) * (0.5 * logvar).exp()
+        z = self.draw(x)[0]
         both = F.one_hot(actions, N_ACTIONS).to(z.dtype).flatten(1)  # (B, 2 * A)
         out = self.second(torch.cat([z, both], -1))
         k = len(REWARD_VALUES)
         ce = F.cross_entropy(out[:, :k], second_reward, reduction="none")
         end = F.binary_cross_entropy_with_logits(out[:, k], second_done, reduction="none")
-        mu2, logvar2 = self.encode(x_next)
-        z2 = mu2 + torch.randn_like(mu2) * (0.5 * logvar2).exp()
-        recall = F.cross_entropy(self.recall(z2), actions[:, 0], reduction="none")
+        recall = F.cross_entropy(self.recall(self.draw(x_next)[0]), actions[:, 0], reduction="none")
         return ce + end + recall
 
 
