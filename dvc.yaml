@@ -165,15 +165,84 @@ stages:
       - data/metrics/collect.json:
           cache: false
 
+  iterate:  # World Models' iterative procedure: a stage per entry of iterate.rounds (none
+    # by default); train-mdn then learns from the last round's transitions (mdn.transitions)
+    foreach: ${iterate.rounds}
+    do:
+      cmd: >-
+        wmhri iterate --rounds ${item} --out data/iterate/${item} --episodes ${iterate.episodes}
+        --epsilon ${iterate.epsilon} --imagined-episodes ${iterate.imagined_episodes}
+        --epsilon-decay ${iterate.epsilon_decay} --params params.yaml --seed ${seed}
+      deps:
+        - data/images.h5
+        - data/vae.h5
+        - data/transitions.h5
+        - stages/_mdn.py
+        - stages/_options.py
+        - stages/_shared.py
+        - stages/iterate.py
+        - stages/recollect.py
+        - stages/train_controller.py
+        - stages/train_mdn.py
+        - wmhri/artefacts.py
+        - wmhri/atomic.py
+        - wmhri/augment.py
+        - wmhri/checkpoints.py
+        - wmhri/controller.py
+        - wmhri/dropout.py
+        - wmhri/dyna.py
+        - wmhri/ensemble.py
+        - wmhri/env.py
+        - wmhri/evaluation.py
+        - wmhri/fast_step.py
+        - wmhri/imagination.py
+        - wmhri/learn.py
+        - wmhri/learn_model.py
+        - wmhri/model.py
+        - wmhri/optim.py
+        - wmhri/params.py
+        - wmhri/planning.py
+        - wmhri/plots.py
+        - wmhri/render.py
+        - wmhri/rnn.py
+        - wmhri/rollout.py
+        - wmhri/runtime.py
+        - wmhri/scenes.py
+        - wmhri/sources.py
+        - wmhri/task.py
+        - wmhri/tasks/__init__.py
+        - wmhri/tasks/memory.py
+        - wmhri/tasks/sequence.py
+        - wmhri/training.py
+        - wmhri/vision.py
+      params:
+        - task
+        - seed
+        - iterate
+        - mdn.components
+        - mdn.hidden
+        - mdn.epochs
+        - mdn.batch_size
+        - mdn.lr
+        - mdn.val_fraction
+        - mdn.ensemble
+        - mdn.uncertainty
+        - mdn.dropout
+        - mdn.arch
+        - mdn.rnn_state
+        - controller
+      outs:
+        - data/iterate/${item}
+
   train-mdn:
     cmd: >-
       wmhri train-mdn --components ${mdn.components} --hidden ${mdn.hidden}
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
       --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble}
       --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --arch ${mdn.arch}
-      --rnn-state ${mdn.rnn_state} --seed ${seed}
+      --rnn-state ${mdn.rnn_state} --transitions ${mdn.transitions} --seed ${seed}
     deps:
-      - data/transitions.h5
+      - ${mdn.transitions}
       - data/vae.h5
       - data/images.h5
       - stages/_mdn.py

@@ -32,6 +32,7 @@ collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning
   epsilon: 0.25  # oracle-epsilon only
 
 mdn:  # train-mdn
+  transitions: data/transitions.h5  # what M learns from: collect's, or iterate's last round
   components: 8
   hidden: 32
   epochs: 4
@@ -44,6 +45,14 @@ mdn:  # train-mdn
   arch: mlp
   rnn_state: 32
 
+iterate:  # iterate: World Models' iterative procedure, off by default (no rounds)
+  # [4] adds the stage iterate@4: 4 rounds of train-mdn -> dream C -> recollect after collect;
+  # point mdn.transitions at data/iterate/4/transitions.h5 so M learns from all of it
+  rounds: []
+  episodes: 2000  # recollect: new real episodes a round
+  epsilon: 0.1  # recollect: random-action probability
+  imagined_episodes: 5000  # each round's dream C
+  epsilon_decay: 2500
 controller:  # train-controller (C), shared by the sources
   hidden: 32
   gamma: 0.9

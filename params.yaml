@@ -32,6 +32,7 @@ collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning
   epsilon_floor: 0.0  # epsilon-greedy: exploration kept after the decay (memory tasks need it)
 
 mdn:  # train-mdn
+  transitions: data/transitions.h5  # what M learns from: collect's, or iterate's last round
   components: 48
   hidden: 128
   epochs: 80
@@ -44,6 +45,14 @@ mdn:  # train-mdn
   arch: mlp  # mlp: M on (z, a); rnn: an MDN-RNN whose state h C reads beside z
   rnn_state: 32  # rnn: size of the GRU state h
 
+iterate:  # iterate: World Models' iterative procedure, off by default (no rounds)
+  # [4] adds the stage iterate@4: 4 rounds of train-mdn -> dream C -> recollect after collect;
+  # point mdn.transitions at data/iterate/4/transitions.h5 so M learns from all of it
+  rounds: []
+  episodes: 2000  # recollect: new real episodes a round
+  epsilon: 0.1  # recollect: random-action probability
+  imagined_episodes: 5000  # each round's dream C
+  epsilon_decay: 2500
 controller:  # train-controller (C), shared by the sources
   hidden: 64
   gamma: 0.9

@@ -17,6 +17,10 @@ and a Markdown table is printed.
 
     .venv/bin/python scripts/vae_ablation.py [--styles render,photo]
         [--objectives reconstruct,augment,predictive-augment] [--seeds 10,11,12] [--epochs N]
+        [--latent D]
+
+`--latent` widens V's latent from the paper's 4 (the documented fallback); M and C read
+the wider latent as they would through the pipeline (`vae.latent`).
 
 The predictive objectives' heads learn from params.yaml's `vae.head_batch` transitions per
 minibatch (the table labels each row with it; rows made before it existed had 32).
@@ -59,9 +63,19 @@ def test_probe(vae_path: Path, train_bank: Path, test_bank: Path) -> float:
     return float((predicted == test.states).mean())
 
 
+def variant(objective: str, epochs: int | None, latent: int | None) -> str:
+    """The row's objective with what differs from params.yaml's V."""
+    return (
+        objective
+        + (f", {epochs} epochs" if epochs else "")
+        + (f", latent {latent}" if latent else "")
+    )
+
+
 def one_run(
-    d: Path, style: str, objective: str, seed: int, params: dict, epochs: int | None
-) -> dict:
+    d: Path, style: str, objective: str, seed: int, params: dict, epochs: int | None,
+    latent: int | None = None,
+) -> dict:  # fmt: skip
     bank, test = d / f"{style}-{seed}-images.h5", d / f"{style}-test.h5"
     if not bank.exists():
         run("generate-images", "--style", style, "--seed", seed, "--out", bank, "--plot",
@@ -69,9 +83,10 @@ def one_run(
     if not test.exists():
         run("generate-images", "--style", style, "--seed", params["images"]["test_seed"],
             "--role", "test", "--out", test, "--plot", d / "sheet.png")  # fmt: skip
-    w = d / f"{style}-{objective}-{seed}-{epochs}"
+    w = d / f"{style}-{objective}-{seed}-{epochs}-{latent}"
     w.mkdir()
     longer = ("--epochs", epochs) if epochs else ()
+    longer += ("--latent", latent) if latent else ()
     t0 = time.perf_counter()
     predictive = objective.startswith(("predictive", "multistep"))
     interact = ("--interact", INTERACT) if predictive else ()
@@ -90,7 +105,7 @@ def one_run(
     fidelity = json.loads((w / "mdn.json").read_text())["fidelity"]
     return {
         "style": style,
-        "objective": objective + (f", {epochs} epochs" if epochs else ""),
+        "objective": variant(objective, epochs, latent),
         "seed": seed,
         "val_probe": json.loads((w / "vae.json").read_text())["probe_accuracy"],
         "test_probe": test_probe(w / "vae.h5", bank, test),
@@ -140,6 +155,7 @@ def main() -> None:
     ap.add_argument("--objectives", default="reconstruct,augment,predictive-augment")
     ap.add_argument("--seeds", default="10,11,12")
     ap.add_argument("--epochs", type=int, help="V's epochs, if not params.yaml's")
+    ap.add_argument("--latent", type=int, help="V's latent dimensions, if not params.yaml's")
     ap.add_argument("--out", type=Path, default=OUT, help="rows (JSON), appended to")
     args = ap.parse_args()
     params = yaml.safe_load(Path("params.yaml").read_text())
@@ -149,11 +165,13 @@ def main() -> None:
         for style in args.styles.split(","):
             for seed in map(int, args.seeds.split(",")):
                 for objective in args.objectives.split(","):
-                    tag = objective + (f", {args.epochs} epochs" if args.epochs else "")
+                    tag = variant(objective, args.epochs, args.latent)
                     tag = label({"objective": tag, "head_batch": params["vae"]["head_batch"]})
                     if (style, tag, seed) in done:
                         continue
-                    rows.append(one_run(Path(tmp), style, objective, seed, params, args.epochs))
+                    rows.append(
+                        one_run(Path(tmp), style, objective, seed, params, args.epochs, args.latent)
+                    )
                     print(json.dumps(rows[-1]), flush=True)
                     args.out.write_text(json.dumps({"runs": rows}, indent=2) + "\n")
     print(table(rows))

@@ -20,6 +20,7 @@ SECTIONS = {  # report's only key, its targets, is read from params.yaml by the 
     "train-controller": "controller",
     "dream": "dream",
     "evaluate": "evaluate",
+    "iterate": "iterate",
 }
 
 
@@ -32,7 +33,9 @@ def _defaults(command: str) -> dict:
 def test_cli_defaults_equal_params_yaml(command, section):
     defaults = _defaults(command)
     for key, value in PARAMS[section].items():
-        if key in ("sources", "test_seed"):  # test_seed: the test bank's --seed (dvc.yaml)
+        # test_seed: the test bank's --seed; rounds: a stage per entry, each its --rounds;
+        # transitions: train-mdn's input, given in dvc.yaml (the CLI's default is collect's)
+        if key in ("sources", "test_seed", "rounds", "transitions"):
             continue
         assert key in defaults, f"params.yaml {section}.{key} is no option of {command}"
         assert defaults[key] == value, f"{command} --{key}: {defaults[key]} != {value}"
@@ -152,6 +155,7 @@ def _closure(path: Path) -> set[Path]:
 # Modules that cannot change a stage's outputs: terminal display, error messages, and the
 # package's __init__ (its version changes only with code that is listed anyway).
 NO_OUTPUT_EFFECT = {ROOT / "wmhri" / n for n in ("console.py", "errors.py", "__init__.py")}
+NO_OUTPUT_EFFECT |= {ROOT / "stages" / "__init__.py"}  # empty: `from stages import x`
 
 
 def test_every_stage_lists_the_code_it_runs_as_deps():

@@ -119,6 +119,7 @@ def _register() -> None:
         export,
         generate_images,
         inspect,
+        iterate,
         recollect,
         report,
         train_controller,
@@ -130,6 +131,7 @@ def _register() -> None:
     app.command("train-vae")(train_vae.command)
     app.command("collect")(collect.command)
     app.command("recollect")(recollect.command)
+    app.command("iterate")(iterate.command)
     app.command("train-mdn")(train_mdn.command)
     app.command("train-controller")(train_controller.command)
     app.command("dream")(dream.command)

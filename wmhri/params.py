@@ -25,6 +25,7 @@ _SOURCE: dict[str, Rule] = {
 }
 SEEDS = "seeds"  # a non-empty list of distinct seeds, each an int >= 0: checked below
 TARGETS = "targets"  # a list of {source, metric, min | max}: checked below
+ROUNDS = "rounds"  # a list (maybe empty) of distinct ints >= 1: checked below
 SCHEMA: dict[str, Any] = {
     "task": (str, ("pickplace", "memory", "sequence")),
     "seed": (int, 0, SEED_MAX),
@@ -76,6 +77,14 @@ SCHEMA: dict[str, Any] = {
         "dropout": (float, 0.0, 1.0, OPEN),
         "arch": (str, ("mlp", "rnn")),
         "rnn_state": (int, 1, 1024),
+        "transitions": (str, ()),
+    },
+    "iterate": {
+        "rounds": ROUNDS,
+        "episodes": (int, 1, None),
+        "epsilon": (float, 0.0, 1.0),
+        "imagined_episodes": (int, 1, None),
+        "epsilon_decay": (int, 0, None),
     },
     "controller": {
         "hidden": (int, 1, None),
@@ -151,6 +160,8 @@ def _check(path: Path, data: Any, schema: dict[str, Any], prefix: str) -> None:
             _check_seeds(path, name, data[key])
         elif rule == TARGETS:
             _check_targets(path, name, data[key])
+        elif rule == ROUNDS:
+            _check_rounds(path, name, data[key])
         else:
             _check_value(path, name, data[key], rule)
     unknown = sorted(set(data) - set(schema))
@@ -205,6 +216,14 @@ def _check_seeds(path: Path, name: str, value: Any) -> None:
     if not ok or not all(type(v) is int and v >= 0 for v in value):
         raise WmhriError(
             f"{path}: '{name}' must be a non-empty list of distinct ints >= 0, got {value!r}"
+        )
+
+
+def _check_rounds(path: Path, name: str, value: Any) -> None:
+    ok = isinstance(value, list) and len(set(map(str, value))) == len(value)
+    if not ok or not all(type(v) is int and v >= 1 for v in value):
+        raise WmhriError(
+            f"{path}: '{name}' must be a list of distinct ints >= 1 (or []), got {value!r}"
         )
 
 
