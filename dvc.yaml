@@ -87,7 +87,8 @@ stages:
   train-vae:
     cmd: >-
       wmhri train-vae --latent ${vae.latent} --beta ${vae.beta} --objective ${vae.objective}
-      --interact ${vae.interact} --head-batch ${vae.head_batch} --epochs ${vae.epochs}
+      --interact ${vae.interact} --head-batch ${vae.head_batch} --balance ${vae.balance}
+      --epochs ${vae.epochs}
       --batch-size ${vae.batch_size} --lr ${vae.lr} --min-probe ${vae.min_probe} --seed ${seed}
     deps:
       - data/images.h5

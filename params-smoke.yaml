@@ -20,6 +20,7 @@ vae:  # train-vae
   objective: reconstruct  # the paper's VAE; augment: encode jittered copies (wmhri/augment.py)
   interact: 0  # predictive only: real random-action episodes V learns rewards from
   head_batch: 128  # predictive only: transitions the heads learn from per minibatch of images
+  balance: 0.0  # predictive only: reward classes weighted by frequency ** -balance
   epochs: 3
   batch_size: 32
   lr: 0.001

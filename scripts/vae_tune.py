@@ -1,14 +1,15 @@
 """Tune V's objective on a tuning seed's training bank: the validation probe, nothing else.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/vae_tune.py BANK OBJECTIVE EPOCHS HEAD_BATCH SEED
-        [LATENT]
+        [LATENT] [BALANCE]
 
 BANK is a `generate-images` training bank of a tuning seed (0, 1 or 2; e.g. `wmhri
 generate-images --style photo --seed 0 --out photo0.h5`). V is trained as train-vae would
 (2,000 random-action play episodes for the predictive objectives) and the nearest-centroid
 probe is taken on the bank's validation split, with the three worst confusions, and on the
 training split itself (how far V overfits its 80 images a state). LATENT defaults to the
-paper's 4. The row is appended to data/metrics/vae_tuning.json. No test bank is read.
+paper's 4, BALANCE (train-vae --balance) to 0. The row is appended to
+data/metrics/vae_tuning.json. No test bank is read.
 """
 
 from __future__ import annotations
@@ -33,11 +34,12 @@ def main() -> None:
     bank_path, objective, epochs, head_batch, seed = sys.argv[1:6]
     epochs, head_batch, seed = int(epochs), int(head_batch), int(seed)
     latent = int(sys.argv[6]) if len(sys.argv) > 6 else 4
+    balance = float(sys.argv[7]) if len(sys.argv) > 7 else 0.0
     set_threads()
     train, val = ImageBank.load(bank_path, split=0), ImageBank.load(bank_path, split=1)
     gen = seed_everything(seed)
     play = random_transitions(train, INTERACT, seed) if objective in PREDICTIVE else None
-    cfg = VAEConfig(latent, train.size, objective=objective, head_batch=head_batch)
+    cfg = VAEConfig(latent, train.size, objective=objective, head_batch=head_batch, balance=balance)
     t0 = time.perf_counter()
     vae, _ = train_vae(cfg, FitConfig(epochs, 32, 1e-3), train.images, val.images, gen, "cpu", play)
     predicted = probe_predictions(vae, val.images, train.images, train.states)
@@ -45,7 +47,7 @@ def main() -> None:
     on_train = probe_predictions(vae, train.images, train.images, train.states)
     row = {
         "bank": Path(bank_path).name, "objective": objective, "epochs": epochs,
-        "head_batch": head_batch, "seed": seed, "latent": latent,
+        "head_batch": head_batch, "seed": seed, "latent": latent, "balance": balance,
         "val_probe": float((predicted == val.states).mean()),
         "train_probe": float((on_train == train.states).mean()),
         "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated
 
@@ -69,6 +70,13 @@ def command(
             "minibatch of images."
         ),
     ] = D.head_batch,
+    balance: Annotated[
+        float,
+        typer.Option(
+            help="predictive: weigh the heads' reward classes by frequency ** -BALANCE (0: as "
+            "observed; 1: each class alike, so rare outcomes such as a handover's count)."
+        ),
+    ] = D.balance,
     epochs: Annotated[int, typer.Option(help="Training epochs.")] = 60,
     batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 32,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
@@ -93,6 +101,7 @@ def command(
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
     check_options("vae", latent=latent, beta=beta, epochs=epochs, batch_size=batch_size, lr=lr)
     check_options("vae", min_probe=min_probe, interact=interact, head_batch=head_batch)
+    check_options("vae", balance=balance)
     if objective in PREDICTIVE and interact < 1:
         raise UsageError(f"--objective {objective} needs --interact EPISODES (e.g. 2000)")
     check_options("", seed=seed)
@@ -104,6 +113,7 @@ def command(
     set_threads()
     gen = seed_everything(seed)
     cfg = VAEConfig(latent, size, beta=beta, objective=objective, head_batch=head_batch)
+    cfg = dataclasses.replace(cfg, balance=balance)
     x, s = bank["images"], bank["state"]
     names, task = tuple(str(n) for n in bank["state_names"]), bank.attrs.get("task", "pickplace")
     play = _play(objective, ImageBank(x[train], s[train], names=names, task=task), interact, seed)
@@ -117,7 +127,7 @@ def command(
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
     params = dict(latent=latent, beta=beta, objective=objective, interact=interact, epochs=epochs)
-    params |= dict(head_batch=head_batch, batch_size=batch_size, lr=lr, seed=seed)
+    params |= dict(head_batch=head_batch, balance=balance, batch_size=batch_size, lr=lr, seed=seed)
     inputs, attrs = {"images": images}, {"health": health, "task": task}
     checkpoints.save(
         out, "vae", vae, {"loss_curve": curve}, params=params, inputs=inputs, attrs=attrs
@@ -125,12 +135,16 @@ def command(
     save_json(metrics, report)
     save_csv(plots / "vae_loss.csv", ["epoch", "train_loss", "val_loss"], curve)
     _save_pictures(plots, vae, x[val], s[val], report["probe_accuracy"], names)
+    _announce(out, report, health["warning"])
+
+
+def _announce(out: Path, report: dict, warning: str | None) -> None:
     err.print(
         f"wrote {out}: val recon MSE {report['recon_mse']:.4f}, "
         f"state probe {report['probe_accuracy']:.1%}"
     )
-    if health["warning"]:
-        err.print(f"[yellow]warning: {health['warning']}", soft_wrap=True)
+    if warning:
+        err.print(f"[yellow]warning: {warning}", soft_wrap=True)
 
 
 def _play(objective: str, bank: ImageBank, episodes: int, seed: int) -> dict | None:

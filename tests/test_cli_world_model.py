@@ -254,7 +254,8 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     r = cli(*args, "--objective", "predictive", "--out", tmp_path / "v.h5")
     assert r.exit_code == 2 and "--interact" in r.stderr and not (tmp_path / "v.h5").exists()
     r = cli(*args, "--objective", "multistep", "--interact", "15", "--head-batch", "16",
-            "--out", tmp_path / "v.h5", "--metrics", tmp_path / "v.json")  # fmt: skip
+            "--balance", "0.5", "--out", tmp_path / "v.h5",
+            "--metrics", tmp_path / "v.json")  # fmt: skip
     assert r.exit_code == 0, r.stderr
     warning = r.stderr[r.stderr.index("warning:") :]  # one epoch: the health check fails
     assert "try more --epochs" in warning and "--objective" not in warning  # nothing to switch
@@ -263,6 +264,11 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     vae, art = load_vae(tmp_path / "v.h5")
     assert hasattr(vae, "heads") and hasattr(vae, "second") and art.params["interact"] == 15
     assert vae.cfg.head_batch == 16 and art.params["head_batch"] == 16
+    assert vae.cfg.balance == 0.5 and art.params["balance"] == 0.5
+    r = cli(*args, "--objective", "multistep", "--interact", "15", "--balance", "1.5",
+            "--out", tmp_path / "v4.h5")  # fmt: skip
+    assert r.exit_code == 2 and "--balance must be <= 1" in r.stderr
+    assert not (tmp_path / "v4.h5").exists()
     r = cli(*args, "--objective", "multistep", "--interact", "15", "--head-batch", "0",
             "--out", tmp_path / "v2.h5")  # fmt: skip
     assert r.exit_code == 2 and "--head-batch" in r.stderr and not (tmp_path / "v2.h5").exists()

@@ -7,7 +7,15 @@ from wmhri.explore import random_transitions
 from wmhri.params import rule_of
 from wmhri.task import REWARD_VALUES, STATES, TaskConfig, outcome
 from wmhri.training import FitConfig
-from wmhri.vision import OBJECTIVES, VAE, VAEConfig, step_pairs, to_tensor, train_vae
+from wmhri.vision import (
+    OBJECTIVES,
+    VAE,
+    VAEConfig,
+    class_weights,
+    step_pairs,
+    to_tensor,
+    train_vae,
+)
 
 
 def _bank(per_state=3, side=16, seed=0) -> ImageBank:
@@ -168,3 +176,53 @@ def test_multistep_objectives_need_pairs_of_steps():
     with pytest.raises(ValueError, match="two steps or more"):
         train_vae(cfg, FitConfig(1, 8, 1e-3), images, images[:8],
                   torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
+
+
+def test_class_weights_give_each_observed_class_the_same_total():
+    classes = torch.tensor([0, 0, 0, 1, 0, 0, 1, 0])  # 6 of class 0, 2 of class 1, none of 2, 3
+    w = class_weights(classes, 4, 1.0)
+    assert torch.allclose(w[classes].mean(), torch.tensor(1.0))  # the loss keeps its scale
+    assert torch.allclose(6 * w[0], 2 * w[1]) and w[2] == 0 and w[3] == 0
+    assert torch.equal(class_weights(classes, 4, 0.0)[:2], torch.ones(2))  # 0: as observed
+    half = class_weights(classes, 4, 0.5)
+    assert w[1] / w[0] > half[1] / half[0] > 1  # a smaller exponent, a milder reweighting
+
+
+def _rare_outcome_task(n=64, side=16, seed=0):
+    """Two colours; only action 0 on a blue image pays +5 (its episode ends), every other
+    step -5: the one outcome that tells the colours apart is 1 in 8 of the transitions."""
+    rng = np.random.default_rng(seed)
+    colour = rng.integers(0, 2, n)
+    base = np.where(colour[:, None], [[30, 30, 200]], [[200, 30, 30]])[:, None, None, :]
+    noise = rng.integers(-60, 60, (n, side, side, 3))
+    images = np.clip(base + noise, 0, 255).astype(np.uint8)
+    idx = rng.integers(0, n, 800)
+    action = rng.integers(0, 4, 800)
+    paid = (action == 0) & (colour[idx] == 1)
+    play = {
+        "image_index": idx.astype(np.int64),
+        "action": action.astype(np.int64),
+        "reward_class": np.where(paid, REWARD_VALUES.index(5.0), REWARD_VALUES.index(-5.0)),
+        "next_image_index": rng.integers(0, n, 800).astype(np.int64),
+        "done": np.ones(800, np.float32),
+    }
+    return images, play, paid
+
+
+def test_balanced_heads_learn_a_rare_outcome_the_plain_ones_miss():
+    """Trained briefly (3 epochs; by 6 both have it), the heads of a plain predictive V
+    answer the commonest class (-5) for (blue, action 0) as well; weighing the classes
+    alike (--balance 1) they learn the +5 that tells blue from red."""
+    images, play, paid = _rare_outcome_task()
+    recall = {}
+    for balance in (0.0, 1.0):
+        torch.manual_seed(0)
+        cfg = VAEConfig(latent=2, size=16, objective="predictive", balance=balance)
+        vae, _ = train_vae(cfg, FitConfig(3, 8, 2e-3), images, images[:8],
+                           torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
+        with torch.no_grad():
+            mu, _ = vae.encode(to_tensor(images[play["image_index"]]))
+            onehot = torch.nn.functional.one_hot(torch.from_numpy(play["action"]), 4).float()
+            said = vae.heads(torch.cat([mu, onehot], -1))[:, :4].argmax(1).numpy()
+        recall[balance] = (said[paid] == REWARD_VALUES.index(5.0)).mean()
+    assert recall[1.0] > 0.9 and recall[0.0] < recall[1.0] - 0.3, recall

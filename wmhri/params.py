@@ -54,6 +54,7 @@ SCHEMA: dict[str, Any] = {
         ),
         "interact": (int, 0, None),
         "head_batch": (int, 1, None),
+        "balance": (float, 0.0, 1.0),
         "epochs": (int, 1, None),
         "batch_size": (int, 1, None),
         "lr": (float, 0.0, None, OPEN),

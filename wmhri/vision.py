@@ -38,6 +38,7 @@ class VAEConfig:
     consistency_weight: float = 1.0  # predictive: weight of the next-latent term (larger diverges)
     head_hidden: int = 64  # predictive: hidden units of the heads on (z, action)
     head_batch: int = 128  # predictive: transitions (and step pairs) per minibatch of images
+    balance: float = 0.0  # predictive: reward classes weighted by frequency ** -balance
 
 
 def _mlp(n_in: int, width: int, n_out: int) -> nn.Module:
@@ -115,17 +116,19 @@ class VAE(nn.Module):
         reward_class: torch.Tensor,
         done: torch.Tensor,
         x_next: torch.Tensor,
+        weight: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Per-sample (B,) losses of the heads on a batch of real transitions: (cross-entropy
         of the observed reward class plus that of the episode's end given (z, action);
         where the episode went on, the squared distance of the predicted next latent from the
         next image's latent mean, held fixed as in TD-MPC's latent consistency). What a
         background or a light changes predicts none of these, so the latent has no reason to
-        keep it."""
+        keep it. `weight` (one per reward class) weighs each transition's cross-entropy by
+        its observed class (`class_weights`)."""
         z = self.draw(x)[0]  # (B, D)
         out = self.heads(torch.cat([z, F.one_hot(action, N_ACTIONS).to(z.dtype)], -1))
         k = len(REWARD_VALUES)
-        ce = F.cross_entropy(out[:, :k], reward_class, reduction="none")
+        ce = F.cross_entropy(out[:, :k], reward_class, weight=weight, reduction="none")
         end = F.binary_cross_entropy_with_logits(out[:, k], done, reduction="none")
         with torch.no_grad():
             target = self.encode(x_next)[0]
@@ -139,6 +142,7 @@ class VAE(nn.Module):
         second_reward: torch.Tensor,
         second_done: torch.Tensor,
         x_next: torch.Tensor,
+        weight: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """Per-sample (B,) losses of what one step's reward cannot tell apart, on pairs of
         consecutive real steps: the cross-entropy of the second step's reward class and end
@@ -153,10 +157,24 @@ class VAE(nn.Module):
         both = F.one_hot(actions, N_ACTIONS).to(z.dtype).flatten(1)  # (B, 2 * A)
         out = self.second(torch.cat([z, both], -1))
         k = len(REWARD_VALUES)
-        ce = F.cross_entropy(out[:, :k], second_reward, reduction="none")
+        ce = F.cross_entropy(out[:, :k], second_reward, weight=weight, reduction="none")
         end = F.binary_cross_entropy_with_logits(out[:, k], second_done, reduction="none")
         recall = F.cross_entropy(self.recall(self.draw(x_next)[0]), actions[:, 0], reduction="none")
         return ce + end + recall
+
+
+def class_weights(classes: torch.Tensor, n: int, balance: float) -> torch.Tensor:
+    """Per-class weights (n,) of observed `classes`, proportional to frequency ** -balance
+    and scaled so the weights average 1 over the observations: 0 weighs every observation
+    alike; 1 gives every class that occurs the same total weight, so the rare outcomes that
+    tell states apart (a handover's +5, a put-back's 0) are not drowned by the commonest
+    one (random play's -5). A class never observed gets 0."""
+    counts = torch.bincount(classes, minlength=n).to(torch.float64)
+    seen = counts > 0
+    w = torch.zeros(n, dtype=torch.float64)
+    w[seen] = counts[seen] ** -balance
+    w *= counts.sum() / (w * counts).sum()
+    return w.to(torch.float32)
 
 
 def to_tensor(images: np.ndarray) -> torch.Tensor:
@@ -227,6 +245,10 @@ def train_vae(
         pairs = torch.from_numpy(step_pairs(transitions)).to(device)
         if cfg.objective in MULTISTEP and len(pairs) == 0:
             raise ValueError("the multistep objectives need episodes of two steps or more")
+        k = len(REWARD_VALUES)
+        weight = class_weights(play["reward_class"].cpu(), k, cfg.balance).to(device)
+        second = play["reward_class"][pairs + 1] if len(pairs) else play["reward_class"][:0]
+        weight2 = class_weights(second.cpu(), k, cfg.balance).to(device)
 
     def loss_fn(batch: Batch) -> torch.Tensor:
         x = batch["x"]
@@ -244,6 +266,7 @@ def train_vae(
                 play["reward_class"][i],
                 play["done"][i],
                 bank[play["next_image_index"][i]],
+                weight,
             )
             loss = loss + cfg.predict_weight * outcome.mean()
             loss = loss + cfg.consistency_weight * consistency.mean()
@@ -256,6 +279,7 @@ def train_vae(
                 play["reward_class"][j + 1],
                 play["done"][j + 1],
                 augment(bank[play["next_image_index"][j]], gen),
+                weight2,
             )
             loss = loss + cfg.predict_weight * ahead.mean()
         return loss
