@@ -615,6 +615,7 @@ stages:
     cmd: wmhri report --params params.yaml
     deps:
       - data/metrics/collect.json
+      - ${mdn.transitions}  # iterate's: recollect's totals beside it are M's data
       - data/metrics/evaluate
       - data/metrics/controllers
       - data/plots/controllers
@@ -634,6 +635,7 @@ stages:
       - seeds
       - tuning_seeds
       - collect.policy
+      - mdn.transitions
       - controller.sources
       - evaluate
       - report

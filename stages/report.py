@@ -60,7 +60,7 @@ def command(
         for source in p["controller"]["sources"]
     }
     collect = _json(collect_metrics)
-    results = build(p, runs, rng, collect)
+    results = build(p, runs, rng, collect, _model_data(Path(p["mdn"]["transitions"])))
     failures = results["missed"]
     save_json(out_path, results)
     text = markdown(results)
@@ -81,6 +81,13 @@ def command(
         for line in failures:
             err.print(line)
         raise GateFailure(f"{len(failures)} target(s) missed (see above); results written")
+
+
+def _model_data(transitions: Path) -> dict | None:
+    """The real data M learnt from when it is not collect's alone: recollect (iterate's last
+    round) writes its totals beside its transitions; collect writes its own elsewhere."""
+    beside = transitions.with_suffix(".json")
+    return _json(beside) if beside.is_file() else None
 
 
 def _json(path: Path) -> dict:

@@ -157,3 +157,28 @@ def test_bad_params_fail_before_any_stage(repo, first_repro):
         text=True,
     )
     assert out.returncode == 1 and "'mdn.components' must be int" in out.stderr
+
+
+def test_report_counts_what_m_learnt_from_after_iterate(repo, first_repro, tmp_path):
+    """With M learning from iterate's last round (mdn.transitions), the dream source's real
+    cost is every real step M saw (recollect's totals beside those transitions), not
+    collect's alone; by default it is collect's."""
+    wmhri = str(Path(sys.executable).parent / "wmhri")
+    collect = json.loads((repo / "data/metrics/collect.json").read_text())
+    default = json.loads((repo / "data/metrics/results.json").read_text())
+    assert default["sources"]["dream"]["model_data_real_steps"] == collect["real_steps"]
+    rounds = tmp_path / "iterate"
+    rounds.mkdir()
+    total = {"episodes": collect["episodes"] + 50, "real_steps": collect["real_steps"] + 77}
+    (rounds / "transitions.json").write_text(json.dumps(total))
+    params = yaml.safe_load((repo / "params.yaml").read_text())
+    params["mdn"]["transitions"] = str(rounds / "transitions.h5")
+    (repo / "iterated.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    args = [wmhri, "report", "--params", "iterated.yaml", "--out", "i.json", "--table", "i.md"]
+    done = subprocess.run([*args, "--plot", "i.png"], cwd=repo, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    results = json.loads((repo / "i.json").read_text())
+    assert results["sources"]["dream"]["model_data_real_steps"] == total["real_steps"]
+    assert results["collect_real_steps"] == collect["real_steps"]
+    text = (repo / "i.md").read_text()
+    assert f"then `iterate`'s rounds: {total['real_steps']} in all" in text

@@ -115,16 +115,32 @@ def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
     }
 
 
+def _iterated(results: dict[str, Any]) -> str:
+    """The rounds of `iterate` M also learnt from, if any."""
+    total = results.get("model_data_real_steps", results["collect_real_steps"])
+    if total == results["collect_real_steps"]:
+        return ""
+    episodes = results["model_data_real_episodes"]
+    return f", then `iterate`'s rounds: {total} in all ({episodes} episodes)"
+
+
 def build(
-    params: dict[str, Any], runs: dict[str, list[SeedRun]], rng, collect: dict[str, Any]
+    params: dict[str, Any],
+    runs: dict[str, list[SeedRun]],
+    rng,
+    collect: dict[str, Any],
+    model_data: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """`results.json`: every source summed up over its seeds, the comparisons, the targets
     (from a validated params file) and the lines naming those missed. `collect` (its
-    metrics) is the real data M learnt from: the dream source's real cost."""
+    metrics) is the first collector's data; `model_data` (`episodes`, `real_steps`) all
+    the real data M learnt from, when it learnt from more (iterate's rounds): the dream
+    source's real cost."""
+    data = model_data or collect
     sources = {name: summarize(r, rng) for name, r in runs.items()}
     if "dream" in sources:  # C never acts in the env, but its M learnt from real episodes
-        sources["dream"]["model_data_real_steps"] = collect["real_steps"]
-        sources["dream"]["model_data_real_episodes"] = collect["episodes"]
+        sources["dream"]["model_data_real_steps"] = data["real_steps"]
+        sources["dream"]["model_data_real_episodes"] = data["episodes"]
     ratio = compare(sources, "mixed", "baseline")
     e = params["evaluate"]
     results = {
@@ -135,6 +151,8 @@ def build(
         "tuning_seeds": params["tuning_seeds"],
         "collect_policy": params["collect"]["policy"],
         "collect_real_steps": collect["real_steps"],
+        "model_data_real_steps": data["real_steps"],
+        "model_data_real_episodes": data["episodes"],
         "protocol": f"{e['runs']} runs x {e['episodes']} episodes",
         "evaluation_seed": e["seed"],
         "sources": sources,
@@ -214,7 +232,7 @@ def markdown(results: dict[str, Any]) -> str:
         f"over seeds, percentile bootstrap and Student t); each evaluated with the paper's "
         f"protocol ({results['protocol']}) on the **{results['bank']} bank**, images no stage "
         f"trained on. M's data: `collect --policy {results['collect_policy']}`, "
-        f"{results['collect_real_steps']} real steps.",
+        f"{results['collect_real_steps']} real steps{_iterated(results)}.",
         "",
         "| source | success | 95% bootstrap | 95% t | worst seed | per seed | own bank | "
         "policy accuracy | episodes to solve¹ | solved | real steps to solve² |",
