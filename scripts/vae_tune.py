@@ -26,7 +26,7 @@ from pathlib import Path
 from wmhri import augment, vision
 from wmhri.env import ImageBank
 from wmhri.explore import random_transitions
-from wmhri.runtime import seed_everything
+from wmhri.runtime import seed_everything, set_threads
 from wmhri.training import FitConfig
 from wmhri.vision import PREDICTIVE, VAEConfig, probe_confusions, probe_predictions, train_vae
 
@@ -42,7 +42,8 @@ def main() -> None:
     jitter = float(sys.argv[8]) if len(sys.argv) > 8 else 1.0
     base = augment.AugmentConfig()
     milder = dataclasses.replace(base, shift=base.shift * jitter, zoom=base.zoom * jitter)
-    vision.augment = partial(augment.augment, cfg=milder)  # what train_vae calls    set_threads()
+    vision.augment = partial(augment.augment, cfg=milder)  # what train_vae calls
+    set_threads()
     train, val = ImageBank.load(bank_path, split=0), ImageBank.load(bank_path, split=1)
     gen = seed_everything(seed)
     play = random_transitions(train, INTERACT, seed) if objective in PREDICTIVE else None

@@ -55,7 +55,10 @@ def command(
     ] = 2500,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
-    seed: Annotated[int, typer.Option(help="Seed of every round's M and C.")] = 0,
+    seed: Annotated[
+        int,
+        typer.Option(help="Seed of every round's M and C; round K recollects with 100 SEED + K."),
+    ] = 0,
 ) -> None:
     """Collect again with the C that M taught, retrain M on everything, and repeat."""
     check_options("", seed=seed)
@@ -68,6 +71,8 @@ def command(
         artefacts.read(path, kind)  # a one-line error for a missing or wrong file, before work
     if out.exists() and not out.is_dir():
         raise WmhriError(f"{out}: is a file; give a folder for --out")
+    if out.resolve() == transitions.resolve().parent:  # its rounds would overwrite the input
+        raise UsageError(f"--out {out} holds --transitions; give iterate a folder of its own")
     out.mkdir(parents=True, exist_ok=True)
     common = ["--images", images, "--vae", vae]
     mdn = [a for k in MDN_OPTIONS for a in (f"--{k.replace('_', '-')}", p["mdn"][k])]
@@ -83,7 +88,8 @@ def command(
              "--mdn", m, "--out", c, "--metrics", out / f"dream-{k}.json",
              "--plots", out / f"plots-{k}")  # fmt: skip
         _run(recollect, "--controller", c, "--mdn", m, "--transitions", made, "--out", t,
-             "--episodes", episodes, "--epsilon", epsilon, "--seed", k + 1, *common)  # fmt: skip
+             "--episodes", episodes, "--epsilon", epsilon, "--seed", 100 * seed + k + 1,
+             *common)  # fmt: skip
         got = json.loads(t.with_suffix(".json").read_text())
         summary.append({"round": k + 1, **got})
         made = t

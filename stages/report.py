@@ -87,7 +87,12 @@ def _model_data(transitions: Path) -> dict | None:
     """The real data M learnt from when it is not collect's alone: recollect (iterate's last
     round) writes its totals beside its transitions; collect writes its own elsewhere."""
     beside = transitions.with_suffix(".json")
-    return _json(beside) if beside.is_file() else None
+    if not beside.is_file():
+        return None
+    totals = _json(beside)
+    if not {"episodes", "real_steps"} <= set(totals):
+        raise WmhriError(f"{beside}: has no episodes and real_steps; rerun iterate (or recollect)")
+    return totals
 
 
 def _json(path: Path) -> dict:

@@ -61,6 +61,10 @@ def test_bad_input_writes_nothing(cli, chain, tiny_params, tmp_path):
     assert missing.exit_code == 1 and "none.h5: no such file" in missing.stderr
     assert "Traceback" not in missing.output
     assert not out.exists()
+    before = sorted(p.name for p in chain["dir"].iterdir())
+    home = _iterate(cli, chain, tiny_params, chain["dir"], "--rounds", "2")  # collect's folder
+    assert home.exit_code == 2 and "holds --transitions" in home.stderr
+    assert sorted(p.name for p in chain["dir"].iterdir()) == before
 
 
 def test_a_failing_round_is_one_line_naming_its_command(cli, chain, tiny_params, tmp_path):
