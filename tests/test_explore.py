@@ -62,13 +62,18 @@ def test_predictive_objective_needs_transitions():
                   imgs, imgs, torch.Generator().manual_seed(0))  # fmt: skip
 
 
-def _two_colour_task(n=32, side=16, seed=0):
-    """Images red or blue under heavy noise; action 0 is right on red, 1 on blue."""
-    rng = np.random.default_rng(seed)
+def _noisy_colours(rng, n: int, side: int) -> tuple[np.ndarray, np.ndarray]:
+    """n images, each red (0) or blue (1) under heavy noise, and their colours."""
     colour = rng.integers(0, 2, n)
     base = np.where(colour[:, None], [[30, 30, 200]], [[200, 30, 30]])[:, None, None, :]
     noise = rng.integers(-60, 60, (n, side, side, 3))
-    images = np.clip(base + noise, 0, 255).astype(np.uint8)
+    return np.clip(base + noise, 0, 255).astype(np.uint8), colour
+
+
+def _two_colour_task(n=32, side=16, seed=0):
+    """Images red or blue under heavy noise; action 0 is right on red, 1 on blue."""
+    rng = np.random.default_rng(seed)
+    images, colour = _noisy_colours(rng, n, side)
     idx = rng.integers(0, n, 400)
     action = rng.integers(0, 2, 400)
     right = action == colour[idx]
@@ -192,10 +197,7 @@ def _rare_outcome_task(n=64, side=16, seed=0):
     """Two colours; only action 0 on a blue image pays +5 (its episode ends), every other
     step -5: the one outcome that tells the colours apart is 1 in 8 of the transitions."""
     rng = np.random.default_rng(seed)
-    colour = rng.integers(0, 2, n)
-    base = np.where(colour[:, None], [[30, 30, 200]], [[200, 30, 30]])[:, None, None, :]
-    noise = rng.integers(-60, 60, (n, side, side, 3))
-    images = np.clip(base + noise, 0, 255).astype(np.uint8)
+    images, colour = _noisy_colours(rng, n, side)
     idx = rng.integers(0, n, 800)
     action = rng.integers(0, 4, 800)
     paid = (action == 0) & (colour[idx] == 1)
