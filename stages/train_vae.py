@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 from typing import Annotated
 
@@ -112,8 +111,9 @@ def command(
     train, val = bank["split"] == 0, bank["split"] == 1
     set_threads()
     gen = seed_everything(seed)
-    cfg = VAEConfig(latent, size, beta=beta, objective=objective, head_batch=head_batch)
-    cfg = dataclasses.replace(cfg, balance=balance)
+    cfg = VAEConfig(
+        latent, size, beta=beta, objective=objective, head_batch=head_batch, balance=balance
+    )
     x, s = bank["images"], bank["state"]
     names, task = tuple(str(n) for n in bank["state_names"]), bank.attrs.get("task", "pickplace")
     play = _play(objective, ImageBank(x[train], s[train], names=names, task=task), interact, seed)

@@ -247,8 +247,7 @@ def train_vae(
             raise ValueError("the multistep objectives need episodes of two steps or more")
         k = len(REWARD_VALUES)
         weight = class_weights(play["reward_class"].cpu(), k, cfg.balance).to(device)
-        second = play["reward_class"][pairs + 1] if len(pairs) else play["reward_class"][:0]
-        weight2 = class_weights(second.cpu(), k, cfg.balance).to(device)
+        weight2 = class_weights(play["reward_class"][pairs + 1].cpu(), k, cfg.balance).to(device)
 
     def loss_fn(batch: Batch) -> torch.Tensor:
         x = batch["x"]
