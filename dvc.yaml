@@ -173,7 +173,9 @@ stages:
       cmd: >-
         wmhri iterate --rounds ${item} --out data/iterate/${item} --episodes ${iterate.episodes}
         --epsilon ${iterate.epsilon} --imagined-episodes ${iterate.imagined_episodes}
-        --epsilon-decay ${iterate.epsilon_decay} --params params.yaml --seed ${seed}
+        --epsilon-decay ${iterate.epsilon_decay}
+        --first-imagined-episodes ${iterate.first_imagined_episodes}
+        --first-epsilon-decay ${iterate.first_epsilon_decay} --params params.yaml --seed ${seed}
       deps:
         - data/images.h5
         - data/vae.h5

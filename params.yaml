@@ -54,6 +54,8 @@ iterate:  # iterate: World Models' iterative procedure, off by default (no round
   epsilon: 0.1  # recollect: random-action probability
   imagined_episodes: 5000  # each round's dream C
   epsilon_decay: 2500
+  first_imagined_episodes: 10000  # round 1's dream C, whose M knows only collect's data
+  first_epsilon_decay: 5000
 controller:  # train-controller (C), shared by the sources
   hidden: 64
   gamma: 0.9

@@ -53,6 +53,15 @@ def command(
     epsilon_decay: Annotated[
         int, typer.Option(help="Each round's dream C: episodes over which epsilon decays.")
     ] = 2500,
+    first_imagined_episodes: Annotated[
+        int,
+        typer.Option(
+            help="Round 1's dream C (its M knows collect's data only): imagined episodes."
+        ),
+    ] = 10000,
+    first_epsilon_decay: Annotated[
+        int, typer.Option(help="Round 1's dream C: episodes over which epsilon decays.")
+    ] = 5000,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
     seed: Annotated[
@@ -65,26 +74,25 @@ def command(
     check_options("collect", episodes=episodes, epsilon=epsilon)
     if rounds < 1:
         raise UsageError(f"--rounds must be >= 1, got {rounds}")
-    check_options("source", episodes=imagined_episodes, epsilon_decay=epsilon_decay)
+    check_options("iterate", imagined_episodes=imagined_episodes, epsilon_decay=epsilon_decay,
+                  first_imagined_episodes=first_imagined_episodes,
+                  first_epsilon_decay=first_epsilon_decay)  # fmt: skip
     p = load_params(params)
-    for path, kind in ((transitions, "transitions"), (images, "images"), (vae, "vae")):
-        artefacts.read(path, kind)  # a one-line error for a missing or wrong file, before work
-    if out.exists() and not out.is_dir():
-        raise WmhriError(f"{out}: is a file; give a folder for --out")
-    if out.resolve() == transitions.resolve().parent:  # its rounds would overwrite the input
-        raise UsageError(f"--out {out} holds --transitions; give iterate a folder of its own")
+    _check_files(transitions, images, vae, out)
     out.mkdir(parents=True, exist_ok=True)
     common = ["--images", images, "--vae", vae]
     mdn = [a for k in MDN_OPTIONS for a in (f"--{k.replace('_', '-')}", p["mdn"][k])]
     made, summary = transitions, []
-    for k in range(rounds):
+    budgets = [(first_imagined_episodes, first_epsilon_decay)]
+    budgets += [(imagined_episodes, epsilon_decay)] * (rounds - 1)
+    for k, budget in enumerate(budgets):
         m, c = out / f"mdn-{k}.h5", out / f"dream-{k}.h5"
         last = k == rounds - 1
         t = out / ("transitions.h5" if last else f"transitions-{k + 1}.h5")
         _run(train_mdn, "--transitions", made, *common, *mdn, "--seed", seed, "--out", m,
              "--metrics", out / f"mdn-{k}.json", "--plots", out / f"plots-{k}")  # fmt: skip
         _run(train_controller, "--params", params, "--source", "dream", "--seed", seed,
-             "--episodes", imagined_episodes, "--epsilon-decay", epsilon_decay, *common,
+             "--episodes", budget[0], "--epsilon-decay", budget[1], *common,
              "--mdn", m, "--out", c, "--metrics", out / f"dream-{k}.json",
              "--plots", out / f"plots-{k}")  # fmt: skip
         _run(recollect, "--controller", c, "--mdn", m, "--transitions", made, "--out", t,
@@ -98,6 +106,17 @@ def command(
         f"wrote {made}: {summary[-1]['real_steps']} real transitions after {rounds} rounds; "
         f"C succeeded in {summary[-1]['success_rate']:.1%} of the last round's episodes"
     )
+
+
+def _check_files(transitions: Path, images: Path, vae: Path, out: Path) -> None:
+    """A one-line error for a missing or wrong input, or an --out that would clobber one,
+    before any round starts."""
+    for path, kind in ((transitions, "transitions"), (images, "images"), (vae, "vae")):
+        artefacts.read(path, kind)
+    if out.exists() and not out.is_dir():
+        raise WmhriError(f"{out}: is a file; give a folder for --out")
+    if out.resolve() == transitions.resolve().parent:  # its rounds would overwrite the input
+        raise UsageError(f"--out {out} holds --transitions; give iterate a folder of its own")
 
 
 def _run(stage, *args: object) -> None:

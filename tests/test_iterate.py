@@ -32,8 +32,12 @@ def _iterate(cli, chain, params: Path, out: Path, *extra):
 
 def test_each_round_learns_from_all_transitions_so_far(cli, chain, tiny_params, tmp_path):
     out = tmp_path / "it"
-    result = _iterate(cli, chain, tiny_params, out, "--rounds", "2")
+    result = _iterate(cli, chain, tiny_params, out, "--rounds", "2",
+                      "--first-imagined-episodes", "12", "--first-epsilon-decay", "6")  # fmt: skip
     assert result.exit_code == 0, result.output
+    # round 1's C (M from the first collector alone) has its own budget, the later ones theirs
+    budgets = [json.loads((out / f"dream-{k}.json").read_text())["episodes"] for k in (0, 1)]
+    assert budgets == [12, 8]
     first = artefacts.read(chain["transitions"], "transitions")
     one = artefacts.read(out / "transitions-1.h5", "transitions")
     last = artefacts.read(out / "transitions.h5", "transitions")
@@ -56,6 +60,8 @@ def test_bad_input_writes_nothing(cli, chain, tiny_params, tmp_path):
     out = tmp_path / "it"
     zero = _iterate(cli, chain, tiny_params, out, "--rounds", "0")
     assert zero.exit_code == 2 and "--rounds must be >= 1" in zero.output
+    budget = _iterate(cli, chain, tiny_params, out, "--first-imagined-episodes", "0")
+    assert budget.exit_code == 2 and "--first-imagined-episodes must be >= 1" in budget.output
     missing = cli("iterate", "--params", tiny_params, "--transitions", tmp_path / "none.h5",
                   "--images", chain["images"], "--vae", chain["vae"], "--out", out)  # fmt: skip
     assert missing.exit_code == 1 and "none.h5: no such file" in missing.stderr

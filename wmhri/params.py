@@ -86,6 +86,8 @@ SCHEMA: dict[str, Any] = {
         "epsilon": (float, 0.0, 1.0),
         "imagined_episodes": (int, 1, None),
         "epsilon_decay": (int, 0, None),
+        "first_imagined_episodes": (int, 1, None),
+        "first_epsilon_decay": (int, 0, None),
     },
     "controller": {
         "hidden": (int, 1, None),
