@@ -182,3 +182,16 @@ def test_report_counts_what_m_learnt_from_after_iterate(repo, first_repro, tmp_p
     assert results["collect_real_steps"] == collect["real_steps"]
     text = (repo / "i.md").read_text()
     assert f"then `iterate`'s rounds: {total['real_steps']} in all" in text
+    assert "model_data_real_steps" not in results["sources"]["real"]  # mlp: C reads z alone
+    # with the rnn arch the real-trained C reads M's h: M's data is its cost too
+    params["mdn"]["arch"] = "rnn"
+    (repo / "rnn.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    args = [wmhri, "report", "--params", "rnn.yaml", "--out", "r.json", "--table", "r.md"]
+    done = subprocess.run([*args, "--plot", "r.png"], cwd=repo, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    real = json.loads((repo / "r.json").read_text())["sources"]["real"]
+    assert real["model_data_real_steps"] == total["real_steps"]
+    row = next(ln for ln in (repo / "r.md").read_text().splitlines() if ln.startswith("| real "))
+    assert row.endswith(
+        f"{real['real_steps_to_solve_mean']:.0f} + {total['real_steps']} (M's data) |"
+    )

@@ -138,9 +138,12 @@ def build(
     source's real cost."""
     data = model_data or collect
     sources = {name: summarize(r, rng) for name, r in runs.items()}
-    if "dream" in sources:  # C never acts in the env, but its M learnt from real episodes
-        sources["dream"]["model_data_real_steps"] = data["real_steps"]
-        sources["dream"]["model_data_real_episodes"] = data["episodes"]
+    # dream C never acts in the env, but its M learnt from real episodes; with the rnn arch
+    # the real-trained C reads that M's h as it acts, so M's data is part of its cost too
+    reads_m = ("dream", "real") if params["mdn"]["arch"] == "rnn" else ("dream",)
+    for name in set(reads_m) & set(sources):
+        sources[name]["model_data_real_steps"] = data["real_steps"]
+        sources[name]["model_data_real_episodes"] = data["episodes"]
     ratio = compare(sources, "mixed", "baseline")
     e = params["evaluate"]
     results = {
@@ -242,9 +245,9 @@ def markdown(results: dict[str, Any]) -> str:
         (lo, hi), (tlo, thi) = r["success_ci95"], r["success_ci95_t"]
         seeds = ", ".join(f"{100 * x:.1f}" for x in r["per_seed"])
         solve = ", ".join("never" if e is None else str(e) for e in r["episodes_to_solve_per_seed"])
-        steps = f"{r['real_steps_to_solve_mean']:.0f}"
+        steps = f"{r['real_steps_to_solve_mean']:.0f}"  # dream's: 0
         if "model_data_real_steps" in r:
-            steps = f"0 + {r['model_data_real_steps']} (M's data)"
+            steps += f" + {r['model_data_real_steps']} (M's data)"
         lines.append(
             f"| {name} | {_pct(r['success_mean'])} ± {100 * r['success_std']:.1f} | "
             f"[{_pct(lo)}, {_pct(hi)}] | [{_pct(max(tlo, 0))}, {_pct(min(thi, 1))}] | "
@@ -259,7 +262,12 @@ def markdown(results: dict[str, Any]) -> str:
         "policy, with its exploration; imagined episodes for dream); a seed that never gets "
         "there counts as its whole budget. ² Real env steps up to that episode (a seed that "
         "never solves: all its steps); the dream source takes none itself, but its M learnt "
-        "from collect's.",
+        "from collect's"
+        + (
+            "; with the rnn arch the real source's C reads that M's h, so M's data is added."
+            if results.get("arch") == "rnn"
+            else "."
+        ),
     ]
     for name, c in results["comparisons"].items():
         for metric, value in c.items():
