@@ -294,7 +294,8 @@ stages:
           y: tv
           template: bar_horizontal
 
-  train-controller:  # the sources that act in the env (mixed grows its own M online)
+  train-controller:  # the sources that act in the env (mixed grows its own M online; with
+    # mdn.arch rnn it imagines in data/mdn.h5, so controller.sources.mixed.needs names it)
     matrix:
       source: [mixed, baseline]
       seed: ${seeds}
@@ -302,6 +303,7 @@ stages:
     deps:
       - data/images.h5
       - data/vae.h5
+      - ${controller.sources.mixed.needs}
       - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py

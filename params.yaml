@@ -94,7 +94,7 @@ controller:  # train-controller (C), shared by the sources
       epsilon_decay: 30
       replay_ratio: 1.0
       epsilon_end: 0.0
-      needs: stages/train_controller.py  # learns its own M online
+      needs: stages/train_controller.py  # learns its own M online (mdn.arch rnn: data/mdn.h5)
     baseline:  # mixed's matched model-free DQN: same episodes, schedule, updates per step
       episodes: 150
       epsilon_decay: 30

@@ -26,6 +26,7 @@ from wmhri.sources import SOURCE_DEFAULTS, SOURCES
 S = Settings()  # the defaults, in one place
 AUDIT_COLUMNS = ["episode", *BAND_NAMES]
 SETTING_NAMES = {f.name for f in dataclasses.fields(Settings)}
+READS_M = ("real", "mixed")  # with the rnn arch these act reading --mdn's h (dream: its M)
 
 
 def _per_source(name: str) -> str:
@@ -126,8 +127,8 @@ def command(
         choice(ARCHS),
         typer.Option(
             help="rnn: C reads [z, h], h the state of --mdn's recurrent M (stepped in the "
-            "dream, run over the real latents in the env; real and dream sources). mixed and "
-            "baseline read z alone either way (mixed grows an MLP M online)."
+            "dream, run over the real latents in the env); mixed then imagines in that M "
+            "from the real [z, h] (no online M). baseline reads z alone either way."
         ),
     ] = "mlp",
     params: Annotated[
@@ -173,7 +174,7 @@ def command(
     v, bank = load_vae_and_bank(vae, images, device=dev, task=task)
     inputs = {"images": images, "vae": vae}
     model = initial = None
-    if s.source == "dream" or (arch == "rnn" and s.source == "real"):
+    if s.source == "dream" or (arch == "rnn" and s.source in READS_M):
         model, art = _load_mdn(mdn, vae, v, arch, task)
         initial, inputs["mdn"] = art["initial_latents"], mdn
     set_threads()
@@ -204,19 +205,20 @@ def command(
 def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: Path):
     """The run's settings, task and M's arch: those given on the command line, the rest
     from the params file when there is one (else the defaults). With the rnn arch the real
-    source reads M, so DVC must know it: the params file must name M as real's `needs`."""
+    and mixed sources read M, so DVC must know it: the params file must name M as their
+    `needs`."""
     if params is not None:
         p, source = load_params(params), given["source"]
         from_file = from_params(p, source) if source in SOURCES else {}
         given |= {k: v for k, v in from_file.items() if not on_command_line(ctx, k)}
         task = task if on_command_line(ctx, "task") else p["task"]
         arch = arch if on_command_line(ctx, "arch") else p["mdn"]["arch"]
-        needs = p["controller"]["sources"]["real"]["needs"]
-        if arch == "rnn" and source == "real" and Path(needs) != mdn:
+        needs = p["controller"]["sources"].get(source, {}).get("needs")
+        if arch == "rnn" and source in READS_M and Path(needs) != mdn:
             raise UsageError(
-                f"{params}: with mdn.arch rnn the real source reads {mdn} (C reads M's h); "
-                f"set controller.sources.real.needs: {mdn} so DVC trains M first "
-                f"(dvc exp run -S controller.sources.real.needs={mdn})"
+                f"{params}: with mdn.arch rnn the {source} source reads {mdn} (C reads M's "
+                f"h); set controller.sources.{source}.needs: {mdn} so DVC trains M first "
+                f"(dvc exp run -S controller.sources.{source}.needs={mdn})"
             )
     return Settings(**given).resolved(), task, arch
 

@@ -13,10 +13,11 @@ from wmhri import artefacts
 
 @pytest.fixture(scope="session")
 def memory_chain(tmp_path_factory) -> dict[str, Path]:
-    """generate-images -> train-vae -> collect -> train-mdn --arch rnn -> C, on `memory`."""
+    """generate-images -> train-vae -> collect -> train-mdn --arch rnn -> C (dream, real and
+    mixed), on `memory`."""
     d, run = tmp_path_factory.mktemp("memory"), Cli()
     p = {k: d / f"{k}.h5" for k in ("images", "test", "vae", "transitions", "mdn")}
-    p |= {"dream": d / "dream.h5", "real": d / "real.h5", "dir": d}
+    p |= {"dream": d / "dream.h5", "real": d / "real.h5", "mixed": d / "mixed.h5", "dir": d}
     quiet = ("--plots", d / "plots")
     steps = [
         ("generate-images", "--task", "memory", "--per-state", "4", "--out", p["images"],
@@ -31,7 +32,7 @@ def memory_chain(tmp_path_factory) -> dict[str, Path]:
          "--vae", p["vae"], "--images", p["images"], "--components", "3", "--hidden", "16",
          "--epochs", "2", "--out", p["mdn"], "--metrics", d / "mdn.json", *quiet),
     ]  # fmt: skip
-    for source, episodes in (("dream", "20"), ("real", "8")):
+    for source, episodes in (("dream", "20"), ("real", "8"), ("mixed", "12")):
         steps.append(
             ("train-controller", "--task", "memory", "--arch", "rnn", "--source", source,
              "--episodes", episodes, "--images", p["images"], "--vae", p["vae"], "--mdn",
@@ -55,11 +56,24 @@ def test_rnn_m_and_controllers_record_task_arch_and_memory(memory_chain):
     assert mdn.attrs["config"]["state"] == 8 and mdn.attrs["fidelity"] is None
     metrics = json.loads((memory_chain["dir"] / "mdn.json").read_text())
     assert "reward_accuracy_hidden" in metrics  # the resting-arm steps, scored apart
-    for source in ("dream", "real"):
+    for source in ("dream", "real", "mixed"):
         art = artefacts.read(memory_chain[source], "controller")
         assert art.attrs["task"] == "memory" and art.attrs["memory"] == 8
         assert art.attrs["config"]["obs_dim"] == 4 + 8  # C reads [z, h]
         assert any(i["role"] == "mdn" for i in art.inputs)
+    mixed = json.loads((memory_chain["dir"] / "mixed.json").read_text())
+    assert mixed["imagined_transitions"] > 0 and mixed["real_steps"] > 0  # imagined in M
+
+
+def test_mixed_with_an_rnn_m_refuses_what_needs_an_online_m(cli, memory_chain, tmp_path):
+    out = tmp_path / "c.h5"
+    base = ("train-controller", "--task", "memory", "--arch", "rnn", "--source", "mixed",
+            "--episodes", "2", "--images", memory_chain["images"], "--vae", memory_chain["vae"],
+            "--mdn", memory_chain["mdn"], "--out", out)  # fmt: skip
+    for extra in (("--model-ensemble", "3"), ("--act-plan", "1")):
+        result = cli(*base, *extra)
+        _refused(result, extra[0], "recurrent M", code=2)
+        assert not out.exists()
 
 
 def test_evaluate_runs_a_controller_with_memory_through_its_m(cli, memory_chain, tmp_path):

@@ -7,6 +7,7 @@ import numpy as np
 import torch
 
 from wmhri.controller import DQN, ControllerConfig
+from wmhri.dyna import DynaConfig, train_in_env
 from wmhri.env import HRIEnv
 from wmhri.evaluation import evaluate_policy
 from wmhri.imagination import DreamConfig, train_in_dream
@@ -225,3 +226,27 @@ def test_planning_in_an_exact_recurrent_model_carries_the_request_in_h():
         return np.concatenate([x, np.zeros(3, np.float32)]), lv
 
     assert evaluate_policy(act, env, forgetful, 2, 50, seed=0)["success_rate"] < 0.6
+
+
+def test_mixed_learning_imagines_in_a_trained_recurrent_model_from_real_h():
+    """Dyna with a recurrent M (the mixed source with the rnn arch): C acts in the real env
+    reading [view, h], and between real steps learns from rollouts imagined in the exact
+    model from the [view, h] it saw. After 40 real episodes it acts optimally; C learning
+    from those real steps alone has not got there."""
+    success = {}
+    for name, dyna in (("real", None), ("mixed", DynaConfig(imagine_until=1.0))):
+        model = ExactMemoryModel()
+        torch.manual_seed(0)
+        agent = DQN(ControllerConfig(obs_dim=16, epsilon_decay=20), np.random.default_rng(0))
+        env = HRIEnv(task="memory", obs_mode="state")
+        observer = RecurrentObserver(_ViewObserver(), model)
+        _, imagined, _ = train_in_env(agent, env, observer, 40, 0, None, dyna,
+                                      fixed=model if dyna else None)  # fmt: skip
+        assert (imagined > 0) == (dyna is not None)
+
+        def act(x: np.ndarray, agent=agent) -> int:
+            return int(agent.greedy(x[None])[0])
+
+        observer = RecurrentObserver(_ViewObserver(), model)
+        success[name] = evaluate_policy(act, env, observer, 2, 100, seed=7)["success_rate"]
+    assert success["mixed"] == 1.0 and success["real"] < 0.5, success

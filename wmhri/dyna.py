@@ -169,15 +169,18 @@ def train_in_env(
     bar: Callable | None = None,
     probe: Probe | None = None,
     probe_every: int = 5,
+    fixed=None,
 ) -> tuple[Curve, int, np.ndarray | None]:
     """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M
-    (the mixed source; without either it is the real or baseline source).
+    (the mixed source; without either it is the real or baseline source). With `fixed`
+    (dynamics over C's inputs, such as a trained recurrent M's `WithState`), `dyna`
+    imagines in it instead of in an online M.
 
     Returns the curve, the number of imagined transitions learnt from, and with a gate the
     audit: per episode since the first gate, the episode and its imagined transitions
     counted per disagreement band (`BAND_NAMES`).
     """
-    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every)
+    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every, fixed)
     rec = run_episodes(
         env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar
     )
@@ -198,6 +201,7 @@ class _EnvLearner:
     curve: Curve
     probe: Probe | None
     probe_every: int
+    fixed: object | None = None  # trained dynamics to imagine in, instead of `online`'s M
     episode: int = 0  # real episodes finished
     model_ready: bool = False  # M has been trained at least once
     imagined: int = 0  # imagined transitions learnt from
@@ -233,7 +237,8 @@ class _EnvLearner:
             self.online.add(x, lv, a, r, x2, term)
         if self.model_ready and self.imagining(self.episode):
             epsilon = max(self.dyna.imagine_epsilon, self.agent.epsilon(self.episode))
-            self.imagined += imagine(self.agent, self.online.model, self.dyna, epsilon, self.gate)
+            model = self.fixed if self.fixed is not None else self.online.model
+            self.imagined += imagine(self.agent, model, self.dyna, epsilon, self.gate)
 
     def on_episode(self, ep: int) -> None:
         self.episode = ep + 1
@@ -241,6 +246,8 @@ class _EnvLearner:
         if self.gate is not None:
             self.audit.append([ep + 1, *self.gate.bands])
             self.gate.bands[:] = 0
+        if self.fixed is not None:  # a trained M: ready once the buffer has the warm-up's
+            self.model_ready = ep + 1 >= self.dyna.warmup_episodes
         if self.online is None:
             return
         if self.dyna is None:  # real with --train-model: M grows after every episode

@@ -181,7 +181,8 @@ def learn(
 ) -> Learnt:
     """Train C as `s.source` says: in the env (real, baseline, mixed) or in `model` (dream,
     from the `initial` latents). With a recurrent `model`, C reads [z, h]: h from stepping
-    it in the dream, from running it over the latents as they arrive in the env (real).
+    it in the dream, from running it over the latents as they arrive in the env (real,
+    mixed); mixed then imagines in `model` from the real [z, h] it saw (no online M).
     Every `probe_every` episodes the greedy policy is checked on the bank's images against
     the optimal action, a diagnostic that learns nothing (and that only a task whose every
     state is its own view, read by a C without memory, allows)."""
@@ -205,8 +206,11 @@ def learn(
             agent, dynamics, start, s.episodes, dream, gen, bar, probe, s.probe_every
         )
         return Learnt(agent, curve, imagined, None)
-    online = None
-    if s.source == "mixed" or s.train_model:
+    online = fixed = None
+    if s.source == "mixed" and recurrent:  # imagine in the trained recurrent M itself
+        _check_recurrent_mixed(s)
+        fixed = WithState(model)
+    elif s.source == "mixed" or s.train_model:
         epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
         fit_cfg = FitConfig(epochs, s.model_batch_size, s.model_lr)
         members = s.model_ensemble if s.source == "mixed" else 1
@@ -225,6 +229,19 @@ def learn(
         )
     env = HRIEnv(task=bank.task, image_bank=bank)
     curve, imagined, audit = train_in_env(
-        agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every
+        agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every, fixed
     )
     return Learnt(agent, curve, imagined, online, audit)
+
+
+def _check_recurrent_mixed(s: Settings) -> None:
+    """Mixed learning with a recurrent M imagines in that M as trained (no online M), so
+    what needs an online or an ensemble M is refused by name."""
+    wanted = {"--gate-quantile": s.gate_quantile > 0, "--act-plan": s.act_plan > 0,
+              "--model-ensemble": s.model_ensemble > 1}  # fmt: skip
+    for option, given in wanted.items():
+        if given:
+            raise UsageError(
+                f"{option} needs mixed's online MLP M; with --arch rnn mixed imagines in "
+                f"--mdn's recurrent M as trained: leave {option} at its default"
+            )
