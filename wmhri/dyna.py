@@ -18,7 +18,7 @@ import torch
 
 from wmhri.controller import DQN, Transitions
 from wmhri.env import HRIPickPlaceEnv
-from wmhri.imagination import Curve, Probe, rollout
+from wmhri.imagination import Curve, Dynamics, Probe, rollout
 from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
 from wmhri.optim import Adam
 from wmhri.planning import PlanConfig, planning_policy
@@ -169,7 +169,7 @@ def train_in_env(
     bar: Callable | None = None,
     probe: Probe | None = None,
     probe_every: int = 5,
-    fixed=None,
+    fixed: Dynamics | None = None,
 ) -> tuple[Curve, int, np.ndarray | None]:
     """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M
     (the mixed source; without either it is the real or baseline source). With `fixed`
@@ -201,7 +201,7 @@ class _EnvLearner:
     curve: Curve
     probe: Probe | None
     probe_every: int
-    fixed: object | None = None  # trained dynamics to imagine in, instead of `online`'s M
+    fixed: Dynamics | None = None  # trained dynamics to imagine in, instead of `online`'s M
     episode: int = 0  # real episodes finished
     model_ready: bool = False  # M has been trained at least once
     imagined: int = 0  # imagined transitions learnt from
