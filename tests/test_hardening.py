@@ -409,15 +409,20 @@ def test_transaction_replaces_all_outputs_or_none(tmp_path):
     assert not list(tmp_path.rglob(".wmhri-*"))
 
 
-def test_a_long_stage_keeps_its_waiting_temps(tmp_path):
+@pytest.mark.parametrize("relative", [False, True])
+def test_a_long_stage_keeps_its_waiting_temps(tmp_path, monkeypatch, relative):
+    """Also with relative output paths, as the stages give them (data/metrics/...): the
+    temps are then found by a relative glob but were made with absolute names."""
+    monkeypatch.chdir(tmp_path)
+    folder = Path("out") if relative else tmp_path / "out"
     with atomic.transaction():
-        with atomic.atomic_path(tmp_path / "a.txt") as tmp:
+        with atomic.atomic_path(folder / "a.txt") as tmp:
             tmp.write_text("a")
         old = time.time() - 3600  # as if the stage then trained for an hour
         os.utime(tmp, (old, old))
-        with atomic.atomic_path(tmp_path / "b.txt") as tmp2:  # cleans stale temps first
+        with atomic.atomic_path(folder / "b.txt") as tmp2:  # cleans stale temps first
             tmp2.write_text("b")
-    assert (tmp_path / "a.txt").read_text() == "a" and (tmp_path / "b.txt").read_text() == "b"
+    assert (folder / "a.txt").read_text() == "a" and (folder / "b.txt").read_text() == "b"
 
 
 COMMIT_IN_CHILD = """

@@ -185,9 +185,12 @@ def clean_stale_temps(folder: Path) -> None:
     """Remove temporary files of writers that are gone and that are over a minute old
     (in case the pid is another machine's); this transaction's waiting ones stay."""
     now = time.time()
-    waiting = {tmp for tmp, _ in _current.pending} if _current is not None else set()
+    # absolute both sides: mkstemp names the temps absolutely, a relative folder globs
+    # relative names, and a waiting temp missed here would be deleted before the commit
+    pending = _current.pending if _current is not None else []
+    waiting = {os.path.abspath(tmp) for tmp, _ in pending}
     for p in folder.glob(f"{TMP_PREFIX}*"):
-        if p in waiting or _writer_alive(p.name, TMP_PREFIX):
+        if os.path.abspath(p) in waiting or _writer_alive(p.name, TMP_PREFIX):
             continue
         with contextlib.suppress(OSError):
             if now - p.stat().st_mtime > STALE_AFTER_S:
