@@ -1,0 +1,49 @@
+"""Success per shown order on the sequence task: does a C that scores about 83% fail one
+of the six orders every time (5/6 = 83.3%), or all of them now and then? The true state is
+read only to score (which order the human showed); C acts from [z, h] as in evaluate.
+
+    .venv/bin/python scripts/sequence_orders.py DIR C.h5 [C.h5 ...]
+
+DIR holds vae.h5, test-images.h5 and the rnn M m4.h5 (scripts/sequence_iterate.sh's
+names); 600 episodes per controller, evaluation seed 5000.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from stages._mdn import load_mdn_for
+from stages._shared import load_controller_for, load_vae_and_bank
+from wmhri.env import HRIEnv
+from wmhri.rollout import Observer, RecurrentObserver, run_episodes
+from wmhri.tasks.sequence import STATES, _key
+
+
+def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float]:
+    v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
+    model, _ = load_mdn_for(d / "m4.h5", d / "vae.h5", v)
+    q, _ = load_controller_for(controller, d / "vae.h5", v)
+    observer = RecurrentObserver(Observer(v, bank.images), model)
+    orders: list[str] = []
+
+    def choose(x: np.ndarray, state: int, ep: int) -> int:
+        if len(orders) == ep:  # the episode's first step: the order it shows
+            orders.append(_key(STATES[state][1]))
+        with torch.no_grad():
+            return int(q(torch.from_numpy(x[None]).float()).argmax(1)[0])
+
+    rec = run_episodes(HRIEnv(task="sequence", image_bank=bank), observer, choose, episodes, 5000)
+    shown, won = Counter(orders), Counter(o for o, s in zip(orders, rec.successes) if s)
+    return {o: won[o] / shown[o] for o in sorted(shown)}
+
+
+if __name__ == "__main__":
+    folder = Path(sys.argv[1])
+    for c in sys.argv[2:]:
+        rates = per_order(folder, Path(c))
+        print(Path(c).name, " ".join(f"{o}: {100 * r:.0f}%" for o, r in rates.items()))
