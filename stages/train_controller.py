@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 from typing import Annotated
 
@@ -15,7 +16,7 @@ from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.dyna import BAND_NAMES
 from wmhri.errors import UsageError, WmhriError
-from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, from_params, learn
+from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, check_recurrent_mixed, from_params, learn
 from wmhri.model import UNCERTAINTIES
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
@@ -149,7 +150,9 @@ def command(
     ] = S.probe_every,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
-    mdn: Annotated[Path, typer.Option(help="Trained M (dream source).")] = Path("data/mdn.h5"),
+    mdn: Annotated[
+        Path, typer.Option(help="Trained M (dream; with --arch rnn also real and mixed).")
+    ] = Path("data/mdn.h5"),
     out: Annotated[
         Path | None,
         typer.Option(help="Output controller [default: data/controllers/<source>-<seed>.h5]."),
@@ -214,13 +217,16 @@ def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: 
         task = task if on_command_line(ctx, "task") else p["task"]
         arch = arch if on_command_line(ctx, "arch") else p["mdn"]["arch"]
         needs = p["controller"]["sources"].get(source, {}).get("needs")
-        if arch == "rnn" and source in READS_M and Path(needs) != mdn:
+        if arch == "rnn" and source in READS_M and os.path.abspath(needs) != os.path.abspath(mdn):
             raise UsageError(
                 f"{params}: with mdn.arch rnn the {source} source reads {mdn} (C reads M's "
                 f"h); set controller.sources.{source}.needs: {mdn} so DVC trains M first "
                 f"(dvc exp run -S controller.sources.{source}.needs={mdn})"
             )
-    return Settings(**given).resolved(), task, arch
+    s = Settings(**given)
+    if arch == "rnn" and s.source == "mixed":  # before resolving: its errors would mislead
+        check_recurrent_mixed(s)
+    return s.resolved(), task, arch
 
 
 def _load_mdn(mdn: Path, vae: Path, v, arch: str, task: str):

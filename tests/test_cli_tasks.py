@@ -6,9 +6,12 @@ from pathlib import Path
 
 import h5py
 import pytest
+import yaml
 from conftest import Cli
 
 from wmhri import artefacts
+
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="session")
@@ -70,10 +73,27 @@ def test_mixed_with_an_rnn_m_refuses_what_needs_an_online_m(cli, memory_chain, t
     base = ("train-controller", "--task", "memory", "--arch", "rnn", "--source", "mixed",
             "--episodes", "2", "--images", memory_chain["images"], "--vae", memory_chain["vae"],
             "--mdn", memory_chain["mdn"], "--out", out)  # fmt: skip
-    for extra in (("--model-ensemble", "3"), ("--act-plan", "1")):
+    # the gate's own check ("add --model-ensemble 5") must not speak first: that is refused too
+    for extra in (("--model-ensemble", "3"), ("--act-plan", "1"), ("--gate-quantile", "0.9")):
         result = cli(*base, *extra)
         _refused(result, extra[0], "recurrent M", code=2)
+        assert "add --model-ensemble" not in result.stderr
         assert not out.exists()
+
+
+def test_a_params_file_must_name_m_as_mixeds_need_with_the_rnn_arch(cli, memory_chain, tmp_path):
+    """Else DVC could run mixed before train-mdn: the params file is refused, by name."""
+    p = yaml.safe_load((ROOT / "params.yaml").read_text())
+    p["task"], p["mdn"]["arch"] = "memory", "rnn"
+    params = tmp_path / "params.yaml"
+    params.write_text(yaml.safe_dump(p))
+    out = tmp_path / "c.h5"
+    args = ("train-controller", "--params", params, "--source", "mixed", "--images",
+            memory_chain["images"], "--vae", memory_chain["vae"], "--mdn", memory_chain["mdn"],
+            "--out", out)  # fmt: skip
+    result = cli(*args)
+    _refused(result, "controller.sources.mixed.needs", code=2)
+    assert not out.exists()
 
 
 def test_evaluate_runs_a_controller_with_memory_through_its_m(cli, memory_chain, tmp_path):

@@ -231,19 +231,23 @@ def test_balanced_heads_learn_a_rare_outcome_the_plain_ones_miss():
 
 
 def _rare_second_step_task(n=64, side=16, seed=0, pairs=400):
-    """Two-step episodes whose first step always puts back (0), whatever the image; the
-    second pays +5 only for action 0 after a blue first image, else -5 (1 in 8 of them):
-    only the second step's reward tells the colours apart."""
+    """Two-step episodes whose first step's reward says nothing of the colour (+5 in 7 of
+    8, else -5, at random: the opposite of the second step's frequencies, so the first
+    step's class weights would sink the second step's +5); the second pays +5 only for
+    action 0 after a blue first image, else -5 (1 in 8 of them): only the second step's
+    reward tells the colours apart."""
     rng = np.random.default_rng(seed)
     images, colour = _noisy_colours(rng, n, side)
     first, mid, end = (rng.integers(0, n, pairs) for _ in range(3))
     a1, a2 = rng.integers(0, 4, pairs), rng.integers(0, 4, pairs)
     paid = (a2 == 0) & (colour[first] == 1)
     second = np.where(paid, REWARD_VALUES.index(5.0), REWARD_VALUES.index(-5.0))
+    lucky = rng.random(pairs) < 7 / 8
+    first_reward = np.where(lucky, REWARD_VALUES.index(5.0), REWARD_VALUES.index(-5.0))
     play = {
         "image_index": np.stack([first, mid], 1).ravel(),
         "action": np.stack([a1, a2], 1).ravel(),
-        "reward_class": np.stack([np.full(pairs, REWARD_VALUES.index(0.0)), second], 1).ravel(),
+        "reward_class": np.stack([first_reward, second], 1).ravel(),
         "next_image_index": np.stack([mid, end], 1).ravel(),
         "done": np.stack([np.zeros(pairs), np.ones(pairs)], 1).ravel().astype(np.float32),
     }
@@ -252,14 +256,15 @@ def _rare_second_step_task(n=64, side=16, seed=0, pairs=400):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_balance_weighs_the_second_step_reward_too(seed):
-    """The multistep head of the second step's reward gets its own class weights: after 4
-    epochs the plain head answers -5 for every (blue, *, 0) pair, the balanced one +5."""
+    """The multistep head of the second step's reward gets its own class weights: after 6
+    epochs the plain head answers -5 for every (blue, *, 0) pair, the balanced one +5
+    (weighted by the first step's classes, or not at all, it would not)."""
     images, play, (first, actions, paid) = _rare_second_step_task(seed=seed)
     recall = {}
     for balance in (0.0, 1.0):
         torch.manual_seed(0)
         cfg = VAEConfig(latent=2, size=16, objective="multistep", balance=balance)
-        vae, _ = train_vae(cfg, FitConfig(4, 8, 2e-3), images, images[:8],
+        vae, _ = train_vae(cfg, FitConfig(6, 8, 2e-3), images, images[:8],
                            torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
         with torch.no_grad():
             mu, _ = vae.encode(to_tensor(images[first]))

@@ -38,6 +38,9 @@ def test_each_round_learns_from_all_transitions_so_far(cli, chain, tiny_params, 
     # round 1's C (M from the first collector alone) has its own budget, the later ones theirs
     budgets = [json.loads((out / f"dream-{k}.json").read_text())["episodes"] for k in (0, 1)]
     assert budgets == [12, 8]
+    decays = [artefacts.read(out / f"dream-{k}.h5", "controller").params["epsilon_decay"]
+              for k in (0, 1)]  # fmt: skip
+    assert decays == [6, 4]
     first = artefacts.read(chain["transitions"], "transitions")
     one = artefacts.read(out / "transitions-1.h5", "transitions")
     last = artefacts.read(out / "transitions.h5", "transitions")

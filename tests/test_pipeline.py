@@ -189,8 +189,11 @@ def test_report_counts_what_m_learnt_from_after_iterate(repo, first_repro, tmp_p
     args = [wmhri, "report", "--params", "rnn.yaml", "--out", "r.json", "--table", "r.md"]
     done = subprocess.run([*args, "--plot", "r.png"], cwd=repo, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    real = json.loads((repo / "r.json").read_text())["sources"]["real"]
+    rnn = json.loads((repo / "r.json").read_text())["sources"]
+    real = rnn["real"]
     assert real["model_data_real_steps"] == total["real_steps"]
+    assert rnn["mixed"]["model_data_real_steps"] == total["real_steps"]  # it imagines in M
+    assert "model_data_real_steps" not in rnn["baseline"]
     row = next(ln for ln in (repo / "r.md").read_text().splitlines() if ln.startswith("| real "))
     assert row.endswith(
         f"{real['real_steps_to_solve_mean']:.0f} + {total['real_steps']} (M's data) |"

@@ -208,7 +208,7 @@ def learn(
         return Learnt(agent, curve, imagined, None)
     online = fixed = None
     if s.source == "mixed" and recurrent:  # imagine in the trained recurrent M itself
-        _check_recurrent_mixed(s)
+        check_recurrent_mixed(s)
         fixed = WithState(model)
     elif s.source == "mixed" or s.train_model:
         epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
@@ -234,9 +234,10 @@ def learn(
     return Learnt(agent, curve, imagined, online, audit)
 
 
-def _check_recurrent_mixed(s: Settings) -> None:
+def check_recurrent_mixed(s: Settings) -> None:
     """Mixed learning with a recurrent M imagines in that M as trained (no online M), so
-    what needs an online or an ensemble M is refused by name."""
+    what needs an online or an ensemble M is refused by name (the online M's own settings,
+    `model_epochs`, `model_lr`, `model_batch_size`, are unused)."""
     wanted = {"--gate-quantile": s.gate_quantile > 0, "--act-plan": s.act_plan > 0,
               "--model-ensemble": s.model_ensemble > 1}  # fmt: skip
     for option, given in wanted.items():

@@ -139,8 +139,9 @@ def build(
     data = model_data or collect
     sources = {name: summarize(r, rng) for name, r in runs.items()}
     # dream C never acts in the env, but its M learnt from real episodes; with the rnn arch
-    # the real-trained C reads that M's h as it acts, so M's data is part of its cost too
-    reads_m = ("dream", "real") if params["mdn"]["arch"] == "rnn" else ("dream",)
+    # the real and mixed C's read that M's h as they act (mixed also imagines in it), so
+    # M's data is part of their cost too
+    reads_m = ("dream", "real", "mixed") if params["mdn"]["arch"] == "rnn" else ("dream",)
     for name in set(reads_m) & set(sources):
         sources[name]["model_data_real_steps"] = data["real_steps"]
         sources[name]["model_data_real_episodes"] = data["episodes"]
@@ -264,7 +265,9 @@ def markdown(results: dict[str, Any]) -> str:
         "never solves: all its steps); the dream source takes none itself, but its M learnt "
         "from collect's"
         + (
-            "; with the rnn arch the real source's C reads that M's h, so M's data is added."
+            "; with the rnn arch the real and mixed sources' C's read that M's h (mixed also "
+            "imagines in it), so M's data is added to theirs, and mixed's comparison with "
+            "baseline, which reads z alone, is one of memory and imagination together."
             if results.get("arch") == "rnn"
             else "."
         ),
