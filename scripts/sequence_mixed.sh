@@ -2,7 +2,9 @@
 # Mixed learning with the recurrent M on the sequence task (README: "Tasks where the world
 # model matters"): C acts in the real env reading [z, h] and, between real steps, learns from
 # rollouts imagined in the trained rnn M from the real [z, h] it saw. Beside it, at the same
-# real budget, the real-trained C on the same [z, h] (the strongest baseline at that budget).
+# real budget, the real-trained C on the same [z, h], at its own replay ratio (1) and at
+# mixed's gradient updates per real step (7: 1 real + 6 imagined), so imagination is
+# compared with as many updates on real data alone.
 # Reporting seeds 10-14, test bank, evaluation seed 5000 (10 x 100). DIR holds images.h5,
 # test-images.h5, vae.h5 and the rnn M m4.h5 (scripts/sequence_iterate.sh's names).
 #   bash scripts/sequence_mixed.sh [DIR] [EPISODES]
@@ -12,12 +14,16 @@ D=${1:-/tmp/wmhri-sequence}; N=${2:-500}; cd "$D"
 common=(--task sequence --arch rnn --episodes "$N" --epsilon-decay $((N / 2))
   --images images.h5 --vae vae.h5 --mdn m4.h5 --plots plots)
 for s in 10 11 12 13 14; do
-  for src in mixed real; do
-    extra=(); [ "$src" = mixed ] && extra=(--imagine-until 1.0)  # a trained M: no young-M stop
-    "$W" train-controller --source "$src" --seed "$s" "${common[@]}" "${extra[@]}" \
-      --out "$src$N-$s.h5" --metrics "$src$N-$s.json"
-    "$W" evaluate --controller "$src$N-$s.h5" --vae vae.h5 --images test-images.h5 --mdn m4.h5 \
-      --out "$src$N-$s-eval.json"
+  for arm in mixed real real-r7; do
+    case $arm in
+      mixed) extra=(--source mixed --imagine-until 1.0) ;;  # a trained M: no young-M stop
+      real) extra=(--source real) ;;
+      real-r7) extra=(--source real --replay-ratio 7) ;;
+    esac
+    "$W" train-controller --seed "$s" "${common[@]}" "${extra[@]}" \
+      --out "$arm$N-$s.h5" --metrics "$arm$N-$s.json"
+    "$W" evaluate --controller "$arm$N-$s.h5" --vae vae.h5 --images test-images.h5 --mdn m4.h5 \
+      --out "$arm$N-$s-eval.json"
   done
 done
 N="$N" "$(dirname "$W")/python" - <<'PY'
@@ -25,7 +31,7 @@ import json, os
 import numpy as np
 from wmhri.report import t_interval
 n = os.environ["N"]
-for src in ("mixed", "real"):
+for src in ("mixed", "real", "real-r7"):
     ok = np.array([json.load(open(f"{src}{n}-{s}-eval.json"))["success_rate"] for s in range(10, 15)])
     train = [json.load(open(f"{src}{n}-{s}.json")) for s in range(10, 15)]
     lo, hi = t_interval(ok)
