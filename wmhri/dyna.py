@@ -203,7 +203,7 @@ class _EnvLearner:
     probe_every: int
     fixed: Dynamics | None = None  # trained dynamics to imagine in, instead of `online`'s M
     episode: int = 0  # real episodes finished
-    model_ready: bool = False  # M has been trained at least once
+    model_ready: bool = False  # M can be imagined in: trained once, or a fixed M past warm-up
     imagined: int = 0  # imagined transitions learnt from
     gate: Gate | None = None  # the gate of the M trained last
     planner: Callable | None = None  # real actions planned in M (DynaConfig.act_depth)
