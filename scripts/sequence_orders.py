@@ -38,7 +38,8 @@ def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float
             return int(q(torch.from_numpy(x[None]).float()).argmax(1)[0])
 
     rec = run_episodes(HRIEnv(task="sequence", image_bank=bank), observer, choose, episodes, 5000)
-    shown, won = Counter(orders), Counter(o for o, s in zip(orders, rec.successes) if s)
+    won = Counter(o for o, s in zip(orders, rec.successes, strict=True) if s)
+    shown = Counter(orders)
     return {o: won[o] / shown[o] for o in sorted(shown)}
 
 
