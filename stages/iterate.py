@@ -54,21 +54,14 @@ def command(
         int, typer.Option(help="Each round's dream C: episodes over which epsilon decays.")
     ] = 2500,
     first_imagined_episodes: Annotated[
-        int | None,
+        int,
         typer.Option(
-            help="Round 1's dream C, whose M knows collect's data only: imagined episodes "
-            "[default: --imagined-episodes; params.yaml gives 10000].",
-            show_default=False,
+            help="Round 1's dream C, whose M knows collect's data only: imagined episodes."
         ),
-    ] = None,
+    ] = 10000,
     first_epsilon_decay: Annotated[
-        int | None,
-        typer.Option(
-            help="Round 1's dream C: episodes over which epsilon decays "
-            "[default: --epsilon-decay].",
-            show_default=False,
-        ),
-    ] = None,
+        int, typer.Option(help="Round 1's dream C: episodes over which epsilon decays.")
+    ] = 5000,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
     seed: Annotated[
@@ -81,10 +74,6 @@ def command(
     check_options("collect", episodes=episodes, epsilon=epsilon)
     if rounds < 1:
         raise UsageError(f"--rounds must be >= 1, got {rounds}")
-    if first_imagined_episodes is None:
-        first_imagined_episodes = imagined_episodes
-    if first_epsilon_decay is None:
-        first_epsilon_decay = epsilon_decay
     check_options("iterate", imagined_episodes=imagined_episodes, epsilon_decay=epsilon_decay,
                   first_imagined_episodes=first_imagined_episodes,
                   first_epsilon_decay=first_epsilon_decay)  # fmt: skip
