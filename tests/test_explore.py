@@ -211,17 +211,23 @@ def _rare_outcome_task(n=64, side=16, seed=0):
     return images, play, paid
 
 
+def _plain_and_balanced(images, play, objective: str, epochs: int):
+    """(balance, V) for a tiny V trained on `play` with --balance 0 and 1, seeded alike."""
+    for balance in (0.0, 1.0):
+        torch.manual_seed(0)
+        cfg = VAEConfig(latent=2, size=16, objective=objective, balance=balance)
+        vae, _ = train_vae(cfg, FitConfig(epochs, 8, 2e-3), images, images[:8],
+                           torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
+        yield balance, vae
+
+
 def test_balanced_heads_learn_a_rare_outcome_the_plain_ones_miss():
     """Trained briefly (3 epochs; by 6 both have it), the heads of a plain predictive V
     answer the commonest class (-5) for (blue, action 0) as well; weighing the classes
     alike (--balance 1) they learn the +5 that tells blue from red."""
     images, play, paid = _rare_outcome_task()
     recall = {}
-    for balance in (0.0, 1.0):
-        torch.manual_seed(0)
-        cfg = VAEConfig(latent=2, size=16, objective="predictive", balance=balance)
-        vae, _ = train_vae(cfg, FitConfig(3, 8, 2e-3), images, images[:8],
-                           torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
+    for balance, vae in _plain_and_balanced(images, play, "predictive", epochs=3):
         with torch.no_grad():
             mu, _ = vae.encode(to_tensor(images[play["image_index"]]))
             onehot = torch.nn.functional.one_hot(torch.from_numpy(play["action"]), 4).float()
@@ -261,11 +267,7 @@ def test_balance_weighs_the_second_step_reward_too(seed):
     (weighted by the first step's classes, or not at all, it would not)."""
     images, play, (first, actions, paid) = _rare_second_step_task(seed=seed)
     recall = {}
-    for balance in (0.0, 1.0):
-        torch.manual_seed(0)
-        cfg = VAEConfig(latent=2, size=16, objective="multistep", balance=balance)
-        vae, _ = train_vae(cfg, FitConfig(6, 8, 2e-3), images, images[:8],
-                           torch.Generator().manual_seed(0), transitions=play)  # fmt: skip
+    for balance, vae in _plain_and_balanced(images, play, "multistep", epochs=6):
         with torch.no_grad():
             mu, _ = vae.encode(to_tensor(images[first]))
             both = torch.nn.functional.one_hot(torch.from_numpy(actions), 4).float().flatten(1)
