@@ -90,13 +90,13 @@ controller:  # train-controller (C), shared by the sources
       epsilon_end: 0.05
       needs: data/mdn.h5  # learns inside M alone
     mixed:
-      episodes: 8
+      episodes: 10
       epsilon_decay: 4
       replay_ratio: 1.0
       epsilon_end: 0.0
       needs: stages/train_controller.py  # learns its own M online (mdn.arch rnn: data/mdn.h5)
     baseline:  # mixed's matched model-free DQN: same episodes, schedule, updates per step
-      episodes: 8
+      episodes: 10
       epsilon_decay: 4
       replay_ratio: 3.0
       epsilon_end: 0.0

@@ -22,12 +22,11 @@ from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
 from wmhri.rnn import ARCHS
 from wmhri.runtime import resolve_device, seed_everything, set_threads
-from wmhri.sources import SOURCE_DEFAULTS, SOURCES
+from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
 
 S = Settings()  # the defaults, in one place
 AUDIT_COLUMNS = ["episode", *BAND_NAMES]
 SETTING_NAMES = {f.name for f in dataclasses.fields(Settings)}
-READS_M = ("real", "mixed")  # with the rnn arch these act reading --mdn's h (dream: its M)
 
 
 def _per_source(name: str) -> str:

@@ -216,3 +216,23 @@ def test_a_plan_too_big_for_memory_is_refused(cli, controllers, tmp_path):
     out = tmp_path / "x.json"
     r = _evaluate(cli, controllers, controllers["real"], out, "--plan", "4", "--plan-samples", "64")
     assert r.exit_code == 2 and "rows of M per decision" in r.stderr and not out.exists()
+
+
+@pytest.mark.parametrize(
+    "episodes, until, fix",
+    [("8", "0.6", "give --episodes 9 or more"), ("5", "1.0", "give --episodes 6 or more"),
+     ("20", "0", "raise it")],
+)  # fmt: skip
+def test_mixed_that_would_never_imagine_is_refused(
+    cli, controllers, tmp_path, episodes, until, fix
+):
+    """M is first used after 5 warm-up episodes: 8 episodes imagining until 0.6 of them
+    (4.8) would silently be real-only learning under the name mixed."""
+    r = cli(
+        "train-controller", "--source", "mixed", "--episodes", episodes, "--imagine-until",
+        until, "--images", controllers["images"], "--vae", controllers["vae"],
+        "--out", tmp_path / "c.h5",
+    )  # fmt: skip
+    assert r.exit_code == 2, r.output
+    assert "would learn from real steps alone" in r.stderr and fix in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "c.h5").exists()

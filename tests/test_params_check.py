@@ -78,3 +78,30 @@ def test_cli_and_params_file_refuse_the_same_values(cli, tmp_path, command, sect
     path.write_text(yaml.safe_dump(params))
     with pytest.raises(WmhriError, match=f"'{section}.{key}' must be"):
         load_params(path)
+
+
+@pytest.mark.parametrize("source", ["real", "mixed"])
+def test_check_params_refuses_rnn_sources_not_depending_on_m(cli, tmp_path, source):
+    """With the rnn arch the real and mixed controllers read M's h: a variant that forgets
+    their `needs` would let DVC run them before (or without rerunning after) train-mdn."""
+
+    def mutate(p):
+        p["mdn"]["arch"] = "rnn"
+        for s in ("real", "mixed"):
+            p["controller"]["sources"][s]["needs"] = "data/mdn.h5"
+        p["controller"]["sources"][source]["needs"] = "stages/train_controller.py"
+
+    r = cli("check-params", _write(tmp_path, mutate))
+    assert r.exit_code == 1
+    assert f"controller.sources.{source}.needs is stages/train_controller.py" in r.stderr
+    assert "set it to data/mdn.h5" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_check_params_accepts_an_rnn_variant_with_its_needs(cli, tmp_path):
+    def mutate(p):
+        p["mdn"]["arch"] = "rnn"
+        for s in ("real", "mixed"):
+            p["controller"]["sources"][s]["needs"] = "data/mdn.h5"
+
+    r = cli("check-params", _write(tmp_path, mutate))
+    assert r.exit_code == 0, r.stderr

@@ -87,6 +87,8 @@ class Settings:
         shared = [f.name for f in dataclasses.fields(s) if f.name not in skip]
         check_options("controller", **{k: getattr(s, k) for k in shared})
         check_options("", seed=s.seed)
+        if s.source == "mixed":
+            check_imagines(s)
         if s.source == "mixed" and s.gate_quantile > 0 and s.model_ensemble < 2:
             raise UsageError(
                 "--gate-quantile needs an ensemble M to measure disagreement: "
@@ -232,6 +234,21 @@ def learn(
         agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every, fixed
     )
     return Learnt(agent, curve, imagined, online, audit)
+
+
+def check_imagines(s: Settings) -> None:
+    """Refuse a mixed run that would learn from real steps alone: M is first used after
+    the warm-up episodes, and imagination stops after `imagine_until` of the episodes."""
+    warmup, until = DynaConfig.warmup_episodes, s.imagine_until
+    uses_m = s.episodes > warmup and (s.act_plan > 0 or until * s.episodes > warmup)
+    if uses_m:
+        return
+    fix = f"give --episodes {int(warmup / until) + 1} or more" if until > 0 else "raise it"
+    raise UsageError(
+        f"--source mixed uses M only after {warmup} warm-up episodes and imagines until "
+        f"--imagine-until {until:g} of --episodes {s.episodes}: this run would learn from "
+        f"real steps alone; {fix}"
+    )
 
 
 def check_recurrent_mixed(s: Settings) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 SOURCES = ("real", "dream", "mixed", "baseline")
+READS_M = ("real", "mixed")  # with the rnn arch these act reading --mdn's h (dream: its M)
 
 
 @dataclass(frozen=True)
