@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from stages._mdn import load_mdn_for
+from stages._mdn import memory_model_for
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri.env import HRIEnv
 from wmhri.rollout import Observer, RecurrentObserver, run_episodes
@@ -26,8 +26,11 @@ from wmhri.tasks.sequence import STATES, _key
 
 def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float]:
     v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
-    model, _ = load_mdn_for(d / "m4.h5", d / "vae.h5", v)
-    q, _ = load_controller_for(controller, d / "vae.h5", v)
+    q, art = load_controller_for(controller, d / "vae.h5", v)
+    # evaluate's checks: C reads [z, h] of an rnn M, and that M is the one it was trained with
+    model = memory_model_for(art, controller, d / "m4.h5", d / "vae.h5", v, {})
+    if model is None:
+        raise SystemExit(f"{controller}: reads z alone; this script scores C's on [z, h]")
     observer = RecurrentObserver(Observer(v, bank.images), model)
     orders: list[str] = []
 

@@ -1,7 +1,7 @@
 """Tune V's objective on a tuning seed's training bank: the validation probe, nothing else.
 
     OMP_NUM_THREADS=1 .venv/bin/python scripts/vae_tune.py BANK OBJECTIVE EPOCHS HEAD_BATCH SEED
-        [LATENT] [BALANCE] [JITTER] [ENCODER_HIDDEN]
+        [LATENT] [BALANCE] [JITTER]
 
 BANK is a `generate-images` training bank of a tuning seed (0, 1 or 2; e.g. `wmhri
 generate-images --style photo --seed 0 --out photo0.h5`). V is trained as train-vae would
@@ -9,8 +9,7 @@ generate-images --style photo --seed 0 --out photo0.h5`). V is trained as train-
 probe is taken on the bank's validation split, with the three worst confusions, and on the
 training split itself (how far V overfits its 80 images a state). LATENT defaults to the
 paper's 4, BALANCE (train-vae --balance) to 0, JITTER (a factor on augment.py's shift and
-zoom, a tuning knob with no CLI option) to 1, ENCODER_HIDDEN (train-vae
---encoder-hidden) to 0. The row is appended to
+zoom, a tuning knob with no CLI option) to 1. The row is appended to
 data/metrics/vae_tuning.json. No test bank is read.
 """
 
@@ -41,7 +40,6 @@ def main() -> None:
     latent = int(sys.argv[6]) if len(sys.argv) > 6 else 4
     balance = float(sys.argv[7]) if len(sys.argv) > 7 else 0.0
     jitter = float(sys.argv[8]) if len(sys.argv) > 8 else 1.0
-    hidden = int(sys.argv[9]) if len(sys.argv) > 9 else 0
     base = augment.AugmentConfig()
     milder = dataclasses.replace(base, shift=base.shift * jitter, zoom=base.zoom * jitter)
     vision.augment = partial(augment.augment, cfg=milder)  # what train_vae calls
@@ -49,10 +47,7 @@ def main() -> None:
     train, val = ImageBank.load(bank_path, split=0), ImageBank.load(bank_path, split=1)
     gen = seed_everything(seed)
     play = random_transitions(train, INTERACT, seed) if objective in PREDICTIVE else None
-    cfg = VAEConfig(
-        latent, train.size, objective=objective, head_batch=head_batch, balance=balance,
-        encoder_hidden=hidden,
-    )  # fmt: skip
+    cfg = VAEConfig(latent, train.size, objective=objective, head_batch=head_batch, balance=balance)
     t0 = time.perf_counter()
     vae, _ = train_vae(cfg, FitConfig(epochs, 32, 1e-3), train.images, val.images, gen, "cpu", play)
     predicted = probe_predictions(vae, val.images, train.images, train.states)
@@ -61,7 +56,7 @@ def main() -> None:
     row = {
         "bank": Path(bank_path).name, "objective": objective, "epochs": epochs,
         "head_batch": head_batch, "seed": seed, "latent": latent, "balance": balance,
-        "jitter": jitter, "encoder_hidden": hidden,
+        "jitter": jitter,
         "val_probe": float((predicted == val.states).mean()),
         "train_probe": float((on_train == train.states).mean()),
         "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],

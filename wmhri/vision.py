@@ -39,7 +39,6 @@ class VAEConfig:
     head_hidden: int = 64  # predictive: hidden units of the heads on (z, action)
     head_batch: int = 128  # predictive: transitions (and step pairs) per minibatch of images
     balance: float = 0.0  # predictive: reward classes weighted by frequency ** -balance
-    encoder_hidden: int = 0  # hidden ReLU units between the convolutions and q(z|x) (0: none)
 
 
 def _mlp(n_in: int, width: int, n_out: int) -> nn.Module:
@@ -71,12 +70,7 @@ class VAE(nn.Module):
         self.bottom = cfg.size // 2 ** len(cfg.channels)
         flat = ch[-1] * self.bottom**2
         self.encoder = nn.Sequential(*[_conv_block(a, b) for a, b in pairwise(ch)], nn.Flatten())
-        self.to_stats: nn.Module = nn.Linear(flat, 2 * cfg.latent)
-        if cfg.encoder_hidden:  # as the pixel DQN's head: one nonlinear layer before the latent
-            hidden = cfg.encoder_hidden
-            self.to_stats = nn.Sequential(
-                nn.Linear(flat, hidden), nn.ReLU(), nn.Linear(hidden, 2 * cfg.latent)
-            )
+        self.to_stats = nn.Linear(flat, 2 * cfg.latent)
         self.from_latent = nn.Linear(cfg.latent, flat)
         rev = ch[::-1]
         self.decoder = nn.Sequential(
