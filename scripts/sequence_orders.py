@@ -20,6 +20,7 @@ import torch
 from stages._mdn import memory_model_for
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri.env import HRIEnv
+from wmhri.errors import WmhriError
 from wmhri.rollout import Observer, RecurrentObserver, run_episodes
 from wmhri.tasks.sequence import STATES, _key
 
@@ -28,7 +29,10 @@ def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float
     v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
     q, art = load_controller_for(controller, d / "vae.h5", v)
     # evaluate's checks: C reads [z, h] of an rnn M, and that M is the one it was trained with
-    model = memory_model_for(art, controller, d / "m4.h5", d / "vae.h5", v, {})
+    try:
+        model = memory_model_for(art, controller, d / "m4.h5", d / "vae.h5", v, {})
+    except WmhriError as exc:
+        raise SystemExit(f"error: {exc}") from None
     if model is None:
         raise SystemExit(f"{controller}: reads z alone; this script scores C's on [z, h]")
     observer = RecurrentObserver(Observer(v, bank.images), model)

@@ -61,7 +61,7 @@ def main() -> None:
     pairs = probe_confusions(predicted, val.states, n_states=len(train.names))
     row = {
         "bank": Path(bank_path).name, "images_per_state_train": int(len(x) // len(train.names)),
-        "epochs": epochs, "jitter": jitter, "channels": list(cfg.channels),
+        "seed": 0, "epochs": epochs, "jitter": jitter, "channels": list(cfg.channels),
         "val_probe": float((predicted == val.states).mean()),
         "val_linear": float((linear == val.states).mean()), "val_images": len(val.states),
         "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],

@@ -33,7 +33,8 @@ import numpy as np
 from wmhri.env import HRIEnv, ImageBank
 from wmhri.explore import random_transitions
 from wmhri.runtime import seed_everything, set_threads
-from wmhri.task import N_ACTIONS, REWARD_VALUES, optimal_action
+from wmhri.task import N_ACTIONS, REWARD_VALUES
+from wmhri.tasks import get_task
 from wmhri.training import FitConfig
 from wmhri.vision import VAEConfig, probe_confusions, probe_predictions, train_vae
 
@@ -43,7 +44,10 @@ EPISODES = 2000
 
 def oracle_play(bank: ImageBank, episodes: int, seed: int, p_opt: float) -> dict:
     """Play acting optimally (from the true state: diagnostic only) with probability p_opt."""
-    env = HRIEnv(task=bank.task, image_bank=bank)
+    env, optimal_action = (
+        HRIEnv(task=bank.task, image_bank=bank),
+        get_task(bank.task).optimal_action,
+    )
     rng = np.random.default_rng([seed, 2])
     rows = []
     _, info = env.reset(seed=seed)

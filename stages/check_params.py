@@ -8,9 +8,8 @@ from typing import Annotated
 import typer
 
 from wmhri.console import err
-from wmhri.errors import WmhriError
+from wmhri.errors import UsageError, WmhriError
 from wmhri.params import load_params
-from wmhri.sources import READS_M
 
 PIPELINE_M = "data/mdn.h5"  # where dvc.yaml's train-mdn writes M (train-mdn's default --out)
 
@@ -18,17 +17,14 @@ PIPELINE_M = "data/mdn.h5"  # where dvc.yaml's train-mdn writes M (train-mdn's d
 def command(
     path: Annotated[Path, typer.Argument(help="Parameter file.")] = Path("params.yaml"),
 ) -> None:
-    """Check every key of a params file: present, of the right type, in range; and, with
-    mdn.arch rnn, that the sources reading M's h depend on it."""
+    """Check every key of a params file: present, of the right type, in range; and every
+    controller source's settings as train-controller checks them (a mixed run that would
+    never imagine; with mdn.arch rnn, the sources reading M's h depending on it)."""
+    from wmhri.learn import check_source_params  # torch: only once the keys are valid
+
     p = load_params(path)
-    if p["mdn"]["arch"] == "rnn":
-        for source in READS_M:
-            needs = p["controller"]["sources"][source]["needs"]
-            if Path(needs) != Path(PIPELINE_M):
-                raise WmhriError(
-                    f"{path}: with mdn.arch rnn the {source} source reads M's h, but "
-                    f"controller.sources.{source}.needs is {needs}; set it to {PIPELINE_M} "
-                    f"so DVC trains M first (dvc exp run -S "
-                    f"controller.sources.{source}.needs={PIPELINE_M})"
-                )
+    try:
+        check_source_params(path, p, PIPELINE_M)
+    except UsageError as exc:  # a params file's fault here, not the command line's
+        raise WmhriError(str(exc)) from None
     err.print(f"{path}: ok")

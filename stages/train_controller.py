@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import os
 from pathlib import Path
 from typing import Annotated
 
@@ -15,8 +14,15 @@ from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.dyna import BAND_NAMES
-from wmhri.errors import UsageError, WmhriError
-from wmhri.learn import ONLINE_EPOCHS_REAL, Settings, check_recurrent_mixed, from_params, learn
+from wmhri.errors import WmhriError
+from wmhri.learn import (
+    ONLINE_EPOCHS_REAL,
+    Settings,
+    check_needs,
+    check_recurrent_mixed,
+    from_params,
+    learn,
+)
 from wmhri.model import UNCERTAINTIES
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
@@ -215,13 +221,7 @@ def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: 
         given |= {k: v for k, v in from_file.items() if not on_command_line(ctx, k)}
         task = task if on_command_line(ctx, "task") else p["task"]
         arch = arch if on_command_line(ctx, "arch") else p["mdn"]["arch"]
-        needs = p["controller"]["sources"].get(source, {}).get("needs")
-        if arch == "rnn" and source in READS_M and os.path.abspath(needs) != os.path.abspath(mdn):
-            raise UsageError(
-                f"{params}: with mdn.arch rnn the {source} source reads {mdn} (C reads M's "
-                f"h); set controller.sources.{source}.needs: {mdn} so DVC trains M first "
-                f"(dvc exp run -S controller.sources.{source}.needs={mdn})"
-            )
+        check_needs(params, p, source, arch, mdn)
     s = Settings(**given)
     if arch == "rnn" and s.source == "mixed":  # before resolving: its errors would mislead
         check_recurrent_mixed(s)

@@ -174,10 +174,10 @@ REMEDIES = {  # what to try next, by the objective that fell short
     "augment": _TO_MULTISTEP,
     "predictive": _TO_MULTISTEP,
     "predictive-augment": _TO_MULTISTEP,
-    # More random play barely helps a multistep V (README: 6,000 episodes, +0.8 points); on
-    # the photo style an encoder trained on the labels stops near 97% at 100 images a state
-    "multistep": "try more images per state first (they bound the probe), more --epochs, or "
-    "--latent 8 (a fallback: the paper's V has 4)",
+    # Random play barely helps a multistep V on the photo style (README: 6,000 episodes,
+    # +0.8 points) nor did 150 epochs or --latent 8; there the images a state bound it
+    "multistep": "try generate-images --per-state 300 (images a state bound the probe), more "
+    "--epochs if V trained briefly, or --latent 8 (a fallback: the paper's V has 4)",
     "multistep-free": f"try --objective multistep (keeps what the decoder draws), {_FALLBACK}",
 }
 

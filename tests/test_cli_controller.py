@@ -221,7 +221,7 @@ def test_a_plan_too_big_for_memory_is_refused(cli, controllers, tmp_path):
 @pytest.mark.parametrize(
     "episodes, until, fix",
     [("8", "0.6", "give --episodes 9 or more"), ("5", "1.0", "give --episodes 6 or more"),
-     ("20", "0", "raise it")],
+     ("20", "0", "give --imagine-until 1.0")],
 )  # fmt: skip
 def test_mixed_that_would_never_imagine_is_refused(
     cli, controllers, tmp_path, episodes, until, fix

@@ -258,7 +258,7 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
             "--metrics", tmp_path / "v.json")  # fmt: skip
     assert r.exit_code == 0, r.stderr
     warning = r.stderr[r.stderr.index("warning:") :]  # one epoch: the health check fails
-    assert "try more images per state" in warning and "--objective" not in warning  # stays
+    assert "try generate-images --per-state" in warning and "--objective" not in warning  # stays
     metrics = json.loads((tmp_path / "v.json").read_text())
     assert metrics["real_episodes"] == 15 and metrics["real_steps"] >= 15
     vae, art = load_vae(tmp_path / "v.h5")

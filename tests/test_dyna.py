@@ -151,3 +151,30 @@ def test_planned_real_actions_follow_m_not_the_untrained_c():
     assert [int(agent.greedy(eye[s])[0]) for s in range(N_STATES)] != [
         optimal_action(s) for s in range(N_STATES)
     ]
+
+
+@pytest.mark.parametrize(
+    "changes, uses_m",
+    [
+        ({"episodes": 9, "imagine_until": 0.6}, True),  # 5.4 > 5: imagines in episode 5
+        ({"episodes": 8, "imagine_until": 0.6}, False),  # 4.8: never past the warm-up
+        ({"episodes": 6, "imagine_until": 1.0}, True),
+        ({"episodes": 5, "imagine_until": 1.0}, False),
+        ({"episodes": 150, "imagined_per_real": 0}, False),  # imagines nothing a step
+        ({"episodes": 20, "imagine_until": 0.0, "act_plan": 2}, True),  # plans in M
+        ({"episodes": 5, "act_plan": 2}, False),
+    ],
+)
+def test_mixed_settings_refused_exactly_when_m_is_never_used(changes, uses_m):
+    """The rule agrees with _EnvLearner: M is first used after the warm-up episodes and
+    imagination runs while episode < imagine_until * episodes."""
+    from wmhri.errors import UsageError
+    from wmhri.learn import Settings
+
+    s = Settings(source="mixed", **changes)
+    if uses_m:
+        assert s.resolved().episodes == changes["episodes"]
+    else:
+        with pytest.raises(UsageError, match="would learn from real steps alone"):
+            s.resolved()
+    assert DynaConfig.warmup_episodes == 5  # the cases above are written for it

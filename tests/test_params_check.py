@@ -93,8 +93,9 @@ def test_check_params_refuses_rnn_sources_not_depending_on_m(cli, tmp_path, sour
 
     r = cli("check-params", _write(tmp_path, mutate))
     assert r.exit_code == 1
-    assert f"controller.sources.{source}.needs is stages/train_controller.py" in r.stderr
-    assert "set it to data/mdn.h5" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert f"the {source} source reads data/mdn.h5" in r.stderr
+    assert f"set controller.sources.{source}.needs: data/mdn.h5" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
 
 
 def test_check_params_accepts_an_rnn_variant_with_its_needs(cli, tmp_path):
@@ -105,3 +106,13 @@ def test_check_params_accepts_an_rnn_variant_with_its_needs(cli, tmp_path):
 
     r = cli("check-params", _write(tmp_path, mutate))
     assert r.exit_code == 0, r.stderr
+
+
+def test_check_params_refuses_a_mixed_source_that_would_never_imagine(cli, tmp_path):
+    """params-smoke.yaml once had mixed at 8 episodes imagining until 0.6 of them (4.8,
+    within the 5 warm-up episodes): check-params must catch it before any stage runs."""
+    path = _write(tmp_path, lambda p: p["controller"]["sources"]["mixed"].update(episodes=8))
+    r = cli("check-params", path)
+    assert r.exit_code == 1
+    assert r.stderr.startswith(f"error: {path}: controller.sources.mixed: --source mixed")
+    assert "would learn from real steps alone" in r.stderr

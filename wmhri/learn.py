@@ -7,6 +7,7 @@ a notebook can do the same with no files.
 from __future__ import annotations
 
 import dataclasses
+import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -30,7 +31,7 @@ from wmhri.model import MDNConfig, WorldModel
 from wmhri.params import check_options
 from wmhri.rnn import RecurrentWorldModel, WithState
 from wmhri.rollout import Observer, RecurrentObserver
-from wmhri.sources import SOURCE_DEFAULTS, SOURCES
+from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
 from wmhri.tasks import get_task
 from wmhri.training import FitConfig
 from wmhri.vision import VAE
@@ -238,17 +239,58 @@ def learn(
 
 def check_imagines(s: Settings) -> None:
     """Refuse a mixed run that would learn from real steps alone: M is first used after
-    the warm-up episodes, and imagination stops after `imagine_until` of the episodes."""
-    warmup, until = DynaConfig.warmup_episodes, s.imagine_until
-    uses_m = s.episodes > warmup and (s.act_plan > 0 or until * s.episodes > warmup)
-    if uses_m:
+    the warm-up episodes, imagination stops after `imagine_until` of the episodes, and
+    `imagined_per_real` 0 imagines nothing (planning real actions in M uses it too)."""
+    warmup, until, n = DynaConfig.warmup_episodes, s.imagine_until, s.episodes
+    imagines = s.imagined_per_real > 0 and until * n > warmup
+    if n > warmup and (s.act_plan > 0 or imagines):
         return
-    fix = f"give --episodes {int(warmup / until) + 1} or more" if until > 0 else "raise it"
+    fix = _imagining_fix(s, warmup)
     raise UsageError(
         f"--source mixed uses M only after {warmup} warm-up episodes and imagines until "
-        f"--imagine-until {until:g} of --episodes {s.episodes}: this run would learn from "
-        f"real steps alone; {fix}"
+        f"--imagine-until {until:g} of --episodes {n}, {s.imagined_per_real} imagined "
+        f"updates a real step: this run would learn from real steps alone; {fix}"
     )
+
+
+def _imagining_fix(s: Settings, warmup: int) -> str:
+    """What to change so that a mixed run uses M (`check_imagines`)."""
+    if s.imagined_per_real == 0 and s.act_plan == 0:
+        return "give --imagined-per-real 1 or more"
+    if s.act_plan > 0:  # planning uses M from the first episode after the warm-up
+        return f"give --episodes {warmup + 1} or more"
+    if s.imagine_until == 0:
+        return f"give --imagine-until 1.0 and --episodes {warmup + 1} or more"
+    return (
+        f"give --episodes {int(warmup / s.imagine_until) + 1} or more (or a larger --imagine-until)"
+    )
+
+
+def check_needs(path, params: dict[str, Any], source: str, arch: str, mdn) -> None:
+    """With the rnn arch the real and mixed sources read M's h, so DVC must train M before
+    them: their `needs` in the params file must be M's path (compared as absolute paths)."""
+    needs = params["controller"]["sources"].get(source, {}).get("needs")
+    if arch == "rnn" and source in READS_M and os.path.abspath(needs) != os.path.abspath(mdn):
+        raise UsageError(
+            f"{path}: with mdn.arch rnn the {source} source reads {mdn} (C reads M's "
+            f"h); set controller.sources.{source}.needs: {mdn} so DVC trains M first "
+            f"(dvc exp run -S controller.sources.{source}.needs={mdn})"
+        )
+
+
+def check_source_params(path, params: dict[str, Any], mdn) -> None:
+    """Every source's settings as a params file gives them, checked as train-controller
+    would check them (ranges, combinations, `needs`), before any stage runs."""
+    arch = params["mdn"]["arch"]
+    for source in SOURCES:
+        check_needs(path, params, source, arch, mdn)
+        s = Settings(source=source, **from_params(params, source))
+        try:
+            if arch == "rnn" and source == "mixed":
+                check_recurrent_mixed(s)
+            s.resolved()
+        except UsageError as exc:
+            raise UsageError(f"{path}: controller.sources.{source}: {exc}") from None
 
 
 def check_recurrent_mixed(s: Settings) -> None:
