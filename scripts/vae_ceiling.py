@@ -14,12 +14,12 @@ The row is appended to data/metrics/vae_ceiling.json. No test bank is read.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
 import torch
+from _runs import append_run
 from torch import nn
 from torch.nn import functional as F
 
@@ -67,9 +67,7 @@ def main() -> None:
         "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],
         "seconds": round(time.perf_counter() - t0),
     }  # fmt: skip
-    rows = json.loads(OUT.read_text())["runs"] if OUT.exists() else []
-    OUT.write_text(json.dumps({"runs": [*rows, row]}, indent=2) + "\n")
-    print(json.dumps(row))
+    append_run(OUT, row)
 
 
 if __name__ == "__main__":

@@ -16,12 +16,13 @@ data/metrics/vae_tuning.json. No test bank is read.
 from __future__ import annotations
 
 import dataclasses
-import json
 import os
 import sys
 import time
 from functools import partial
 from pathlib import Path
+
+from _runs import append_run
 
 from wmhri import augment, vision
 from wmhri.env import ImageBank
@@ -62,9 +63,7 @@ def main() -> None:
         "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],
         "seconds": round(time.perf_counter() - t0), "threads": os.environ.get("OMP_NUM_THREADS"),
     }  # fmt: skip
-    rows = json.loads(OUT.read_text())["runs"] if OUT.exists() else []
-    OUT.write_text(json.dumps({"runs": [*rows, row]}, indent=2) + "\n")
-    print(json.dumps(row))
+    append_run(OUT, row)
 
 
 if __name__ == "__main__":
