@@ -359,6 +359,7 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
+        - controller.optimism
         - controller.probe_every
         - controller.sources.${item.source}
     outs:
@@ -434,6 +435,7 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
+        - controller.optimism
         - controller.probe_every
         - controller.sources.real
     outs:
@@ -508,6 +510,7 @@ stages:
       - controller.imagine_epsilon
       - controller.act_plan
       - controller.act_plan_samples
+      - controller.optimism
       - controller.probe_every
       - controller.sources.dream
     outs:

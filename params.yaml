@@ -75,6 +75,7 @@ controller:  # train-controller (C), shared by the sources
   imagine_epsilon: 1.0  # mixed: epsilon of imagined actions (1: random)
   act_plan: 0  # mixed: plan each real action this deep in the online M (0: C's epsilon-greedy)
   act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
+  optimism: 0.0  # mixed: reward imagined for an action no nearby real step took (0: off)
   probe_every: 5
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:

@@ -120,6 +120,14 @@ def command(
     act_plan_samples: Annotated[
         int, typer.Option(help="Mixed, --act-plan: next latents drawn from M per branch.")
     ] = S.act_plan_samples,
+    optimism: Annotated[
+        float,
+        typer.Option(
+            help="Mixed: R-MAX optimism: an imagined action that no real latent within "
+            "distance 1 of the latent took pays this reward and ends the rollout, so C "
+            "tries it for real (0: M's guess)."
+        ),
+    ] = S.optimism,
     model_out: Annotated[
         Path, typer.Option(help="Real with --train-model: where M is written.")
     ] = Path("data/mdn-online.h5"),

@@ -178,3 +178,41 @@ def test_mixed_settings_refused_exactly_when_m_is_never_used(changes, uses_m):
         with pytest.raises(UsageError, match="would learn from real steps alone"):
             s.resolved()
     assert DynaConfig.warmup_episodes == 5  # the cases above are written for it
+
+
+def test_a_pair_is_untried_until_a_nearby_real_latent_took_that_action():
+    from wmhri.controller import ReplayBuffer
+    from wmhri.dyna import KNOWN_RADIUS, untried
+
+    buffer = ReplayBuffer(100, 2)
+    # a cluster at the origin where only action 0 was taken, one far off with 0..3
+    here = np.zeros((3, 2), np.float32)
+    there = np.full((4, 2), 10 * KNOWN_RADIUS, np.float32)
+    for obs, acts in ((here, np.zeros(3)), (there, np.arange(4))):
+        buffer.add(obs, acts, np.zeros(len(obs)), obs, np.zeros(len(obs)))
+    r = 0.9 * KNOWN_RADIUS
+    z = torch.tensor([[r, 0.0]] * 4 + [[1.1 * KNOWN_RADIUS, 0.0]])
+    a = torch.tensor([0, 1, 2, 3, 0])
+    # within the radius only action 0 is known; the far cluster's actions do not leak in,
+    # and just outside the radius even action 0 is untried
+    assert untried(buffer, z, a).tolist() == [False, True, True, True, True]
+
+
+def test_optimism_imagines_the_optimistic_reward_on_untried_pairs_and_ends_them():
+    agent, model = _agent_with_data(), DoubtsAction3()  # the buffer took action 0 only
+    learnt = []
+    real_update = agent.update
+    agent.update = lambda batch: learnt.append(batch) or real_update(batch)
+    dyna = DynaConfig(imagined_per_real=3, horizon=3, optimism=5.0)
+    imagine(agent, model, dyna, epsilon=1.0)
+    action = torch.cat([b.action for b in learnt])
+    reward = torch.cat([b.reward for b in learnt])
+    done = torch.cat([b.done for b in learnt])
+    new = action != 0
+    assert new.any() and (~new).any()
+    assert (reward[new] == 5.0).all() and (done[new] == 1).all()  # R-MAX's fictitious pay
+    assert (reward[~new] == 1.0).all() and (done[~new] == 0).all()  # M's own step elsewhere
+    off = DynaConfig(imagined_per_real=3, horizon=3)  # the default: M's guess everywhere
+    learnt.clear()
+    imagine(agent, model, off, epsilon=1.0)
+    assert (torch.cat([b.reward for b in learnt]) == 1.0).all()

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
-from wmhri.controller import DQN, Transitions
+from wmhri.controller import DQN, ReplayBuffer, Transitions
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.imagination import Curve, Dynamics, Probe, rollout
 from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
@@ -30,6 +30,9 @@ from wmhri.training import FitConfig, evaluate, fit
 BAND_EDGES = (0.5, 1.0, 2.0, 4.0)
 BAND_NAMES = ("below_0.5", "0.5_to_1", "1_to_2", "2_to_4", "above_4")
 SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
+# Optimism: an imagined (z, a) is untried when no real latent this close to z took a (on
+# the render bank 98% of latent pairs this close show one state, covering 43% of a state's).
+KNOWN_RADIUS = 1.0
 
 
 @dataclass(frozen=True)
@@ -57,6 +60,10 @@ class DynaConfig:
     # so what M has learnt acts at once, before C has caught up with it.
     act_depth: int = 0
     act_samples: int = 8  # planning: next latents drawn from M per branch
+    # R-MAX optimism: an imagined action that no real latent near this one took
+    # (`KNOWN_RADIUS`) pays this reward and ends the rollout, instead of M's guess for a
+    # pair it never saw, so C tries it for real (0: off; measured to hurt on pickplace).
+    optimism: float = 0.0
 
 
 class OnlineModel:
@@ -276,6 +283,7 @@ def imagine(
     n, k = agent.cfg.batch_size, dyna.imagined_per_real
     used = 0
     out_of_gate = torch.zeros(n, dtype=torch.bool)  # the rows the gate turned away last step
+    new = torch.zeros(n, dtype=torch.bool)  # the rows optimism ended last step
 
     def choose(z: torch.Tensor) -> torch.Tensor:
         if epsilon >= 1.0:
@@ -285,7 +293,11 @@ def imagine(
     def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> None:
         nonlocal used
         # clone: tensors made under inference mode cannot enter autograd
-        batch = Transitions(z, a, out.reward.clone(), out.z.clone(), out.done.float())
+        reward, done = out.reward.clone(), out.done.clone()
+        if dyna.optimism:
+            new[:] = untried(agent.buffer, z, a)
+            reward[new], done[new] = dyna.optimism, True
+        batch = Transitions(z, a, reward, out.z.clone(), done.float())
         if gate is not None:
             out_of_gate[:] = ~gate.passes(out)
             batch = Transitions(*(t[~out_of_gate] for t in batch))
@@ -297,8 +309,18 @@ def imagine(
         fresh = torch.from_numpy(agent.buffer.sample(n, agent.rng).obs.numpy())
         if (i + 1) % dyna.horizon == 0 and i + 1 < k:  # a new rollout from real latents
             return agent.buffer.sample(n, agent.rng).obs
-        return torch.where((out.done | out_of_gate)[:, None], fresh, out.z.clone())
+        return torch.where((out.done | out_of_gate | new)[:, None], fresh, out.z.clone())
 
     z0 = agent.buffer.sample(n, agent.rng).obs
     rollout(model, z0, choose, dyna.temperature, None, on_step, restart, steps=k)
     return used
+
+
+def untried(buffer: ReplayBuffer, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+    """(B,) bool: the pairs (z, a) for which no real latent in `buffer` within
+    `KNOWN_RADIUS` of z took action a: R-MAX's unknown pairs, on which M's reward is a
+    guess from other states (most often the commonest reward, -5)."""
+    n = len(buffer)
+    near = torch.cdist(z.float(), torch.from_numpy(buffer.obs[:n])) <= KNOWN_RADIUS  # (B, N)
+    took = torch.from_numpy(buffer.action[:n])[None, :] == a[:, None]  # (B, N)
+    return ~(near & took).any(1)

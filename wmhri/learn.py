@@ -67,6 +67,7 @@ class Settings:
     imagine_epsilon: float = DynaConfig.imagine_epsilon  # mixed: imagined actions' epsilon
     act_plan: int = DynaConfig.act_depth  # mixed: plan real actions this deep in M (0: C's)
     act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
+    optimism: float = DynaConfig.optimism  # mixed: reward imagined for an untried pair (0: off)
     train_model: bool = False  # real: also grow M online, as the paper did
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
@@ -229,6 +230,7 @@ def learn(
             imagine_epsilon=s.imagine_epsilon,
             act_depth=s.act_plan,
             act_samples=s.act_plan_samples,
+            optimism=s.optimism,
         )
     env = HRIEnv(task=bank.task, image_bank=bank)
     curve, imagined, audit = train_in_env(

@@ -108,6 +108,7 @@ SCHEMA: dict[str, Any] = {
         "imagine_epsilon": (float, 0.0, 1.0),
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
+        "optimism": (float, 0.0, 100.0),
         "probe_every": (int, 1, None),
         "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
     },
