@@ -7,14 +7,14 @@
 # compared with as many updates on real data alone.
 # Reporting seeds 10-14, test bank, evaluation seed 5000 (10 x 100). DIR holds images.h5,
 # test-images.h5, vae.h5 and the rnn M m4.h5 (scripts/sequence_iterate.sh's names).
-#   bash scripts/sequence_mixed.sh [DIR] [EPISODES]
+#   [ARMS="mixed real real-r7"] bash scripts/sequence_mixed.sh [DIR] [EPISODES]
 set -euo pipefail
 W="$(cd "$(dirname "$0")/.." && pwd)/.venv/bin/wmhri"
-D=${1:-/tmp/wmhri-sequence}; N=${2:-500}; cd "$D"
+D=${1:-/tmp/wmhri-sequence}; N=${2:-500}; ARMS=${ARMS:-mixed real real-r7}; cd "$D"
 common=(--task sequence --arch rnn --episodes "$N" --epsilon-decay $((N / 2))
   --images images.h5 --vae vae.h5 --mdn m4.h5 --plots plots)
 for s in 10 11 12 13 14; do
-  for arm in mixed real real-r7; do
+  for arm in $ARMS; do
     case $arm in
       mixed) extra=(--source mixed --imagine-until 1.0) ;;  # a trained M: no young-M stop
       real) extra=(--source real) ;;
@@ -26,12 +26,12 @@ for s in 10 11 12 13 14; do
       --out "$arm$N-$s-eval.json"
   done
 done
-N="$N" "$(dirname "$W")/python" - <<'PY'
+N="$N" ARMS="$ARMS" "$(dirname "$W")/python" - <<'PY'
 import json, os
 import numpy as np
 from wmhri.report import t_interval
 n = os.environ["N"]
-for src in ("mixed", "real", "real-r7"):
+for src in os.environ["ARMS"].split():
     ok = np.array([json.load(open(f"{src}{n}-{s}-eval.json"))["success_rate"] for s in range(10, 15)])
     train = [json.load(open(f"{src}{n}-{s}.json")) for s in range(10, 15)]
     lo, hi = t_interval(ok)
