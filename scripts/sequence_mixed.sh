@@ -19,6 +19,7 @@ for s in 10 11 12 13 14; do
       mixed) extra=(--source mixed --imagine-until 1.0) ;;  # a trained M: no young-M stop
       real) extra=(--source real) ;;
       real-r7) extra=(--source real --replay-ratio 7) ;;
+      *) echo "unknown arm $arm (ARMS: mixed, real, real-r7)" >&2; exit 2 ;;
     esac
     "$W" train-controller --seed "$s" "${common[@]}" "${extra[@]}" \
       --out "$arm$N-$s.h5" --metrics "$arm$N-$s.json"

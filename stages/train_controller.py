@@ -13,7 +13,7 @@ from stages._options import DeviceOption, TaskOption, choice, on_command_line
 from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
-from wmhri.dyna import BAND_NAMES
+from wmhri.dyna import BAND_NAMES, KNOWN_RADIUS
 from wmhri.errors import WmhriError
 from wmhri.learn import (
     ONLINE_EPOCHS_REAL,
@@ -123,9 +123,9 @@ def command(
     optimism: Annotated[
         float,
         typer.Option(
-            help="Mixed: R-MAX optimism: an imagined action that no real latent within "
-            "distance 1 of the latent took pays this reward and ends the rollout, so C "
-            "tries it for real (0: M's guess)."
+            help="Mixed: R-MAX optimism: an imagined action that no real input of C's "
+            f"within distance {KNOWN_RADIUS:g} took pays this reward and ends the rollout, "
+            "so C tries it for real (0: M's guess; the radius is set for V's 4-d latent)."
         ),
     ] = S.optimism,
     model_out: Annotated[

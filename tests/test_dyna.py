@@ -198,21 +198,34 @@ def test_a_pair_is_untried_until_a_nearby_real_latent_took_that_action():
     assert untried(buffer, z, a).tolist() == [False, True, True, True, True]
 
 
+class MovesAway:
+    """A constructed M: every action pays 1 and moves the latent far from any real one."""
+
+    def step(self, z, a, temperature=1.0, generator=None):
+        n = len(z)
+        return EnsembleStep(
+            z + 100.0, torch.ones(n), torch.zeros(n, dtype=torch.bool), *torch.zeros(2, n)
+        )
+
+
 def test_optimism_imagines_the_optimistic_reward_on_untried_pairs_and_ends_them():
-    agent, model = _agent_with_data(), DoubtsAction3()  # the buffer took action 0 only
+    agent = _agent_with_data()  # the buffer took action 0 only, on the one-hot latents
     learnt = []
     real_update = agent.update
     agent.update = lambda batch: learnt.append(batch) or real_update(batch)
-    dyna = DynaConfig(imagined_per_real=3, horizon=3, optimism=5.0)
-    imagine(agent, model, dyna, epsilon=1.0)
-    action = torch.cat([b.action for b in learnt])
-    reward = torch.cat([b.reward for b in learnt])
-    done = torch.cat([b.done for b in learnt])
-    new = action != 0
+    dyna = DynaConfig(imagined_per_real=2, horizon=3, optimism=5.0)
+    imagine(agent, MovesAway(), dyna, epsilon=1.0)
+    first, second = learnt
+    new = first.action != 0
     assert new.any() and (~new).any()
-    assert (reward[new] == 5.0).all() and (done[new] == 1).all()  # R-MAX's fictitious pay
-    assert (reward[~new] == 1.0).all() and (done[~new] == 0).all()  # M's own step elsewhere
-    off = DynaConfig(imagined_per_real=3, horizon=3)  # the default: M's guess everywhere
+    assert (first.reward[new] == 5.0).all() and (first.done[new] == 1).all()  # R-MAX's pay
+    assert (first.reward[~new] == 1.0).all() and (first.done[~new] == 0).all()  # M's step
+    # an optimistic row ends: its next step restarts from a real latent; the others go on
+    # from M's next latent, 100 away from every real one, where every action is untried
+    real = second.obs.abs().max(1).values <= 1
+    assert (real == new).all()
+    assert (second.reward[~real] == 5.0).all()
+    off = DynaConfig(imagined_per_real=2, horizon=3)  # the default: M's guess everywhere
     learnt.clear()
-    imagine(agent, model, off, epsilon=1.0)
+    imagine(agent, MovesAway(), off, epsilon=1.0)
     assert (torch.cat([b.reward for b in learnt]) == 1.0).all()

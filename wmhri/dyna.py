@@ -60,9 +60,11 @@ class DynaConfig:
     # so what M has learnt acts at once, before C has caught up with it.
     act_depth: int = 0
     act_samples: int = 8  # planning: next latents drawn from M per branch
-    # R-MAX optimism: an imagined action that no real latent near this one took
-    # (`KNOWN_RADIUS`) pays this reward and ends the rollout, instead of M's guess for a
-    # pair it never saw, so C tries it for real (0: off; measured to hurt on pickplace).
+    # R-MAX optimism: an imagined action that no real input of C's near this one took
+    # (`KNOWN_RADIUS`, set for V's 4-d latent; with the rnn arch C reads [z, h]) pays this
+    # reward and ends the rollout, instead of M's guess for a pair it never saw, so C
+    # tries it for real (0: off; measured to hurt on pickplace). With a gate, rows out of
+    # the gate are dropped, optimistic or not.
     optimism: float = 0.0
 
 
