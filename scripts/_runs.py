@@ -5,9 +5,23 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
+
+from wmhri.vision import probe_confusions
+
 
 def append_run(path: Path, row: dict) -> None:
     """Add `row` to the {"runs": [...]} file at `path` (created when absent) and print it."""
     rows = json.loads(path.read_text())["runs"] if path.exists() else []
     path.write_text(json.dumps({"runs": [*rows, row]}, indent=2) + "\n")
     print(json.dumps(row))
+
+
+def probe_fields(predicted: np.ndarray, states: np.ndarray, names: tuple[str, ...]) -> dict:
+    """A row's probe figures: the nearest-centroid probe's accuracy on the validation states
+    and its three worst confusions as [true, read as, fraction of the true state's images]."""
+    pairs = probe_confusions(predicted, states, n_states=len(names))
+    return {
+        "val_probe": float((predicted == states).mean()),
+        "confusions": [[names[t], names[p], round(f, 3)] for t, p, f in pairs],
+    }

@@ -19,14 +19,14 @@ import time
 from pathlib import Path
 
 import torch
-from _runs import append_run
+from _runs import append_run, probe_fields
 from torch import nn
 from torch.nn import functional as F
 
 from wmhri.augment import augment
 from wmhri.env import ImageBank
 from wmhri.runtime import seed_everything, set_threads
-from wmhri.vision import VAE, VAEConfig, probe_confusions, probe_predictions, to_tensor
+from wmhri.vision import VAE, VAEConfig, probe_predictions, to_tensor
 
 OUT = Path("data/metrics/vae_ceiling.json")
 
@@ -58,13 +58,11 @@ def main() -> None:
     predicted = probe_predictions(vae, val.images, train.images, train.states)
     with torch.no_grad():
         linear = read(vae.encode(to_tensor(val.images))[0]).argmax(1).numpy()
-    pairs = probe_confusions(predicted, val.states, n_states=len(train.names))
     row = {
         "bank": Path(bank_path).name, "images_per_state_train": int(len(x) // len(train.names)),
         "seed": 0, "epochs": epochs, "jitter": jitter, "channels": list(cfg.channels),
-        "val_probe": float((predicted == val.states).mean()),
+        **probe_fields(predicted, val.states, train.names),
         "val_linear": float((linear == val.states).mean()), "val_images": len(val.states),
-        "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],
         "seconds": round(time.perf_counter() - t0),
     }  # fmt: skip
     append_run(OUT, row)

@@ -28,7 +28,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from _runs import append_run
+from _runs import append_run, probe_fields
 
 from wmhri.env import HRIEnv, ImageBank
 from wmhri.explore import random_transitions
@@ -36,7 +36,7 @@ from wmhri.runtime import seed_everything, set_threads
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.tasks import get_task
 from wmhri.training import FitConfig
-from wmhri.vision import VAEConfig, probe_confusions, probe_predictions, train_vae
+from wmhri.vision import VAEConfig, probe_predictions, train_vae
 
 OUT = Path("data/metrics/vae_play.json")
 EPISODES = 2000
@@ -112,13 +112,11 @@ def main() -> None:
     t0 = time.perf_counter()
     vae, _ = train_vae(cfg, FitConfig(60, 32, 1e-3), train.images, val.images, gen, "cpu", play)
     predicted = probe_predictions(vae, val.images, train.images, train.states)
-    pairs = probe_confusions(predicted, val.states, n_states=len(train.names))
     row = {
         "bank": Path(bank_path).name, "objective": objective, "seed": seed, "play": play_kind,
         "arg": " ".join(sys.argv[5:]), "play_steps": len(play["action"]),
         "play_per_state": per_state.tolist(),
-        "val_probe": float((predicted == val.states).mean()),
-        "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],
+        **probe_fields(predicted, val.states, train.names),
         "seconds": round(time.perf_counter() - t0),
     }  # fmt: skip
     append_run(OUT, row)

@@ -22,14 +22,14 @@ import time
 from functools import partial
 from pathlib import Path
 
-from _runs import append_run
+from _runs import append_run, probe_fields
 
 from wmhri import augment, vision
 from wmhri.env import ImageBank
 from wmhri.explore import random_transitions
 from wmhri.runtime import seed_everything, set_threads
 from wmhri.training import FitConfig
-from wmhri.vision import PREDICTIVE, VAEConfig, probe_confusions, probe_predictions, train_vae
+from wmhri.vision import PREDICTIVE, VAEConfig, probe_predictions, train_vae
 
 OUT = Path("data/metrics/vae_tuning.json")
 INTERACT = 2000
@@ -52,15 +52,13 @@ def main() -> None:
     t0 = time.perf_counter()
     vae, _ = train_vae(cfg, FitConfig(epochs, 32, 1e-3), train.images, val.images, gen, "cpu", play)
     predicted = probe_predictions(vae, val.images, train.images, train.states)
-    pairs = probe_confusions(predicted, val.states, n_states=len(train.names))
     on_train = probe_predictions(vae, train.images, train.images, train.states)
     row = {
         "bank": Path(bank_path).name, "objective": objective, "epochs": epochs,
         "head_batch": head_batch, "seed": seed, "latent": latent, "balance": balance,
         "jitter": jitter,
-        "val_probe": float((predicted == val.states).mean()),
+        **probe_fields(predicted, val.states, train.names),
         "train_probe": float((on_train == train.states).mean()),
-        "confusions": [[train.names[t], train.names[p], round(f, 3)] for t, p, f in pairs],
         "seconds": round(time.perf_counter() - t0), "threads": os.environ.get("OMP_NUM_THREADS"),
     }  # fmt: skip
     append_run(OUT, row)
