@@ -25,16 +25,22 @@ from wmhri.rollout import Observer, RecurrentObserver, run_episodes
 from wmhri.tasks.sequence import STATES, _key
 
 
-def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float]:
-    v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
+def recurrent_controller(d: Path, controller: Path, v):
+    """C and the rnn M whose h it reads, with evaluate's checks (C reads [z, h] of an rnn M,
+    and that M is the one it was trained with); a one-line exit otherwise."""
     q, art = load_controller_for(controller, d / "vae.h5", v)
-    # evaluate's checks: C reads [z, h] of an rnn M, and that M is the one it was trained with
     try:
         model = memory_model_for(art, controller, d / "m4.h5", d / "vae.h5", v, {})
     except WmhriError as exc:
         raise SystemExit(f"error: {exc}") from None
     if model is None:
         raise SystemExit(f"{controller}: reads z alone; this script scores C's on [z, h]")
+    return q, model
+
+
+def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float]:
+    v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
+    q, model = recurrent_controller(d, controller, v)
     observer = RecurrentObserver(Observer(v, bank.images), model)
     orders: list[str] = []
 

@@ -18,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from sequence_orders import recurrent_controller
 
-from stages._mdn import load_mdn_for, memory_model_for
-from stages._shared import load_controller_for, load_vae_and_bank
+from stages._mdn import load_mdn_for
+from stages._shared import load_vae_and_bank
 from wmhri.env import HRIEnv
-from wmhri.errors import WmhriError
 from wmhri.rollout import Observer, RecurrentObserver, run_episodes
 from wmhri.tasks.sequence import STATES, WAIT, _key, optimal_action
 
@@ -30,11 +30,7 @@ VAL, SEED = 1, 1000
 
 
 def per_order(d: Path, controller: Path, v, bank) -> None:
-    q, art = load_controller_for(controller, d / "vae.h5", v)
-    try:
-        model = memory_model_for(art, controller, d / "m4.h5", d / "vae.h5", v, {})
-    except WmhriError as exc:
-        raise SystemExit(f"error: {exc}") from None
+    q, model = recurrent_controller(d, controller, v)
     orders, gives, first_q, current = [], defaultdict(Counter), defaultdict(list), []
 
     def choose(x: np.ndarray, state: int, ep: int) -> int:

@@ -295,10 +295,10 @@ def imagine(
     def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> None:
         nonlocal used
         # clone: tensors made under inference mode cannot enter autograd
-        reward, done = out.reward.clone(), out.done.clone()
+        reward, done = out.reward.clone(), out.done
         if dyna.optimism:
             new[:] = untried(agent.buffer, z, a)
-            reward[new], done[new] = dyna.optimism, True
+            reward[new], done = dyna.optimism, done | new
         batch = Transitions(z, a, reward, out.z.clone(), done.float())
         if gate is not None:
             out_of_gate[:] = ~gate.passes(out)
