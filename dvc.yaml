@@ -90,6 +90,8 @@ stages:
       --interact ${vae.interact} --head-batch ${vae.head_batch} --balance ${vae.balance}
       --epochs ${vae.epochs}
       --batch-size ${vae.batch_size} --lr ${vae.lr} --min-probe ${vae.min_probe} --seed ${seed}
+      --rounds ${vae.rounds} --round-episodes ${vae.round_episodes}
+      --round-epsilon-floor ${vae.round_epsilon_floor}
     deps:
       - data/images.h5
       - stages/_options.py
@@ -98,12 +100,14 @@ stages:
       - wmhri/atomic.py
       - wmhri/augment.py
       - wmhri/checkpoints.py
+      - wmhri/controller.py
       - wmhri/env.py
       - wmhri/explore.py
       - wmhri/optim.py
       - wmhri/params.py
       - wmhri/plots.py
       - wmhri/render.py
+      - wmhri/rollout.py
       - wmhri/runtime.py
       - wmhri/scenes.py
       - wmhri/task.py

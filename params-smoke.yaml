@@ -25,6 +25,10 @@ vae:  # train-vae
   batch_size: 32
   lr: 0.001
   min_probe: 0.99  # a 3-epoch V warns: the smoke checks the warning, not V
+  rounds: 1  # predictive only: Vs in turn, each later one also learning from the DQN play its
+  #   predecessor's latents taught (train-vae --rounds)
+  round_episodes: 1000  # --rounds: real episodes each later round plays
+  round_epsilon_floor: 0.3  # --rounds: the round's DQN keeps this exploration
 
 collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning run)
   episodes: 60

@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, NamedTuple
 
 import numpy as np
 import typer
 
 from stages._options import DeviceOption, choice
 from wmhri import artefacts, checkpoints
-from wmhri.console import err
+from wmhri.console import err, progress
 from wmhri.env import ImageBank
 from wmhri.errors import UsageError, WmhriError
-from wmhri.explore import random_transitions
+from wmhri.explore import learned_transitions, random_transitions
 from wmhri.params import check_options
 from wmhri.plots import grid, save_csv, save_json, save_png, scatter
 from wmhri.runtime import resolve_device, seed_everything, set_threads
@@ -76,6 +76,24 @@ def command(
             "observed; 1: each class alike, so rare outcomes such as a handover's count)."
         ),
     ] = D.balance,
+    rounds: Annotated[
+        int,
+        typer.Option(
+            help="predictive: train V this many times, each round's V letting collect's "
+            "label-free DQN play --round-episodes more episodes from its latents, and the "
+            "next V learn from all the play so far (World Models' iteration, applied to V)."
+        ),
+    ] = 1,
+    round_episodes: Annotated[
+        int, typer.Option(help="--rounds: real episodes each later round plays.")
+    ] = 1000,
+    round_epsilon_floor: Annotated[
+        float,
+        typer.Option(
+            help="--rounds: exploration the round's DQN keeps after its decay (collect's "
+            "--epsilon-floor), so it still tries wrong actions in the rare states."
+        ),
+    ] = 0.3,
     epochs: Annotated[int, typer.Option(help="Training epochs.")] = 60,
     batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 32,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
@@ -99,35 +117,34 @@ def command(
 ) -> None:
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
     check_options("vae", latent=latent, beta=beta, epochs=epochs, batch_size=batch_size, lr=lr)
-    check_options("vae", min_probe=min_probe, interact=interact, head_batch=head_batch)
-    check_options("vae", balance=balance)
-    if objective in PREDICTIVE and interact < 1:
-        raise UsageError(f"--objective {objective} needs --interact EPISODES (e.g. 2000)")
-    check_options("", seed=seed)
+    check_options("vae", min_probe=min_probe, head_batch=head_batch, balance=balance)
+    rounds_cfg = Rounds(rounds, round_episodes, round_epsilon_floor)
+    _check_play(objective, interact, rounds_cfg, seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "vae_loss.csv", plots / "vae_latents.png")
     bank = _training_bank(images)
-    size = bank["images"].shape[1]
     train, val = bank["split"] == 0, bank["split"] == 1
     set_threads()
     gen = seed_everything(seed)
-    cfg = VAEConfig(
-        latent, size, beta=beta, objective=objective, head_batch=head_batch, balance=balance
-    )
+    shape = dict(beta=beta, objective=objective, head_batch=head_batch, balance=balance)
+    cfg = VAEConfig(latent, bank["images"].shape[1], **shape)
     x, s = bank["images"], bank["state"]
     names, task = tuple(str(n) for n in bank["state_names"]), bank.attrs.get("task", "pickplace")
-    play = _play(objective, ImageBank(x[train], s[train], names=names, task=task), interact, seed)
+    train_bank = ImageBank(x[train], s[train], names=names, task=task)
+    play = _play(objective, train_bank, interact, seed)
     fit_cfg = FitConfig(epochs, batch_size, lr)
-    vae, curve = train_vae(cfg, fit_cfg, x[train], x[val], gen, dev, play)
+    vae, curve, play, history = _fit_rounds(
+        rounds_cfg, cfg, fit_cfg, train_bank, x[val], s[val], gen, dev, play, seed
+    )
     predicted = probe_predictions(vae, x[val], x[train], s[train])
     report = validation_metrics(vae, x[val], s[val], predicted)
-    report |= _real_cost(play, interact)
+    report |= _real_cost(play, interact + (rounds - 1) * round_episodes) | history
     confusions = probe_confusions(predicted, s[val], n_states=len(names))
     health = _health(vae.cfg.objective, report, min_probe, confusions, names)
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
-    params = dict(latent=latent, beta=beta, objective=objective, interact=interact, epochs=epochs)
-    params |= dict(head_batch=head_batch, balance=balance, batch_size=batch_size, lr=lr, seed=seed)
+    params = dict(latent=latent, interact=interact, epochs=epochs, batch_size=batch_size, lr=lr)
+    params |= shape | rounds_cfg.params() | dict(seed=seed)
     inputs, attrs = {"images": images}, {"health": health, "task": task}
     checkpoints.save(
         out, "vae", vae, {"loss_curve": curve}, params=params, inputs=inputs, attrs=attrs
@@ -156,6 +173,52 @@ def _play(objective: str, bank: ImageBank, episodes: int, seed: int) -> dict | N
         raise UsageError(f"--interact {episodes}: no episode of two steps; --objective "
                          f"{objective} learns from pairs of steps: play more")  # fmt: skip
     return play
+
+
+class Rounds(NamedTuple):
+    """`--rounds`: how many Vs, and each later round's play."""
+
+    n: int
+    episodes: int
+    epsilon_floor: float
+
+    def params(self) -> dict:
+        return {"rounds": self.n, "round_episodes": self.episodes,
+                "round_epsilon_floor": self.epsilon_floor}  # fmt: skip
+
+
+def _check_play(objective: str, interact: int, rounds: Rounds, seed: int) -> None:
+    """Refuse play options out of range or that the objective cannot use (a UsageError
+    naming the option)."""
+    check_options("vae", interact=interact, **rounds.params())
+    check_options("", seed=seed)
+    if objective in PREDICTIVE and interact < 1:
+        raise UsageError(f"--objective {objective} needs --interact EPISODES (e.g. 2000)")
+    if rounds.n > 1 and objective not in PREDICTIVE:
+        raise UsageError(f"--rounds {rounds.n}: --objective {objective} learns from no play; "
+                         "give a predictive one (e.g. --objective multistep-free)")  # fmt: skip
+
+
+def _fit_rounds(rounds: Rounds, cfg, fit_cfg, bank: ImageBank, val_x, val_s, gen, dev, play, seed):
+    """Train V `rounds.n` times, from scratch each time: after each round but the last, the
+    round's V lets collect's DQN play `rounds.episodes` episodes on the training images
+    (`learned_transitions`, label-free; round 2's is `collect --seed SEED`'s), added to the
+    play the next V learns from. Returns the last V, its loss curve, all the play, and each
+    round's validation probe (the labels score the rounds, never train them)."""
+    probes = []
+    for r in range(rounds.n):
+        vae, curve = train_vae(cfg, fit_cfg, bank.images, val_x, gen, dev, play)
+        if rounds.n > 1:
+            predicted = probe_predictions(vae, val_x, bank.images, bank.states)
+            probes.append(float((predicted == val_s).mean()))
+            err.print(f"round {r + 1} of {rounds.n}: state probe {probes[-1]:.1%}")
+        if r < rounds.n - 1:
+            bar = lambda it, n, r=r: progress(it, n, f"round {r + 2} play")  # noqa: E731
+            more = learned_transitions(
+                vae, bank, rounds.episodes, seed + r, rounds.epsilon_floor, dev, bar=bar
+            )
+            play = {k: np.concatenate([play[k], more[k]]) for k in play}
+    return vae, curve, play, ({"round_probes": probes} if probes else {})
 
 
 def _real_cost(play: dict | None, episodes: int) -> dict[str, int]:

@@ -275,3 +275,33 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     r = cli(*args, "--objective", "multistep", "--interact", "1", "--out", tmp_path / "v3.h5")
     assert r.exit_code == 2 and "no episode of two steps" in r.stderr  # one random step ends it
     assert "Traceback" not in r.stderr and not (tmp_path / "v3.h5").exists()
+
+
+def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank, tmp_path):
+    """--rounds 2: a first V, then collect's DQN plays --round-episodes more episodes from
+    its latents, and a second V learns from all the play. The metrics count both plays as
+    real interaction and score each round; the paper's V learns from no play, so --rounds
+    with it is refused and nothing is written."""
+    args = ("train-vae", "--images", tiny_bank, "--epochs", "1", "--plots", tmp_path)
+    args += ("--objective", "multistep", "--interact", "15", "--head-batch", "16")
+    r = cli(*args, "--out", tmp_path / "v1.h5", "--metrics", tmp_path / "v1.json")
+    assert r.exit_code == 0, r.stderr
+    one = json.loads((tmp_path / "v1.json").read_text())
+    r = cli(*args, "--rounds", "2", "--round-episodes", "10", "--round-epsilon-floor", "0.5",
+            "--out", tmp_path / "v.h5", "--metrics", tmp_path / "v.json")  # fmt: skip
+    assert r.exit_code == 0, r.stderr
+    assert "round 1 of 2: state probe" in r.stderr and "round 2 of 2" in r.stderr
+    two = json.loads((tmp_path / "v.json").read_text())
+    assert two["real_episodes"] == 25 and two["real_steps"] >= one["real_steps"] + 10
+    assert len(two["round_probes"]) == 2 and "round_probes" not in one
+    assert two["round_probes"][0] == one["probe_accuracy"]  # round 1 is the one-round V
+    assert two["round_probes"][1] == two["probe_accuracy"]  # the V written is the last
+    _, art = load_vae(tmp_path / "v.h5")
+    assert art.params["rounds"] == 2 and art.params["round_episodes"] == 10
+    assert art.params["round_epsilon_floor"] == 0.5
+    r = cli("train-vae", "--images", tiny_bank, "--epochs", "1", "--rounds", "2",
+            "--out", tmp_path / "v2.h5", "--plots", tmp_path / "p2")  # fmt: skip
+    assert r.exit_code == 2 and "--rounds 2: --objective reconstruct" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "v2.h5").exists()
+    r = cli(*args, "--rounds", "0", "--out", tmp_path / "v3.h5")
+    assert r.exit_code == 2 and "--rounds must be >= 1" in r.stderr

@@ -3,7 +3,7 @@ import pytest
 import torch
 
 from wmhri.env import ImageBank
-from wmhri.explore import random_transitions
+from wmhri.explore import learned_transitions, random_transitions
 from wmhri.params import rule_of
 from wmhri.task import REWARD_VALUES, STATES, TaskConfig, outcome
 from wmhri.training import FitConfig
@@ -44,6 +44,31 @@ def test_random_play_is_the_env_seen_through_images():
     assert all(np.array_equal(play[k], again[k]) for k in play)
     other = random_transitions(bank, 300, seed=2)
     assert not np.array_equal(play["action"], other["action"])
+
+
+def test_learned_play_is_the_env_seen_through_images_and_keeps_its_floor():
+    """The next round's play (collect's DQN on a V's latents) has random play's columns,
+    each step's reward and end the task's for the state behind its image, each
+    next image a state the task can reach; it is seeded, and its exploration floor reaches
+    the DQN (floor 1: every action random)."""
+    bank, cfg = _bank(), TaskConfig()
+    torch.manual_seed(0)
+    vae = VAE(VAEConfig(latent=2, size=16))
+    play = learned_transitions(vae, bank, 40, seed=4, epsilon_floor=0.0)
+    assert set(play) == {"image_index", "action", "reward_class", "next_image_index", "done"}
+    rows = zip(*(play[k] for k in ("image_index", "action", "reward_class",
+                                   "next_image_index", "done")), strict=True)  # fmt: skip
+    for i, a, r, j, d in rows:
+        out = outcome(int(bank.states[i]), int(a), cfg)
+        assert REWARD_VALUES[r] == out.reward and bool(d) == out.terminated
+        if not out.terminated:
+            assert int(bank.states[j]) in out.next_distribution
+    assert 0 < play["done"].sum() <= 40  # one end at most per episode
+    again = learned_transitions(vae, bank, 40, seed=4, epsilon_floor=0.0)
+    assert all(np.array_equal(play[k], again[k]) for k in play)
+    wild = learned_transitions(vae, bank, 40, seed=4, epsilon_floor=1.0)
+    assert not np.array_equal(wild["action"], play["action"])
+    assert len(np.unique(wild["action"])) == 4
 
 
 def test_objectives_are_one_list():

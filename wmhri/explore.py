@@ -1,15 +1,20 @@
-"""Random-action play in the real env, for a V that learns what predicts rewards.
+"""Play in the real env for a V that learns what predicts rewards.
 
-No V is needed to act at random, so these transitions can be recorded before V exists; they
-are real interaction and are counted as such (`train-vae` reports them).
+No V is needed to act at random, so `random_transitions` can be recorded before V exists;
+`learned_transitions` is the next round's play, by the label-free DQN that a first V's
+latents teach (World Models' iteration, applied to V). Both are real interaction and are
+counted as such (`train-vae` reports them).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from wmhri.controller import behaviour
 from wmhri.env import HRIEnv, ImageBank
+from wmhri.rollout import Observer, run_episodes
 from wmhri.task import N_ACTIONS, REWARD_VALUES
+from wmhri.vision import VAE
 
 
 def random_transitions(bank: ImageBank, episodes: int, seed: int) -> dict[str, np.ndarray]:
@@ -40,4 +45,32 @@ def random_transitions(bank: ImageBank, episodes: int, seed: int) -> dict[str, n
         "reward_class": np.array(cols[2], np.int64),
         "next_image_index": np.array(cols[3], np.int64),
         "done": np.array(cols[4], np.float32),
+    }
+
+
+def learned_transitions(
+    vae: VAE,
+    bank: ImageBank,
+    episodes: int,
+    seed: int,
+    epsilon_floor: float,
+    device="cpu",
+    bar=None,
+) -> dict[str, np.ndarray]:
+    """`episodes` episodes of `collect`'s epsilon-greedy DQN, learning as it acts from
+    `vae`'s latents of `bank`'s images (exploration decaying to `epsilon_floor`), in
+    `random_transitions`' columns. The DQN reads rewards only, never the state; its streams
+    are `wmhri collect --seed SEED`'s, so this is that command's play on `bank`."""
+    env, observer = HRIEnv(task=bank.task, image_bank=bank), Observer(vae, bank.images)
+    rng = np.random.default_rng([seed, 1])  # collect's stream, apart from the env's
+    choose, on_step = behaviour(
+        "epsilon-greedy", rng, 0.0, observer.dim, device, epsilon_floor=epsilon_floor
+    )
+    rec = run_episodes(env, observer, choose, episodes, seed, on_step, bar=bar).arrays()
+    return {
+        "image_index": rec["image_index"],
+        "action": rec["action"],
+        "reward_class": np.array([REWARD_VALUES.index(float(r)) for r in rec["reward"]], np.int64),
+        "next_image_index": rec["next_image_index"],
+        "done": rec["terminated"].astype(np.float32),
     }

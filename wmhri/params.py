@@ -59,6 +59,9 @@ SCHEMA: dict[str, Any] = {
         "batch_size": (int, 1, None),
         "lr": (float, 0.0, None, OPEN),
         "min_probe": (float, 0.0, 1.0),
+        "rounds": (int, 1, None),
+        "round_episodes": (int, 1, None),
+        "round_epsilon_floor": (float, 0.0, 1.0),
     },
     "collect": {
         "episodes": (int, 1, None),
