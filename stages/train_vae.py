@@ -140,7 +140,8 @@ def command(
     report = validation_metrics(vae, x[val], s[val], predicted)
     report |= _real_cost(play, interact + (rounds - 1) * round_episodes) | history
     confusions = probe_confusions(predicted, s[val], n_states=len(names))
-    health = _health(vae.cfg.objective, report, min_probe, confusions, names)
+    remedy = AFTER_ROUNDS if rounds > 1 else REMEDIES[objective]
+    health = _health(remedy, report, min_probe, confusions, names)
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
     params = dict(latent=latent, interact=interact, epochs=epochs, batch_size=batch_size, lr=lr)
@@ -238,14 +239,21 @@ REMEDIES = {  # what to try next, by the objective that fell short
     "predictive": _TO_MULTISTEP,
     "predictive-augment": _TO_MULTISTEP,
     # Random play barely helps a multistep V on the photo style (README: 6,000 episodes,
-    # +0.8 points) nor did 150 epochs or --latent 8; there the images a state bound it
-    "multistep": "try generate-images --per-state 300 (images a state bound the probe), more "
-    "--epochs if V trained briefly, or --latent 8 (a fallback: the paper's V has 4)",
-    "multistep-free": f"try --objective multistep (keeps what the decoder draws), {_FALLBACK}",
+    # +0.8 points) nor did 150 epochs or --latent 8; a second round on a DQN's play did
+    # (tuning seeds 0-2: +3.3 to +17.0 points over the first V)
+    "multistep": "try --objective multistep-free --rounds 2 (a second V that also learns from "
+    "a DQN's play on the first V's latents), generate-images --per-state 300, or --latent 8 "
+    "(a fallback: the paper's V has 4)",
+    "multistep-free": "try --rounds 2 (a second V that also learns from a DQN's play on the "
+    f"first V's latents), --objective multistep (keeps what the decoder draws), {_FALLBACK}",
 }
+AFTER_ROUNDS = (  # a V already in rounds: what is left to try
+    "try generate-images --per-state 300 (images a state bound the probe) or --latent 8 (a "
+    "fallback: the paper's V has 4)"
+)
 
 
-def _health(objective: str, report: dict, min_probe: float, pairs: list, names=STATE_NAMES) -> dict:
+def _health(remedy: str, report: dict, min_probe: float, pairs: list, names=STATE_NAMES) -> dict:
     """The probe, its worst confusions (`probe_confusions`, by the bank's state `names`),
     and a one-line warning with a remedy when the probe is below `min_probe` (empty when V
     is healthy)."""
@@ -255,7 +263,7 @@ def _health(objective: str, report: dict, min_probe: float, pairs: list, names=S
         worst = "; ".join(f"{t} read as {p} ({f:.0%})" for t, p, f in named) or "none"
         warning = (
             f"V's state probe is {report['probe_accuracy']:.1%}, below --min-probe "
-            f"{min_probe:.0%} (most confused: {worst}); {REMEDIES[objective]}"
+            f"{min_probe:.0%} (most confused: {worst}); {remedy}"
         )
     return {
         "probe_accuracy": report["probe_accuracy"],

@@ -258,7 +258,7 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
             "--metrics", tmp_path / "v.json")  # fmt: skip
     assert r.exit_code == 0, r.stderr
     warning = r.stderr[r.stderr.index("warning:") :]  # one epoch: the health check fails
-    assert "try generate-images --per-state" in warning and "--objective" not in warning  # stays
+    assert "try --objective multistep-free --rounds 2" in warning  # the next step measured
     metrics = json.loads((tmp_path / "v.json").read_text())
     assert metrics["real_episodes"] == 15 and metrics["real_steps"] >= 15
     vae, art = load_vae(tmp_path / "v.h5")
@@ -291,6 +291,8 @@ def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank,
             "--out", tmp_path / "v.h5", "--metrics", tmp_path / "v.json")  # fmt: skip
     assert r.exit_code == 0, r.stderr
     assert "round 1 of 2: state probe" in r.stderr and "round 2 of 2" in r.stderr
+    warning = r.stderr[r.stderr.index("warning:") :]  # already in rounds: what is left
+    assert "try generate-images --per-state 300" in warning and "--rounds" not in warning
     two = json.loads((tmp_path / "v.json").read_text())
     assert two["real_episodes"] == 25 and two["real_steps"] >= one["real_steps"] + 10
     assert len(two["round_probes"]) == 2 and "round_probes" not in one
