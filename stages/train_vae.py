@@ -140,7 +140,8 @@ def command(
     report = validation_metrics(vae, x[val], s[val], predicted)
     report |= _real_cost(play, interact + (rounds - 1) * round_episodes) | history
     confusions = probe_confusions(predicted, s[val], n_states=len(names))
-    remedy = AFTER_ROUNDS if rounds > 1 else REMEDIES[objective]
+    done_all = rounds > 1 and objective == "multistep-free"
+    remedy = AFTER_ROUNDS if done_all else REMEDIES[objective]
     health = _health(remedy, report, min_probe, confusions, names)
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
@@ -205,21 +206,23 @@ def _fit_rounds(rounds: Rounds, cfg, fit_cfg, bank: ImageBank, val_x, val_s, gen
     round's V lets collect's DQN play `rounds.episodes` episodes on the training images
     (`learned_transitions`, label-free; round 2's is `collect --seed SEED`'s), added to the
     play the next V learns from. Returns the last V, its loss curve, all the play, and each
-    round's validation probe (the labels score the rounds, never train them)."""
-    probes = []
+    round's validation metrics (the labels score the rounds, never train them)."""
+    scores = []
     for r in range(rounds.n):
         vae, curve = train_vae(cfg, fit_cfg, bank.images, val_x, gen, dev, play)
         if rounds.n > 1:
             predicted = probe_predictions(vae, val_x, bank.images, bank.states)
-            probes.append(float((predicted == val_s).mean()))
-            err.print(f"round {r + 1} of {rounds.n}: state probe {probes[-1]:.1%}")
+            scores.append(validation_metrics(vae, val_x, val_s, predicted))
+            err.print(
+                f"round {r + 1} of {rounds.n}: state probe {scores[-1]['probe_accuracy']:.1%}"
+            )
         if r < rounds.n - 1:
             bar = lambda it, n, r=r: progress(it, n, f"round {r + 2} play")  # noqa: E731
             more = learned_transitions(
                 vae, bank, rounds.episodes, seed + r, rounds.epsilon_floor, dev, bar=bar
             )
             play = {k: np.concatenate([play[k], more[k]]) for k in play}
-    return vae, curve, play, ({"round_probes": probes} if probes else {})
+    return vae, curve, play, ({"rounds": scores} if scores else {})
 
 
 def _real_cost(play: dict | None, episodes: int) -> dict[str, int]:
@@ -229,6 +232,10 @@ def _real_cost(play: dict | None, episodes: int) -> dict[str, int]:
 
 
 _FALLBACK = "more images per state, or --latent 8 (a fallback: the paper's V has 4)"
+_ROUNDS = (
+    "a second V that also learns from a DQN's play on the first V's latents; its closest "
+    "measured recipe reached 93-98% on photo tuning seeds, README"
+)
 _TO_MULTISTEP = (
     "try --objective multistep --interact 2000 (learns what the next two steps pay and what "
     f"was just done), more --epochs, {_FALLBACK}"
@@ -239,17 +246,18 @@ REMEDIES = {  # what to try next, by the objective that fell short
     "predictive": _TO_MULTISTEP,
     "predictive-augment": _TO_MULTISTEP,
     # Random play barely helps a multistep V on the photo style (README: 6,000 episodes,
-    # +0.8 points) nor did 150 epochs or --latent 8; a second round on a DQN's play did
-    # (tuning seeds 0-2: +3.3 to +17.0 points over the first V)
-    "multistep": "try --objective multistep-free --rounds 2 (a second V that also learns from "
-    "a DQN's play on the first V's latents), generate-images --per-state 300, or --latent 8 "
-    "(a fallback: the paper's V has 4)",
-    "multistep-free": "try --rounds 2 (a second V that also learns from a DQN's play on the "
-    f"first V's latents), --objective multistep (keeps what the decoder draws), {_FALLBACK}",
+    # +0.8 points) nor did 150 epochs or --latent 8; a multistep-free V that also learnt
+    # from a DQN's play on a first V's latents did (scripts/vae_play.py, photo tuning seeds
+    # 0-2: 93-98%, +3.3 to +17.0 points over the first V)
+    "multistep": f"try --objective multistep-free --rounds 2 ({_ROUNDS}), or --latent 8 (did "
+    "not help multistep on photo: 90.0 against 92.1%, one seed)",
+    "multistep-free": f"try --rounds 2 ({_ROUNDS}), --objective multistep (keeps what the "
+    f"decoder draws), {_FALLBACK}",
 }
-AFTER_ROUNDS = (  # a V already in rounds: what is left to try
-    "try generate-images --per-state 300 (images a state bound the probe) or --latent 8 (a "
-    "fallback: the paper's V has 4)"
+AFTER_ROUNDS = (  # a multistep-free V already in rounds: what is left, none of it measured
+    "try generate-images --per-state 300 (lifted the label-supervised reference from 96.7 to "
+    "98.5% on photo; untested for a label-free V) or --latent 8 (a fallback: the paper's V "
+    "has 4)"
 )
 
 

@@ -3,6 +3,7 @@ import json
 import cv2
 import numpy as np
 import pytest
+import torch
 
 from wmhri import artefacts, checkpoints
 from wmhri.model import load_mdn
@@ -280,10 +281,11 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
 def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank, tmp_path):
     """--rounds 2: a first V, then collect's DQN plays --round-episodes more episodes from
     its latents, and a second V learns from all the play. The metrics count both plays as
-    real interaction and score each round; the paper's V learns from no play, so --rounds
-    with it is refused and nothing is written."""
+    real interaction and score each round (round 1 is exactly the one-round V); a
+    multistep-free V in rounds is told what is left to try. The paper's V learns from no
+    play, so --rounds with it is refused and nothing is written."""
     args = ("train-vae", "--images", tiny_bank, "--epochs", "1", "--plots", tmp_path)
-    args += ("--objective", "multistep", "--interact", "15", "--head-batch", "16")
+    args += ("--objective", "multistep-free", "--interact", "15", "--head-batch", "16")
     r = cli(*args, "--out", tmp_path / "v1.h5", "--metrics", tmp_path / "v1.json")
     assert r.exit_code == 0, r.stderr
     one = json.loads((tmp_path / "v1.json").read_text())
@@ -295,9 +297,11 @@ def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank,
     assert "try generate-images --per-state 300" in warning and "--rounds" not in warning
     two = json.loads((tmp_path / "v.json").read_text())
     assert two["real_episodes"] == 25 and two["real_steps"] >= one["real_steps"] + 10
-    assert len(two["round_probes"]) == 2 and "round_probes" not in one
-    assert two["round_probes"][0] == one["probe_accuracy"]  # round 1 is the one-round V
-    assert two["round_probes"][1] == two["probe_accuracy"]  # the V written is the last
+    assert len(two["rounds"]) == 2 and "rounds" not in one
+    scored = ("recon_mse", "kl", "probe_accuracy")
+    assert {k: two["rounds"][0][k] for k in scored} == {k: one[k] for k in scored}
+    assert {k: two["rounds"][1][k] for k in scored} == {k: two[k] for k in scored}  # the last
+    assert two["rounds"][1]["kl"] != one["kl"]  # a V of its own, not round 1's again
     _, art = load_vae(tmp_path / "v.h5")
     assert art.params["rounds"] == 2 and art.params["round_episodes"] == 10
     assert art.params["round_epsilon_floor"] == 0.5
@@ -307,3 +311,23 @@ def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank,
     assert "Traceback" not in r.stderr and not (tmp_path / "v2.h5").exists()
     r = cli(*args, "--rounds", "0", "--out", tmp_path / "v3.h5")
     assert r.exit_code == 2 and "--rounds must be >= 1" in r.stderr
+
+
+def test_learned_play_is_collects_play(cli, chain, tmp_path):
+    """The play a V round adds is collect's: the same DQN, seeded as collect seeds it, on
+    the same bank gives the same steps, whatever state torch's global stream is in."""
+    from wmhri.env import ImageBank
+    from wmhri.explore import learned_transitions
+
+    out = tmp_path / "c.h5"
+    r = cli("collect", "--images", chain["images"], "--vae", chain["vae"], "--episodes", "80",
+            "--epsilon-floor", "0.3", "--seed", "5", "--out", out)  # fmt: skip
+    assert r.exit_code == 0, r.stderr
+    rec = artefacts.read(out)
+    assert len(rec["action"]) > 64  # past the DQN's learning_starts: it learnt as it played
+    vae, _ = load_vae(chain["vae"])
+    torch.manual_seed(123)
+    play = learned_transitions(vae, ImageBank.load(chain["images"]), 80, 5, 0.3)
+    for key in ("action", "image_index", "next_image_index"):
+        assert np.array_equal(play[key], rec[key]), key
+    assert np.array_equal(play["done"], rec["terminated"].astype(np.float32))

@@ -46,16 +46,24 @@ def test_random_play_is_the_env_seen_through_images():
     assert not np.array_equal(play["action"], other["action"])
 
 
-def test_learned_play_is_the_env_seen_through_images_and_keeps_its_floor():
+def test_learned_play_is_the_env_seen_through_images(monkeypatch):
     """The next round's play (collect's DQN on a V's latents) has random play's columns,
-    each step's reward and end the task's for the state behind its image, each
-    next image a state the task can reach; it is seeded, and its exploration floor reaches
-    the DQN (floor 1: every action random)."""
+    each step's reward and end the task's for the state behind its image, each next image a
+    state the task can reach; it is seeded, and it asks collect's behaviour for an
+    epsilon-greedy DQN with the given exploration floor."""
+    from wmhri import explore
+
     bank, cfg = _bank(), TaskConfig()
-    torch.manual_seed(0)
     vae = VAE(VAEConfig(latent=2, size=16))
-    play = learned_transitions(vae, bank, 40, seed=4, epsilon_floor=0.0)
+    asked = []
+    real = explore.behaviour
+    monkeypatch.setattr(
+        explore, "behaviour", lambda *a, **k: asked.append((a[0], k)) or real(*a, **k)
+    )
+    play = learned_transitions(vae, bank, 120, seed=4, epsilon_floor=0.3)
+    assert asked == [("epsilon-greedy", {"epsilon_floor": 0.3})]
     assert set(play) == {"image_index", "action", "reward_class", "next_image_index", "done"}
+    assert len(play["action"]) > 64  # past the DQN's learning_starts: it learnt as it played
     rows = zip(*(play[k] for k in ("image_index", "action", "reward_class",
                                    "next_image_index", "done")), strict=True)  # fmt: skip
     for i, a, r, j, d in rows:
@@ -63,12 +71,11 @@ def test_learned_play_is_the_env_seen_through_images_and_keeps_its_floor():
         assert REWARD_VALUES[r] == out.reward and bool(d) == out.terminated
         if not out.terminated:
             assert int(bank.states[j]) in out.next_distribution
-    assert 0 < play["done"].sum() <= 40  # one end at most per episode
-    again = learned_transitions(vae, bank, 40, seed=4, epsilon_floor=0.0)
+    assert 0 < play["done"].sum() <= 120  # one end at most per episode
+    again = learned_transitions(vae, bank, 120, seed=4, epsilon_floor=0.3)
     assert all(np.array_equal(play[k], again[k]) for k in play)
-    wild = learned_transitions(vae, bank, 40, seed=4, epsilon_floor=1.0)
-    assert not np.array_equal(wild["action"], play["action"])
-    assert len(np.unique(wild["action"])) == 4
+    other = learned_transitions(vae, bank, 120, seed=5, epsilon_floor=0.3)
+    assert not np.array_equal(play["action"][:50], other["action"][:50])
 
 
 def test_objectives_are_one_list():

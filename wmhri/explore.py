@@ -9,6 +9,7 @@ counted as such (`train-vae` reports them).
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from wmhri.controller import behaviour
 from wmhri.env import HRIEnv, ImageBank
@@ -59,14 +60,18 @@ def learned_transitions(
 ) -> dict[str, np.ndarray]:
     """`episodes` episodes of `collect`'s epsilon-greedy DQN, learning as it acts from
     `vae`'s latents of `bank`'s images (exploration decaying to `epsilon_floor`), in
-    `random_transitions`' columns. The DQN reads rewards only, never the state; its streams
-    are `wmhri collect --seed SEED`'s, so this is that command's play on `bank`."""
+    `random_transitions`' columns. The DQN reads rewards only, never the state. Its Q-net,
+    numpy and env streams are seeded as `wmhri collect --seed SEED` seeds them (torch's
+    global stream is left as it was), so this is that command's play, but on `bank` (collect
+    plays on the whole image file; train-vae gives the training split)."""
     env, observer = HRIEnv(task=bank.task, image_bank=bank), Observer(vae, bank.images)
     rng = np.random.default_rng([seed, 1])  # collect's stream, apart from the env's
-    choose, on_step = behaviour(
-        "epsilon-greedy", rng, 0.0, observer.dim, device, epsilon_floor=epsilon_floor
-    )
-    rec = run_episodes(env, observer, choose, episodes, seed, on_step, bar=bar).arrays()
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)  # collect's seed_everything(seed), for the Q-net
+        choose, on_step = behaviour(
+            "epsilon-greedy", rng, 0.0, observer.dim, device, epsilon_floor=epsilon_floor
+        )
+        rec = run_episodes(env, observer, choose, episodes, seed, on_step, bar=bar).arrays()
     return {
         "image_index": rec["image_index"],
         "action": rec["action"],
