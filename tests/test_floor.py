@@ -34,12 +34,32 @@ def test_floor_is_seeded():
     assert not np.array_equal(floor(30, seed=3), floor(30, seed=4))
 
 
-def test_success_is_the_exact_chance_of_what_the_oracle_knows():
-    # Knowing nothing: from a pointing state E = 1/4 (1/3 H + 2/3 P), with H = 1/4 at a
-    # handover and P = E / 4 where the human points elsewhere, so E = 1/46.
-    assert Oracle().success() == pytest.approx(1 / 46, rel=1e-9)
-    solved = Oracle()
-    solved.right = {s: optimal_action(s) for s in range(N_STATES)}
-    assert solved.success() == pytest.approx(1.0, abs=1e-8)  # truncated at max_steps
-    rng = np.random.default_rng(0)
-    assert 1 / 46 < success_after(25, rng) < 1.0
+def test_success_is_the_exact_chance_of_a_fixed_guess():
+    # Everything known but point1-empty: its one fixed guess is right 1 time in 4 (then
+    # every episode succeeds); if wrong, only the episodes that never come to point1-empty
+    # succeed: none from it, half from each other start (x = 1/3 + x/3 from either), so
+    # 1/4 + 3/4 * 1/3 = 1/2. Guessing afresh at each visit would give 5/11 instead.
+    oracle = Oracle()
+    oracle.right = {s: optimal_action(s) for s in range(N_STATES)}
+    assert oracle.success() == pytest.approx(1.0, abs=1e-8)  # truncated at max_steps
+    del oracle.right[INITIAL_STATES[0]]
+    assert oracle.success() == pytest.approx(0.5, abs=1e-8)
+    oracle.tried[INITIAL_STATES[0], [1, 2]] = True  # two wrong guesses ruled out
+    assert oracle.success() == pytest.approx(1 / 2 * 1 + 1 / 2 * 1 / 3, abs=1e-8)
+
+
+def test_success_of_many_unknown_states_is_drawn_and_seeded():
+    fresh = Oracle()  # 4 ** 12 assignments: drawn
+    a = fresh.success(np.random.default_rng(0), limit=512)
+    assert a == fresh.success(np.random.default_rng(0), limit=512)
+    assert 0.0 < a < 0.1
+    assert 1 / 46 < success_after(25, np.random.default_rng(0)) < 1.0
+
+
+def test_epsilon_one_is_the_random_policy():
+    # At epsilon 1 every step is a uniform action, so an episode succeeds with the random
+    # policy's exact chance, 1/46, whatever the oracle has learnt.
+    oracle, rng = Oracle(), np.random.default_rng(5)
+    wins = np.mean([oracle.episode(rng, epsilon=1.0) for _ in range(20000)])
+    assert wins == pytest.approx(1 / 46, abs=0.004)
+    assert floor(200, seed=1, epsilon_decay=30).mean() > floor(200, seed=1).mean() + 5
