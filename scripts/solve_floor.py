@@ -19,6 +19,7 @@ import yaml
 
 from wmhri.floor import floor, success_after
 
+DECAYS = (5, 10, 15, 30)  # epsilon schedules (episodes from 1 to 0) the oracle is run on
 YOUNG = (25, 50, 100)  # real episodes after which the oracle's success is measured
 SEEDS = 5  # a report's controller seeds: the targets are on their mean
 TARGET = 50  # issue 14: mixed's real episodes to solve, mean
@@ -65,6 +66,9 @@ def main(runs: int = 20000) -> None:
         "pipeline_baseline_mean": baseline,
         "solve_ideal": solving(runs, 0, 0, baseline),
         "solve_mixed_epsilon": solving(runs // 4, 2, decay, baseline),
+        "solve_by_decay": {
+            str(d): solving(runs // 4, 4, d, baseline) for d in DECAYS if d != decay
+        },
         "success_ideal": young(runs // 10, 1, 0),
         "success_mixed_epsilon": young(runs // 10, 3, decay),
     }
