@@ -36,6 +36,15 @@ class Oracle:
         self.right: dict[int, int] = {}  # state -> the action found not to fail there
         self.tried = np.zeros((self.task.n_states, N_ACTIONS), bool)
         self.wrong = np.zeros(self.task.n_states, np.int64)  # wrong actions taken per state
+        n = self.task.n_states
+        self.wins = np.zeros((n, N_ACTIONS))  # P(the pair ends in success)
+        self.move = np.zeros((n, N_ACTIONS, n))  # P(next state) where the pair does not end
+        for s in range(n):
+            for a in range(N_ACTIONS):
+                out = self.task.outcome(s, a)
+                self.wins[s, a] = float(out.success)
+                for nxt, q in out.next_distribution.items():
+                    self.move[s, a, nxt] = q
 
     def episode(self, rng: np.random.Generator, epsilon: float = 0.0) -> bool:
         """One real episode, learning as it goes; True on success. With probability
@@ -80,21 +89,12 @@ class Oracle:
     def _policy_success(self, policies: np.ndarray) -> np.ndarray:
         """(C,) success probability of each deterministic policy (C, S), from a uniform
         start state, within the task's `max_steps`."""
-        task, n = self.task, self.task.n_states
-        wins = np.zeros((n, N_ACTIONS))  # P(the pair ends in success)
-        move = np.zeros((n, N_ACTIONS, n))  # P(next state) where the pair does not end
-        for s in range(n):
-            for a in range(N_ACTIONS):
-                out = task.outcome(s, a)
-                wins[s, a] = float(out.success)
-                for nxt, q in out.next_distribution.items():
-                    move[s, a, nxt] = q
-        rows = np.arange(n)
-        r, m = wins[rows, policies], move[rows, policies]  # (C, S), (C, S, S)
+        rows = np.arange(self.task.n_states)
+        r, m = self.wins[rows, policies], self.move[rows, policies]  # (C, S), (C, S, S)
         p = np.zeros_like(r)  # p[c, s]: success within the steps left, from s
-        for _ in range(task.max_steps):
+        for _ in range(self.task.max_steps):
             p = r + np.einsum("cst,ct->cs", m, p)
-        return p[:, list(task.initial)].mean(1)
+        return p[:, list(self.task.initial)].mean(1)
 
 
 def oracle_run(
