@@ -109,8 +109,10 @@ def command(
     inputs = {"transitions": transitions, "vae": vae, "images": images}
     f = m.report["fidelity"]
     attrs = {"fidelity": f, "task": bank.task, "arch": arch}
+    attrs["reward_any_action"] = dict(m.report["reward_any_action"])
     checkpoints.save(out, "mdn", m.model, data, params=params, inputs=inputs, attrs=attrs)
     per_pair = f.pop("tv_per_pair") if f else {}  # kept in mdn.h5, too long for a table
+    m.report["reward_any_action"].pop("per_pair")  # kept in mdn.h5 too
     save_json(metrics, {**m.report, "task": bank.task, "arch": arch})
     save_json(plots / "mdn_fidelity.json", [{"pair": k, "tv": v} for k, v in per_pair.items()])
     save_csv(plots / "mdn_loss.csv", ["epoch", "train_loss", "val_loss"], m.curve)
@@ -130,6 +132,12 @@ def _summary(out: Path, cfg, report: dict) -> str:
     )
     if hidden is not None:
         line += f", {hidden:.1%} on views several states share"
+    every = report.get("reward_any_action")
+    if every and every["worst_pair"] is not None:
+        line += (
+            f", {every['mean']:.1%} over every action (worst {every['worst']:.0%} at "
+            f"{every['worst_pair']})"
+        )
     if f:
         line += (
             f", transition TV mean {f['tv_mean']:.3f} "

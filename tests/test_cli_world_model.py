@@ -159,6 +159,19 @@ def test_train_mdn_with_members_writes_their_calibration(cli, chain, tmp_path, u
     report = json.loads(metrics.read_text())
     assert "spread_nll_spearman" in report and 0 <= report["reward_ece"] <= 1
     assert "spread_tv_spearman" in report["fidelity"]  # (NaN here: too few held-out rows)
+    assert 0 <= report["reward_any_action"]["mean"] <= 1  # the members' mean probabilities
+
+
+def test_train_mdn_scores_the_reward_head_on_every_action(chain):
+    """mdn.json has the head's accuracy over every (state, action) pair of the held-out
+    steps, the tried and the untried; mdn.h5 keeps each pair's figure."""
+    report = json.loads((chain["dir"] / "mdn.json").read_text())["reward_any_action"]
+    _, art = load_mdn(chain["mdn"])
+    pairs = art.attrs["reward_any_action"]["per_pair"]
+    assert "per_pair" not in report and len(pairs) % 4 == 0 and pairs
+    assert report["mean"] == pytest.approx(np.mean([p["accuracy"] for p in pairs.values()]))
+    assert report["worst"] == min(p["accuracy"] for p in pairs.values())
+    assert pairs[report["worst_pair"]]["accuracy"] == report["worst"]
 
 
 CHOICES = [

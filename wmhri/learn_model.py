@@ -28,7 +28,7 @@ from wmhri.rnn import (
     recurrent_heldout_metrics,
     recurrent_loss,
 )
-from wmhri.task import TaskConfig, transition_table
+from wmhri.task import REWARD_VALUES, TaskConfig, transition_table
 from wmhri.tasks import Task, pickplace_task
 from wmhri.training import FitConfig, fit
 
@@ -73,6 +73,7 @@ def learn_world_model(
     hidden = _hidden_view(task, tr["state"])
     if isinstance(cfg, RNNConfig):
         model, curve, report = _learn_recurrent(tr, cfg, fit_cfg, is_val, hidden, gen, device)
+        report["reward_any_action"] = reward_any_action(model, tr, is_val, task)
         return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
     batch = transition_batch(
         tr["mu"], tr["action"], tr["reward"], tr["next_mu"], tr["terminated"], tr["logvar"]
@@ -85,6 +86,7 @@ def learn_world_model(
         held = {k: t[torch.from_numpy(is_val & hidden)] for k, t in batch.items()}
         report["reward_accuracy_hidden"] = heldout_metrics(model, held)["reward_accuracy"]
     report["fidelity"] = _fidelity(model, tr, is_val, centroids, task, gen)
+    report["reward_any_action"] = reward_any_action(model, tr, is_val, task)
     # dreams start where recorded episodes started: no label picks the start latents
     return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
 
@@ -123,3 +125,58 @@ def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
         report["reward_accuracy_hidden"] = recurrent_heldout_metrics(model, held)["reward_accuracy"]
     report["fidelity"] = None  # the TV diagnostic is the MLP M's, over pickplace's states
     return model, curve, report
+
+
+@torch.no_grad()
+def reward_any_action(model, tr: dict[str, np.ndarray], is_val: np.ndarray, task: Task) -> dict:
+    """M's reward head on every action, not only the recorded one (a diagnostic: the true
+    states say what each action would have paid).
+
+    The held-out accuracy scores M where the collector acted; a controller trained in M
+    asks it about every action, and a collector that learnt to avoid the wrong ones leaves
+    those pairs nearly unseen. At each held-out step (for the rnn M with h from its own
+    run over the episode so far) the head's most likely reward class for each of the four
+    actions is compared with the task's. `mean`: accuracy averaged over the (state,
+    action) pairs present, each alike; `worst` and `worst_pair`: the least accurate pair;
+    `per_pair`: each pair's accuracy and count.
+    """
+    names, acts = task.state_names, task.action_names
+    state, z, logits = tr["state"][is_val], tr["mu"][is_val], []
+    if len(state) == 0:
+        return {"mean": float("nan"), "worst": float("nan"), "worst_pair": None, "per_pair": {}}
+    model.eval()
+    device = next(model.parameters()).device
+    z_t = torch.from_numpy(z).to(device)
+    if isinstance(model, RecurrentWorldModel):
+        z_e, a_e = pad(tr, tr["mu"], is_val), pad(tr, tr["action"], is_val)
+        mask = pad(tr, np.ones(len(is_val), bool), is_val)
+        h = model.states(z_e.to(device), a_e.to(device))[mask.to(device)]
+        # the padded episodes' real steps come in (episode, step) order: sort the rows so
+        order = np.lexsort((tr["step"][is_val], tr["episode"][is_val]))
+        state, z_t = state[order], z_t[torch.from_numpy(order).to(device)]
+    for a in range(len(acts)):
+        act = torch.full((len(z_t),), a, device=device)
+        if isinstance(model, RecurrentWorldModel):
+            logits.append(model.outputs(model.advance(z_t, act, h)[1])[1])
+        elif getattr(model.cfg, "ensemble", 1) > 1:
+            logits.append(model.members(z_t, act)[1].softmax(-1).mean(0))
+        else:
+            logits.append(model.heads(z_t, act)[0])
+    guess = torch.stack(logits, 1).argmax(-1).cpu().numpy()  # (N, A)
+    values = np.array(REWARD_VALUES)
+    per_pair = {}
+    for s in np.unique(state):
+        rows = guess[state == s]
+        for a in range(len(acts)):
+            true = int(np.abs(values - task.outcome(int(s), a).reward).argmin())
+            per_pair[f"{names[s]}/{acts[a]}"] = {
+                "accuracy": float((rows[:, a] == true).mean()),
+                "steps": len(rows),
+            }
+    worst = min(per_pair, key=lambda k: per_pair[k]["accuracy"])
+    return {
+        "mean": float(np.mean([p["accuracy"] for p in per_pair.values()])),
+        "worst": per_pair[worst]["accuracy"],
+        "worst_pair": worst,
+        "per_pair": per_pair,
+    }
