@@ -247,7 +247,8 @@ stages:
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
       --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble}
       --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --arch ${mdn.arch}
-      --rnn-state ${mdn.rnn_state} --transitions ${mdn.transitions} --seed ${seed}
+      --rnn-state ${mdn.rnn_state} --min-any-action ${mdn.min_any_action}
+      --transitions ${mdn.transitions} --seed ${seed}
     deps:
       - ${mdn.transitions}
       - data/vae.h5

@@ -49,6 +49,7 @@ mdn:  # train-mdn
   dropout: 0.1  # uncertainty dropout: probability a hidden unit is dropped
   arch: mlp
   rnn_state: 32
+  min_any_action: 0.9  # health check: warn below this reward accuracy over every action
 
 iterate:  # iterate: World Models' iterative procedure, off by default (no rounds)
   # [4] adds the stage iterate@4: 4 rounds of train-mdn -> dream C -> recollect after collect;

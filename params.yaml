@@ -49,6 +49,7 @@ mdn:  # train-mdn
   dropout: 0.1  # uncertainty dropout: probability a hidden unit is dropped
   arch: mlp  # mlp: M on (z, a); rnn: an MDN-RNN whose state h C reads beside z
   rnn_state: 32  # rnn: size of the GRU state h
+  min_any_action: 0.9  # health check: warn below this reward accuracy over every action
 
 iterate:  # iterate: World Models' iterative procedure, off by default (no rounds)
   # [4] adds the stage iterate@4: 4 rounds of train-mdn -> dream C -> recollect after collect;

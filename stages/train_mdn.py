@@ -73,6 +73,13 @@ def command(
     rnn_state: Annotated[
         int, typer.Option(help="rnn: size of the GRU state h (what C reads beside z).")
     ] = RNNConfig.state,
+    min_any_action: Annotated[
+        float,
+        typer.Option(
+            help="Health check: warn when the reward head's accuracy over every action at "
+            "the held-out steps (reward_any_action in the metrics) is below this."
+        ),
+    ] = 0.9,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     out: Annotated[Path, typer.Option(help="Output world model.")] = Path("data/mdn.h5"),
     metrics: Annotated[Path, typer.Option(help="Metrics JSON.")] = Path("data/metrics/mdn.json"),
@@ -85,6 +92,7 @@ def command(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
     check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
+    check_options("mdn", min_any_action=min_any_action)
     if arch == "rnn" and ensemble > 1:
         raise UsageError("--ensemble applies to --arch mlp only; give --ensemble 1 with rnn")
     check_options("", seed=seed)
@@ -111,12 +119,45 @@ def command(
     attrs = {"fidelity": f, "task": bank.task, "arch": arch}
     attrs["reward_any_action"] = dict(m.report["reward_any_action"])
     checkpoints.save(out, "mdn", m.model, data, params=params, inputs=inputs, attrs=attrs)
-    per_pair = f.pop("tv_per_pair") if f else {}  # kept in mdn.h5, too long for a table
-    m.report["reward_any_action"].pop("per_pair")  # kept in mdn.h5 too
-    save_json(metrics, {**m.report, "task": bank.task, "arch": arch})
-    save_json(plots / "mdn_fidelity.json", [{"pair": k, "tv": v} for k, v in per_pair.items()])
-    save_csv(plots / "mdn_loss.csv", ["epoch", "train_loss", "val_loss"], m.curve)
+    warning = any_action_warning(m.report["reward_any_action"], min_any_action, task, arch)
+    _write_reports(m.report, {"min_any_action": min_any_action, "warning": warning}, metrics,
+                   plots, m.curve, {"task": bank.task, "arch": arch})  # fmt: skip
     err.print(_summary(out, cfg, m.report))
+    if warning:
+        err.print(f"[yellow]warning: {warning}", soft_wrap=True)
+
+
+def _write_reports(report: dict, health: dict, metrics: Path, plots: Path, curve, tags: dict):
+    """mdn.json (the held-out report without its per-pair tables, which mdn.h5 keeps), the
+    fidelity plot and the loss curve."""
+    f = report["fidelity"]
+    per_pair = f.pop("tv_per_pair") if f else {}  # kept in mdn.h5, too long for a table
+    report["reward_any_action"].pop("per_pair")  # kept in mdn.h5 too
+    report["health"] = health
+    save_json(metrics, {**report, **tags})
+    save_json(plots / "mdn_fidelity.json", [{"pair": k, "tv": v} for k, v in per_pair.items()])
+    save_csv(plots / "mdn_loss.csv", ["epoch", "train_loss", "val_loss"], curve)
+
+
+def any_action_warning(every: dict, least: float, task, arch: str) -> str:
+    """A one-line warning with a remedy when M's reward head, asked about every action at
+    the held-out steps, is right less often than `least` (empty when it is not)."""
+    if every["worst_pair"] is None or every["mean"] >= least:
+        return ""
+    if not task.observable and arch == "mlp":
+        remedy = "the task hides its state from one frame: train M with --arch rnn"
+    else:
+        remedy = (
+            "its data rarely tries some actions; collect with --epsilon-floor 0.1 (lifted "
+            "the pickplace rnn M from 87.5 to 99.1% and its dream-trained C from 95.6 to "
+            "99.9%, README)"
+        )
+    return (
+        f"M's reward head, asked about every action at the held-out steps, is right on "
+        f"{every['mean']:.1%} on average over the (state, action) pairs, below "
+        f"--min-any-action {least:.0%} (worst {every['worst_pair']}: {every['worst']:.0%}); "
+        f"{remedy}"
+    )
 
 
 def _summary(out: Path, cfg, report: dict) -> str:

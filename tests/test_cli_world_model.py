@@ -174,6 +174,36 @@ def test_train_mdn_scores_the_reward_head_on_every_action(chain):
     assert pairs[report["worst_pair"]]["accuracy"] == report["worst"]
 
 
+@pytest.mark.parametrize("least", [0.0, 1.0])
+def test_train_mdn_warns_with_a_remedy_when_m_misreads_untried_actions(
+    cli, tiny_mdn_args, tmp_path, least
+):
+    """Below --min-any-action the command still writes M, and says which pair is worst and
+    what to collect; at 0 it stays quiet."""
+    out = tmp_path / "m.h5"
+    r = cli(*tiny_mdn_args(out, "--min-any-action", str(least)))
+    assert r.exit_code == 0, r.stderr
+    report = json.loads((tmp_path / "m.json").read_text())
+    warning = report["health"]["warning"]
+    assert out.exists() and report["health"]["min_any_action"] == least
+    if least == 0.0:
+        assert warning == "" and "warning" not in r.stderr
+    else:
+        assert report["reward_any_action"]["worst_pair"] in warning
+        assert "--epsilon-floor 0.1" in warning
+        assert "warning: M's reward head" in " ".join(r.stderr.split())
+
+
+def test_the_remedy_for_a_hidden_state_task_with_an_mlp_m_is_the_rnn():
+    from stages.train_mdn import any_action_warning
+    from wmhri.tasks import get_task
+
+    every = {"mean": 0.6, "worst": 0.0, "worst_pair": "rest-holding1/object1"}
+    assert "--arch rnn" in any_action_warning(every, 0.9, get_task("memory"), "mlp")
+    assert "--epsilon-floor" in any_action_warning(every, 0.9, get_task("memory"), "rnn")
+    assert any_action_warning(every, 0.5, get_task("memory"), "mlp") == ""
+
+
 CHOICES = [
     ("collect", "--policy", ("random", "epsilon-greedy", "oracle-epsilon")),
     ("train-controller", "--source", ("real", "dream", "mixed", "baseline")),

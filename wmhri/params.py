@@ -81,6 +81,7 @@ SCHEMA: dict[str, Any] = {
         "dropout": (float, 0.0, 1.0, OPEN),
         "arch": (str, ("mlp", "rnn")),
         "rnn_state": (int, 1, 1024),
+        "min_any_action": (float, 0.0, 1.0),
         "transitions": (str, ()),
     },
     "iterate": {
