@@ -119,7 +119,8 @@ def command(
     attrs = {"fidelity": f, "task": bank.task, "arch": arch}
     attrs["reward_any_action"] = dict(m.report["reward_any_action"])
     checkpoints.save(out, "mdn", m.model, data, params=params, inputs=inputs, attrs=attrs)
-    warning = any_action_warning(m.report["reward_any_action"], min_any_action, task, arch)
+    floor = tr.params.get("epsilon_floor")
+    warning = any_action_warning(m.report["reward_any_action"], min_any_action, task, arch, floor)
     _write_reports(m.report, {"min_any_action": min_any_action, "warning": warning}, metrics,
                    plots, m.curve, {"task": bank.task, "arch": arch})  # fmt: skip
     err.print(_summary(out, cfg, m.report))
@@ -139,18 +140,22 @@ def _write_reports(report: dict, health: dict, metrics: Path, plots: Path, curve
     save_csv(plots / "mdn_loss.csv", ["epoch", "train_loss", "val_loss"], curve)
 
 
-def any_action_warning(every: dict, least: float, task, arch: str) -> str:
+def any_action_warning(
+    every: dict, least: float, task, arch: str, floor: float | None = None
+) -> str:
     """A one-line warning with a remedy when M's reward head, asked about every action at
-    the held-out steps, is right less often than `least` (empty when it is not)."""
+    the held-out steps, is right less often than `least` (empty when it is not); `floor`
+    is the exploration the transitions were collected with (collect's --epsilon-floor)."""
     if every["worst_pair"] is None or every["mean"] >= least:
         return ""
     if not task.observable and arch == "mlp":
         remedy = "the task hides its state from one frame: train M with --arch rnn"
     else:
+        had = "" if floor is None else f" (these transitions had {floor:g})"
         remedy = (
-            "its data rarely tries some actions; collect with --epsilon-floor 0.1 (lifted "
-            "the pickplace rnn M from 87.5 to 99.1% and its dream-trained C from 95.6 to "
-            "99.9%, README)"
+            f"its data rarely tries some actions: collect with a higher --epsilon-floor{had}; "
+            "0.1 lifted the pickplace rnn M from 87.5 to 99.1% and its dream-trained C from "
+            "95.6 to 99.9% in one run, memory's rnn M needed 0.3 (README)"
         )
     return (
         f"M's reward head, asked about every action at the held-out steps, is right on "

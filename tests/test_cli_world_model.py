@@ -190,7 +190,7 @@ def test_train_mdn_warns_with_a_remedy_when_m_misreads_untried_actions(
         assert warning == "" and "warning" not in r.stderr
     else:
         assert report["reward_any_action"]["worst_pair"] in warning
-        assert "--epsilon-floor 0.1" in warning
+        assert "a higher --epsilon-floor (these transitions had " in warning
         assert "warning: M's reward head" in " ".join(r.stderr.split())
 
 
@@ -200,7 +200,8 @@ def test_the_remedy_for_a_hidden_state_task_with_an_mlp_m_is_the_rnn():
 
     every = {"mean": 0.6, "worst": 0.0, "worst_pair": "rest-holding1/object1"}
     assert "--arch rnn" in any_action_warning(every, 0.9, get_task("memory"), "mlp")
-    assert "--epsilon-floor" in any_action_warning(every, 0.9, get_task("memory"), "rnn")
+    rnn = any_action_warning(every, 0.9, get_task("memory"), "rnn", 0.3)
+    assert "a higher --epsilon-floor (these transitions had 0.3)" in rnn
     assert any_action_warning(every, 0.5, get_task("memory"), "mlp") == ""
 
 

@@ -16,6 +16,7 @@ from wmhri.model import (
     MDNConfig,
     WorldModel,
     heldout_metrics,
+    reward_class,
     train_world_model,
     transition_batch,
     transition_fidelity,
@@ -28,7 +29,7 @@ from wmhri.rnn import (
     recurrent_heldout_metrics,
     recurrent_loss,
 )
-from wmhri.task import REWARD_VALUES, TaskConfig, transition_table
+from wmhri.task import TaskConfig, transition_table
 from wmhri.tasks import Task, pickplace_task
 from wmhri.training import FitConfig, fit
 
@@ -151,7 +152,8 @@ def reward_any_action(model, tr: dict[str, np.ndarray], is_val: np.ndarray, task
         z_e, a_e = pad(tr, tr["mu"], is_val), pad(tr, tr["action"], is_val)
         mask = pad(tr, np.ones(len(is_val), bool), is_val)
         h = model.states(z_e.to(device), a_e.to(device))[mask.to(device)]
-        # the padded episodes' real steps come in (episode, step) order: sort the rows so
+        # h comes out in (episode, step) order, as `pad` lays the episodes out: sort the
+        # held-out rows the same way
         order = np.lexsort((tr["step"][is_val], tr["episode"][is_val]))
         state, z_t = state[order], z_t[torch.from_numpy(order).to(device)]
     for a in range(len(acts)):
@@ -163,12 +165,11 @@ def reward_any_action(model, tr: dict[str, np.ndarray], is_val: np.ndarray, task
         else:
             logits.append(model.heads(z_t, act)[0])
     guess = torch.stack(logits, 1).argmax(-1).cpu().numpy()  # (N, A)
-    values = np.array(REWARD_VALUES)
     per_pair = {}
     for s in np.unique(state):
         rows = guess[state == s]
         for a in range(len(acts)):
-            true = int(np.abs(values - task.outcome(int(s), a).reward).argmin())
+            true = int(reward_class(torch.tensor(task.outcome(int(s), a).reward)))
             per_pair[f"{names[s]}/{acts[a]}"] = {
                 "accuracy": float((rows[:, a] == true).mean()),
                 "steps": len(rows),
