@@ -141,7 +141,8 @@ def command(
     report |= _real_cost(play, interact + (rounds - 1) * round_episodes) | history
     confusions = probe_confusions(predicted, s[val], n_states=len(names))
     done_all = rounds > 1 and objective == "multistep-free"
-    remedy = AFTER_ROUNDS if done_all else REMEDIES[objective]
+    per_state = int(np.bincount(s, minlength=len(names)).min())  # fewest of any state
+    remedy = after_rounds(per_state) if done_all else REMEDIES[objective]
     health = _health(remedy, report, min_probe, confusions, names)
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
@@ -254,11 +255,21 @@ REMEDIES = {  # what to try next, by the objective that fell short
     "multistep-free": f"try --rounds 2 ({_ROUNDS}), --objective multistep (keeps what the "
     f"decoder draws), {_FALLBACK}",
 }
-AFTER_ROUNDS = (  # a multistep-free V already in rounds: what is left, none of it measured
-    "try generate-images --per-state 300 (lifted the label-supervised reference from 96.7 to "
-    "98.5% on photo; untested for a label-free V) or --latent 8 (a fallback: the paper's V "
-    "has 4)"
-)
+MORE_IMAGES = 300  # images a state that lifted a V in rounds on photo (README, one seed)
+
+
+def after_rounds(per_state: int) -> str:
+    """What is left to try for a multistep-free V already in rounds, read from the bank's
+    fewest images of any one state: more images while it has fewer than MORE_IMAGES (300 a
+    state lifted such a V from 97.1 to 98.5% on photo tuning seed 0), else the fallback."""
+    fallback = "--latent 8 (a fallback: the paper's V has 4)"
+    if per_state < MORE_IMAGES:
+        return (
+            f"try more images a state (this bank has {per_state}): generate-images "
+            f"--per-state {MORE_IMAGES}, or more photos in --from-dir ({MORE_IMAGES} a state "
+            f"lifted a V in rounds from 97.1 to 98.5% on photo, one seed), or {fallback}"
+        )
+    return f"this bank already has {per_state} images a state; try {fallback}"
 
 
 def _health(remedy: str, report: dict, min_probe: float, pairs: list, names=STATE_NAMES) -> dict:

@@ -322,6 +322,20 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
     assert "Traceback" not in r.stderr and not (tmp_path / "v3.h5").exists()
 
 
+def test_remedy_after_rounds_reads_how_many_images_the_bank_has():
+    """A V in rounds that fell short is told to bring more images only while its bank has
+    fewer than 300 of some state; a bank that already has them is told the fallback, not
+    to make the bank it has."""
+    from stages.train_vae import MORE_IMAGES, after_rounds
+
+    assert "this bank has 100" in after_rounds(100) and "--per-state 300" in after_rounds(100)
+    for enough in (MORE_IMAGES, 1000):
+        remedy = after_rounds(enough)
+        assert f"already has {enough} images a state" in remedy
+        assert "--per-state" not in remedy and "--latent 8" in remedy
+    assert "this bank has 299" in after_rounds(299)  # the fewest state decides
+
+
 def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank, tmp_path):
     """--rounds 2: a first V, then collect's DQN plays --round-episodes more episodes from
     its latents, and a second V learns from all the play. The metrics count both plays as
@@ -338,7 +352,8 @@ def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank,
     assert r.exit_code == 0, r.stderr
     assert "round 1 of 2: state probe" in r.stderr and "round 2 of 2" in r.stderr
     warning = r.stderr[r.stderr.index("warning:") :]  # already in rounds: what is left
-    assert "try generate-images --per-state 300" in warning and "--rounds" not in warning
+    assert "try more images a state (this bank has 6)" in warning  # read from the bank
+    assert "--per-state 300" in warning and "--rounds" not in warning
     two = json.loads((tmp_path / "v.json").read_text())
     assert two["real_episodes"] == 25 and two["real_steps"] >= one["real_steps"] + 10
     assert len(two["rounds"]) == 2 and "rounds" not in one
