@@ -6,6 +6,10 @@ with evaluation seed 1000: neither the test bank nor the report's evaluation see
 seen while choosing. Prints a Markdown table, mean over the tuning seeds.
 
     .venv/bin/python scripts/tune.py --source baseline --grid replay_ratio=1,2,4,7
+
+`--eval-bank B` also evaluates every controller on all of bank B's images (a bank made for
+tuning, with a seed of its own; a test bank is refused), so runs whose training banks differ
+(in size, say) are compared on the same images.
 """
 
 from __future__ import annotations
@@ -46,6 +50,7 @@ def main() -> None:
     parser.add_argument("--grid", nargs="+", required=True, help="name=v1,v2 ...")
     parser.add_argument("--params", default="params.yaml")
     parser.add_argument("--out", default="data/tuning")
+    parser.add_argument("--eval-bank", type=Path, help="a tuning bank: also evaluate on it")
     args = parser.parse_args()
     params = yaml.safe_load(Path(args.params).read_text())
     base = Settings(source=args.source, **from_params(params, args.source))
@@ -58,6 +63,10 @@ def main() -> None:
         initial = art["initial_latents"]
     set_threads()
     val_observer = Observer(v, val_bank.images)
+    extra = None
+    if args.eval_bank:  # every image of a bank no stage trained on; load_ refuses a test bank
+        _, extra_bank = load_vae_and_bank(Path("data/vae.h5"), args.eval_bank)
+        extra = (Observer(v, extra_bank.images), extra_bank)
     rows = []
     for setting in _grid(args.grid):
         per_seed = []
@@ -72,21 +81,30 @@ def main() -> None:
             )
             summary = run.summary(s)
             solved = summary["episodes_to_solve"] or s.episodes
-            per_seed.append((ev["success_rate"], solved, summary["episodes_to_solve"], seconds))
+            other = None
+            if extra:
+                policy = greedy_policy(run.agent.q)
+                other = evaluate_on_bank(policy, *extra, 10, 100, TUNING_EVAL_SEED)
+                other = other["success_rate"]
+            per_seed.append(
+                (ev["success_rate"], solved, summary["episodes_to_solve"], seconds, other)
+            )
         success, solved = np.array([p[0] for p in per_seed]), [p[1] for p in per_seed]
-        rows.append(
-            {
-                "setting": setting,
-                "success": success.tolist(),
-                "to_solve": solved,
-                "solved": [p[2] is not None for p in per_seed],
-                "seconds": [round(p[3], 1) for p in per_seed],
-            }
-        )
+        row = {
+            "setting": setting,
+            "success": success.tolist(),
+            "to_solve": solved,
+            "solved": [p[2] is not None for p in per_seed],
+            "seconds": [round(p[3], 1) for p in per_seed],
+        }
+        if extra:
+            row |= {"eval_bank": str(args.eval_bank), "eval_bank_success": [p[4] for p in per_seed]}
+        rows.append(row)
         print(
             f"{setting}: success {success.mean():.3f} (worst {success.min():.3f}), "
             f"episodes to solve {np.mean(solved):.0f} {solved}, "
-            f"training {[round(p[3], 1) for p in per_seed]} s",
+            f"training {[round(p[3], 1) for p in per_seed]} s"
+            + (f", on {args.eval_bank}: {row['eval_bank_success']}" if extra else ""),
             flush=True,
         )
     out = Path(args.out)
