@@ -255,19 +255,21 @@ REMEDIES = {  # what to try next, by the objective that fell short
     "multistep-free": f"try --rounds 2 ({_ROUNDS}), --objective multistep (keeps what the "
     f"decoder draws), {_FALLBACK}",
 }
-MORE_IMAGES = 300  # images a state that lifted a V in rounds on photo (README, one seed)
+MORE_IMAGES = 300  # images a state that gave a V in rounds a better probe (a lead, README)
 
 
 def after_rounds(per_state: int) -> str:
     """What is left to try for a multistep-free V already in rounds, read from the bank's
-    fewest images of any one state: more images while it has fewer than MORE_IMAGES (300 a
-    state lifted such a V from 97.1 to 98.5% on photo tuning seed 0), else the fallback."""
+    fewest images of any one state: more images while it has fewer than MORE_IMAGES (a lead:
+    such Vs on 300 a state probed 97.5 against 96.6% at 100 on a held-out photo tuning bank,
+    3 V seeds each, README), else the fallback."""
     fallback = "--latent 8 (a fallback: the paper's V has 4)"
     if per_state < MORE_IMAGES:
         return (
             f"try more images a state (this bank has {per_state}): generate-images "
             f"--per-state {MORE_IMAGES}, or more photos in --from-dir ({MORE_IMAGES} a state "
-            f"lifted a V in rounds from 97.1 to 98.5% on photo, one seed), or {fallback}"
+            f"probed 97.5 against 96.6% at 100 on a held-out photo bank, 3 seeds, a lead), "
+            f"or {fallback}"
         )
     return f"this bank already has {per_state} images a state; try {fallback}"
 
