@@ -76,16 +76,13 @@ def main() -> None:
             start = time.perf_counter()
             run = learn(s, v, bank, gen, dev, model, initial)
             seconds = time.perf_counter() - start
-            ev = evaluate_on_bank(
-                greedy_policy(run.agent.q), val_observer, val_bank, 10, 100, TUNING_EVAL_SEED
-            )
+            policy = greedy_policy(run.agent.q)
+            ev = evaluate_on_bank(policy, val_observer, val_bank, 10, 100, TUNING_EVAL_SEED)
             summary = run.summary(s)
             solved = summary["episodes_to_solve"] or s.episodes
             other = None
             if extra:
-                policy = greedy_policy(run.agent.q)
-                other = evaluate_on_bank(policy, *extra, 10, 100, TUNING_EVAL_SEED)
-                other = other["success_rate"]
+                other = evaluate_on_bank(policy, *extra, 10, 100, TUNING_EVAL_SEED)["success_rate"]
             per_seed.append(
                 (ev["success_rate"], solved, summary["episodes_to_solve"], seconds, other)
             )
