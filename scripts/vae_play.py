@@ -30,8 +30,8 @@ import h5py
 import numpy as np
 from _runs import append_run, probe_fields
 
-from wmhri.env import HRIEnv, ImageBank
-from wmhri.explore import random_transitions
+from wmhri.env import ImageBank
+from wmhri.explore import played_transitions, random_transitions
 from wmhri.runtime import seed_everything, set_threads
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.tasks import get_task
@@ -44,34 +44,13 @@ EPISODES = 2000
 
 def oracle_play(bank: ImageBank, episodes: int, seed: int, p_opt: float) -> dict:
     """Play acting optimally (from the true state: diagnostic only) with probability p_opt."""
-    env, optimal_action = (
-        HRIEnv(task=bank.task, image_bank=bank),
-        get_task(bank.task).optimal_action,
-    )
-    rng = np.random.default_rng([seed, 2])
-    rows = []
-    _, info = env.reset(seed=seed)
-    for _ in range(episodes):
-        done = False
-        while not done:
-            best = optimal_action(info["state"])
-            a = best if rng.random() < p_opt else int(rng.integers(N_ACTIONS))
-            _, r, term, trunc, info2 = env.step(a)
-            done = term or trunc
-            now, after = info["image_index"], info2["image_index"]
-            rows.append((now, a, REWARD_VALUES.index(r), after, term))
-            info = info2
-        _, info = env.reset()
-    return _columns(rows)
+    optimal_action = get_task(bank.task).optimal_action
 
+    def choose(info: dict, rng: np.random.Generator) -> int:
+        best = optimal_action(info["state"])
+        return best if rng.random() < p_opt else int(rng.integers(N_ACTIONS))
 
-def _columns(rows: list) -> dict:
-    c = list(zip(*rows, strict=True))
-    return {
-        "image_index": np.array(c[0], np.int64), "action": np.array(c[1], np.int64),
-        "reward_class": np.array(c[2], np.int64), "next_image_index": np.array(c[3], np.int64),
-        "done": np.array(c[4], np.float32),
-    }  # fmt: skip
+    return played_transitions(bank, episodes, seed, choose)
 
 
 def collected(bank_path: str, path: str) -> dict:

@@ -3,9 +3,9 @@ import pytest
 import torch
 
 from wmhri.env import ImageBank
-from wmhri.explore import learned_transitions, random_transitions
+from wmhri.explore import learned_transitions, played_transitions, random_transitions
 from wmhri.params import rule_of
-from wmhri.task import REWARD_VALUES, STATES, TaskConfig, outcome
+from wmhri.task import REWARD_VALUES, STATES, TaskConfig, optimal_action, outcome
 from wmhri.training import FitConfig
 from wmhri.vision import (
     OBJECTIVES,
@@ -44,6 +44,22 @@ def test_random_play_is_the_env_seen_through_images():
     assert all(np.array_equal(play[k], again[k]) for k in play)
     other = random_transitions(bank, 300, seed=2)
     assert not np.array_equal(play["action"], other["action"])
+
+
+def test_played_transitions_show_the_chooser_the_state_its_image_shows():
+    """The chooser sees each step's own info (the state behind the image it acts on): acting
+    optimally from it never pays -5 and ends every episode with the +5 handover."""
+    bank = _bank()
+    seen = []
+
+    def optimal(info, rng):
+        seen.append((info["state"], int(bank.states[info["image_index"]])))
+        return optimal_action(info["state"])
+
+    play = played_transitions(bank, 50, 3, optimal)
+    assert seen and all(a == b for a, b in seen) and len(seen) == len(play["action"])
+    rewards = np.array(REWARD_VALUES)[play["reward_class"]]
+    assert rewards.min() >= 0 and (rewards == 5).sum() == 50 == play["done"].sum()
 
 
 def test_learned_play_is_the_env_seen_through_images(monkeypatch):

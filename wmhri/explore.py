@@ -8,6 +8,8 @@ counted as such (`train-vae` reports them).
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import torch
 
@@ -25,6 +27,19 @@ def random_transitions(bank: ImageBank, episodes: int, seed: int) -> dict[str, n
     `reward_class` (index into `task.REWARD_VALUES`) and `done` (the episode ended). The
     env alone knows the states; nothing here returns them.
     """
+    return played_transitions(bank, episodes, seed, lambda info, rng: int(rng.integers(N_ACTIONS)))
+
+
+def played_transitions(
+    bank: ImageBank,
+    episodes: int,
+    seed: int,
+    choose: Callable[[dict, np.random.Generator], int],
+) -> dict[str, np.ndarray]:
+    """`episodes` episodes on `bank`'s images, each action `choose(info, rng)`, in
+    `random_transitions`' columns. `info` is the env's step info, which holds the true
+    state: a chooser that reads it is a diagnostic (scripts/vae_play.py's oracle), never a
+    label-free method. `rng` is one stream seeded apart from the env's."""
     env = HRIEnv(task=bank.task, image_bank=bank)
     rng = np.random.default_rng([seed, 2])  # apart from the env's own stream
     rows: list[tuple[int, int, int, int, bool]] = []
@@ -32,7 +47,7 @@ def random_transitions(bank: ImageBank, episodes: int, seed: int) -> dict[str, n
     for _ in range(episodes):
         done = False
         while not done:
-            action = int(rng.integers(N_ACTIONS))
+            action = choose(info, rng)
             _, reward, terminated, truncated, info2 = env.step(action)
             done = terminated or truncated
             rows.append((info["image_index"], action, REWARD_VALUES.index(reward),
