@@ -8,7 +8,7 @@
 # Reporting seeds 10-14, test bank, evaluation seed 5000 (10 x 100). DIR holds images.h5,
 # test-images.h5, vae.h5 and the rnn M m4.h5 (scripts/sequence_iterate.sh's names).
 #   [ARMS="mixed real real-r7"] bash scripts/sequence_mixed.sh [DIR] [EPISODES]
-# Tuning runs change what is evaluated and how, never the reporting defaults' meaning:
+# The defaults are the reporting protocol; a tuning run overrides them, e.g.:
 #   SEEDS="0 1 2 3 4" BANK=tune-images.h5 EVAL_SEED=1000 EXTRA="--epsilon-end 0.05" TAG=e05 \
 #     ARMS=real bash scripts/sequence_mixed.sh DIR 10000
 # (BANK a bank with a seed of its own, for tuning; EXTRA more train-controller options;
