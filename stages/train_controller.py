@@ -18,6 +18,7 @@ from wmhri.errors import WmhriError
 from wmhri.learn import (
     ONLINE_EPOCHS_REAL,
     Settings,
+    check_matched_baseline,
     check_needs,
     check_recurrent_mixed,
     from_params,
@@ -230,6 +231,8 @@ def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: 
         task = task if on_command_line(ctx, "task") else p["task"]
         arch = arch if on_command_line(ctx, "arch") else p["mdn"]["arch"]
         check_needs(params, p, source, arch, mdn)
+        if source == "baseline":  # the pipeline's baseline must match its mixed run
+            check_matched_baseline(params, p)
     s = Settings(**given)
     if arch == "rnn" and s.source == "mixed":  # before resolving: its errors would mislead
         check_recurrent_mixed(s)

@@ -116,3 +116,36 @@ def test_check_params_refuses_a_mixed_source_that_would_never_imagine(cli, tmp_p
     assert r.exit_code == 1
     assert r.stderr.startswith(f"error: {path}: controller.sources.mixed: --source mixed")
     assert "would learn from real steps alone" in r.stderr
+
+
+@pytest.mark.parametrize(
+    "key, value, says",
+    [
+        ("episodes", 500, "controller.sources.baseline.episodes is 500 but mixed's is 150"),
+        ("epsilon_decay", 60, "controller.sources.baseline.epsilon_decay is 60 but mixed's is 30"),
+        ("epsilon_end", 0.05, "controller.sources.baseline.epsilon_end is 0.05 but mixed's is 0"),
+        ("replay_ratio", 1.0, "controller.sources.baseline.replay_ratio is 1 but mixed makes 7"),
+    ],
+)
+def test_check_params_refuses_a_baseline_not_matched_to_mixed(cli, tmp_path, key, value, says):
+    """The report divides mixed's episodes to solve by the baseline's: a variant that
+    changes one source's budget or schedule and not the other's would report a ratio of
+    two different experiments."""
+    path = _write(tmp_path, lambda p: p["controller"]["sources"]["baseline"].update({key: value}))
+    r = cli("check-params", path)
+    assert r.exit_code == 1
+    assert r.stderr.startswith(f"error: {path}: {says}")
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_variant_changing_both_budgets_passes_and_the_stage_refuses_one(cli, tmp_path):
+    def both(p):
+        for s in ("mixed", "baseline"):
+            p["controller"]["sources"][s].update(episodes=500, epsilon_decay=250)
+
+    assert cli("check-params", _write(tmp_path, both)).exit_code == 0
+    path = _write(tmp_path, lambda p: p["controller"]["sources"]["mixed"].update(episodes=500))
+    r = cli("train-controller", "--params", path, "--source", "baseline", "--seed", "0")
+    assert r.exit_code != 0
+    assert "controller.sources.baseline.episodes is 150 but mixed's is 500" in r.stderr
+    assert not (tmp_path / "data").exists()

@@ -280,9 +280,35 @@ def check_needs(path, params: dict[str, Any], source: str, arch: str, mdn) -> No
         )
 
 
+def check_matched_baseline(path, params: dict[str, Any]) -> None:
+    """The baseline is mixed's matched model-free DQN: the report divides mixed's episodes
+    to solve by the baseline's, which means something only if both get the same episodes
+    and ε schedule, and the baseline as many updates per real step as mixed makes (its own
+    real replay plus `imagined_per_real`). A variant that changes mixed's budget must
+    change the baseline's with it."""
+    c = params["controller"]
+    mixed, base = c["sources"]["mixed"], c["sources"]["baseline"]
+    for key in ("episodes", "epsilon_decay", "epsilon_end"):
+        if base[key] != mixed[key]:
+            raise UsageError(
+                f"{path}: controller.sources.baseline.{key} is {base[key]} but mixed's is "
+                f"{mixed[key]}; the baseline is mixed's matched DQN, so set both "
+                f"(dvc exp run -S controller.sources.baseline.{key}={mixed[key]})"
+            )
+    updates = mixed["replay_ratio"] + c["imagined_per_real"]
+    if abs(base["replay_ratio"] - updates) > 1e-9:
+        raise UsageError(
+            f"{path}: controller.sources.baseline.replay_ratio is {base['replay_ratio']:g} but "
+            f"mixed makes {updates:g} updates a real step (its replay_ratio "
+            f"{mixed['replay_ratio']:g} + imagined_per_real {c['imagined_per_real']}); set "
+            f"the baseline's to {updates:g}"
+        )
+
+
 def check_source_params(path, params: dict[str, Any], mdn) -> None:
     """Every source's settings as a params file gives them, checked as train-controller
-    would check them (ranges, combinations, `needs`), before any stage runs."""
+    would check them (ranges, combinations, `needs`), before any stage runs; then the
+    baseline against mixed (`check_matched_baseline`)."""
     arch = params["mdn"]["arch"]
     for source in SOURCES:
         check_needs(path, params, source, arch, mdn)
@@ -293,6 +319,7 @@ def check_source_params(path, params: dict[str, Any], mdn) -> None:
             s.resolved()
         except UsageError as exc:
             raise UsageError(f"{path}: controller.sources.{source}: {exc}") from None
+    check_matched_baseline(path, params)
 
 
 def check_recurrent_mixed(s: Settings) -> None:
