@@ -89,18 +89,10 @@ def command(
     """Train the world model M: P(z' | z, a) as a Gaussian mixture, reward and termination."""
     sizes = {"components": components, "hidden": hidden, "batch_size": batch_size}
     check_options(
-        "mdn",
-        **sizes,
-        epochs=epochs,
-        lr=lr,
-        val_fraction=val_fraction,
-        ensemble=ensemble,
-        arch=arch,
-        rnn_state=rnn_state,
-        uncertainty=uncertainty,
-        dropout=dropout,
-        min_any_action=min_any_action,
+        "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
+    check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
+    check_options("mdn", min_any_action=min_any_action)
     if arch == "rnn" and ensemble > 1:
         raise UsageError("--ensemble applies to --arch mlp only; give --ensemble 1 with rnn")
     check_options("", seed=seed)
