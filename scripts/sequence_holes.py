@@ -23,23 +23,18 @@ from pathlib import Path
 import h5py
 import numpy as np
 import torch
-from sequence_orders import recurrent_controller
+from sequence_orders import recurrent_run
 
-from stages._shared import load_vae_and_bank
-from wmhri.env import HRIEnv
 from wmhri.model import REWARDS
-from wmhri.rollout import Observer, RecurrentObserver, run_episodes
+from wmhri.rollout import run_episodes
 from wmhri.tasks import get_task
 from wmhri.tasks.sequence import STATES, _key
 
 
-def play(d: Path, controller: Path, episodes: int, act):
-    """`episodes` test-bank episodes, `act(x, state, episode, q, model)` choosing each
-    action; returns the run's record."""
-    v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
-    q, model = recurrent_controller(d, controller, v)
-    observer = RecurrentObserver(Observer(v, bank.images), model)
-    env = HRIEnv(task="sequence", image_bank=bank)
+def play(run, episodes: int, act):
+    """`episodes` episodes of `run` (`recurrent_run`'s), `act(x, state, episode, q, model)`
+    choosing each action; returns the run's record."""
+    env, observer, q, model = run
 
     def choose(x: np.ndarray, state: int, ep: int) -> int:
         return act(torch.from_numpy(x[None]).float(), state, ep, q, model)
@@ -47,7 +42,7 @@ def play(d: Path, controller: Path, episodes: int, act):
     return run_episodes(env, observer, choose, episodes, 5000)
 
 
-def first_mistakes(d: Path, controller: Path, episodes: int = 600) -> Counter:
+def first_mistakes(run, episodes: int = 600) -> Counter:
     """(order, the give that first went wrong: 1, 2 or 3) over C's failed episodes."""
     task = get_task("sequence")
     first: dict[int, tuple[str, int]] = {}  # episode -> (order, give)
@@ -60,11 +55,11 @@ def first_mistakes(d: Path, controller: Path, episodes: int = 600) -> Counter:
             first[ep] = (_key(s[1]), len(s[2]) + 1)
         return a
 
-    rec = play(d, controller, episodes, act)
+    rec = play(run, episodes, act)
     return Counter(first[ep] for ep, ok in enumerate(rec.successes) if not ok and ep in first)
 
 
-def reward_of_right_give(d: Path, controller: Path, episodes: int = 1200) -> Counter:
+def reward_of_right_give(run, episodes: int = 1200) -> Counter:
     """(order, ask 1-3, M's reward for the right give) while playing optimally."""
     task, out = get_task("sequence"), Counter()
 
@@ -77,7 +72,7 @@ def reward_of_right_give(d: Path, controller: Path, episodes: int = 1200) -> Cou
             out[(_key(s[1]), len(s[2]) + 1, float(REWARDS[logits.argmax(-1)][0]))] += 1
         return right
 
-    play(d, controller, episodes, act)
+    play(run, episodes, act)
     return out
 
 
@@ -97,10 +92,11 @@ def data_counts(path: Path) -> tuple[Counter, Counter]:
 if __name__ == "__main__":
     folder, ctrl, transitions = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
     print(f"{ctrl.name}: failed test episodes by (order, first wrong give):")
-    for (order, give), n in sorted(first_mistakes(folder, ctrl).items()):
+    run = recurrent_run(folder, ctrl)  # V, the bank, C and M, loaded once
+    for (order, give), n in sorted(first_mistakes(run).items()):
         print(f"  {order} give {give}: {n}")
     print("playing optimally: M's reward for the right give, by (order, ask):")
-    said = reward_of_right_give(folder, ctrl)
+    said = reward_of_right_give(run)
     for order in sorted({k[0] for k in said}):
         for ask in (1, 2, 3):
             row = sorted((r, n) for (o, a, r), n in said.items() if o == order and a == ask)

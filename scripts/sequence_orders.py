@@ -38,10 +38,17 @@ def recurrent_controller(d: Path, controller: Path, v):
     return q, model
 
 
-def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float]:
+def recurrent_run(d: Path, controller: Path):
+    """What a test-bank run of a C on [z, h] needs: the env, the observer (V and M's h),
+    C's Q-network and the rnn M."""
     v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
     q, model = recurrent_controller(d, controller, v)
     observer = RecurrentObserver(Observer(v, bank.images), model)
+    return HRIEnv(task="sequence", image_bank=bank), observer, q, model
+
+
+def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float]:
+    env, observer, q, _ = recurrent_run(d, controller)
     orders: list[str] = []
 
     def choose(x: np.ndarray, state: int, ep: int) -> int:
@@ -50,7 +57,7 @@ def per_order(d: Path, controller: Path, episodes: int = 600) -> dict[str, float
         with torch.no_grad():
             return int(q(torch.from_numpy(x[None]).float()).argmax(1)[0])
 
-    rec = run_episodes(HRIEnv(task="sequence", image_bank=bank), observer, choose, episodes, 5000)
+    rec = run_episodes(env, observer, choose, episodes, 5000)
     won = Counter(o for o, s in zip(orders, rec.successes, strict=True) if s)
     shown = Counter(orders)
     return {o: won[o] / shown[o] for o in sorted(shown)}
