@@ -179,7 +179,8 @@ stages:
         --epsilon ${iterate.epsilon} --imagined-episodes ${iterate.imagined_episodes}
         --epsilon-decay ${iterate.epsilon_decay}
         --first-imagined-episodes ${iterate.first_imagined_episodes}
-        --first-epsilon-decay ${iterate.first_epsilon_decay} --params params.yaml --seed ${seed}
+        --first-epsilon-decay ${iterate.first_epsilon_decay} --optimism ${iterate.optimism}
+        --params params.yaml --seed ${seed}
       deps:
         - data/images.h5
         - data/vae.h5

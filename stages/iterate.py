@@ -62,6 +62,14 @@ def command(
     first_epsilon_decay: Annotated[
         int, typer.Option(help="Round 1's dream C: episodes over which epsilon decays.")
     ] = 5000,
+    optimism: Annotated[
+        float,
+        typer.Option(
+            help="Each round's dream C: R-MAX optimism, the reward of an imagined action no "
+            "real step so far took near there (train-controller --optimism; 0: M's guess), "
+            "so the C that recollects tries what M's data lack."
+        ),
+    ] = 0.0,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
     seed: Annotated[
@@ -76,7 +84,7 @@ def command(
         raise UsageError(f"--rounds must be >= 1, got {rounds}")
     check_options("iterate", imagined_episodes=imagined_episodes, epsilon_decay=epsilon_decay,
                   first_imagined_episodes=first_imagined_episodes,
-                  first_epsilon_decay=first_epsilon_decay)  # fmt: skip
+                  first_epsilon_decay=first_epsilon_decay, optimism=optimism)  # fmt: skip
     p = load_params(params)
     _check_files(transitions, images, vae, out)
     out.mkdir(parents=True, exist_ok=True)
@@ -91,8 +99,9 @@ def command(
         t = out / ("transitions.h5" if last else f"transitions-{k + 1}.h5")
         _run(train_mdn, "--transitions", made, *common, *mdn, "--seed", seed, "--out", m,
              "--metrics", out / f"mdn-{k}.json", "--plots", out / f"plots-{k}")  # fmt: skip
+        hope = ["--optimism", optimism, "--transitions", made] if optimism else []
         _run(train_controller, "--params", params, "--source", "dream", "--seed", seed,
-             "--episodes", budget[0], "--epsilon-decay", budget[1], *common,
+             "--episodes", budget[0], "--epsilon-decay", budget[1], *common, *hope,
              "--mdn", m, "--out", c, "--metrics", out / f"dream-{k}.json",
              "--plots", out / f"plots-{k}")  # fmt: skip
         _run(recollect, "--controller", c, "--mdn", m, "--transitions", made, "--out", t,

@@ -6,15 +6,17 @@ import dataclasses
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 
-from stages._mdn import load_mdn_for
+from stages._mdn import load_mdn_for, load_transitions_for
 from stages._options import DeviceOption, TaskOption, choice, on_command_line
 from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
-from wmhri.dyna import BAND_NAMES, KNOWN_RADIUS
-from wmhri.errors import WmhriError
+from wmhri.dyna import BAND_NAMES
+from wmhri.errors import UsageError, WmhriError
+from wmhri.imagination import KNOWN_RADIUS
 from wmhri.learn import (
     ONLINE_EPOCHS_REAL,
     Settings,
@@ -27,7 +29,7 @@ from wmhri.learn import (
 from wmhri.model import UNCERTAINTIES
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
-from wmhri.rnn import ARCHS
+from wmhri.rnn import ARCHS, RecurrentWorldModel, inputs_along
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
 
@@ -124,11 +126,19 @@ def command(
     optimism: Annotated[
         float,
         typer.Option(
-            help="Mixed: R-MAX optimism: an imagined action that no real input of C's "
-            f"within distance {KNOWN_RADIUS:g} took pays this reward and ends the rollout, "
-            "so C tries it for real (0: M's guess; the radius is set for V's 4-d latent)."
+            help="Mixed and dream: R-MAX optimism: an imagined action that no real input of "
+            f"C's within distance {KNOWN_RADIUS:g} took pays this reward and ends the "
+            "rollout (dream: the episode), so C tries it for real (0: M's guess; dream needs "
+            "--transitions)."
         ),
     ] = S.optimism,
+    transitions: Annotated[
+        Path | None,
+        typer.Option(
+            help="Dream with --optimism: the real transitions --mdn learnt from, whose "
+            "(input, action) pairs are the tried ones."
+        ),
+    ] = None,
     model_out: Annotated[
         Path, typer.Option(help="Real with --train-model: where M is written.")
     ] = Path("data/mdn-online.h5"),
@@ -190,14 +200,17 @@ def command(
     artefacts.prepare_outputs(out, metrics, curve_csv, *([model_out] * s.train_model))
     v, bank = load_vae_and_bank(vae, images, device=dev, task=task)
     inputs = {"images": images, "vae": vae}
-    model = initial = None
+    model = initial = known = None
     if s.source == "dream" or (arch == "rnn" and s.source in READS_M):
         model, art = _load_mdn(mdn, vae, v, arch, task)
         initial, inputs["mdn"] = art["initial_latents"], mdn
+    if s.source == "dream" and s.optimism:
+        known = _known_pairs(transitions, art, mdn, model, vae, v)
+        inputs["transitions"] = transitions
     set_threads()
     gen = seed_everything(s.seed)
     bar = lambda it, n: progress(it, n, f"train-controller ({s.source})")  # noqa: E731
-    run = learn(s, v, bank, gen, dev, model, initial, bar)
+    run = learn(s, v, bank, gen, dev, model, initial, bar, known)
     if s.train_model:
         _save_online_model(run.online, v, bank, model_out, inputs, s.seed)
     summary = run.summary(s)
@@ -250,6 +263,22 @@ def _load_mdn(mdn: Path, vae: Path, v, arch: str, task: str):
             f"(or train-mdn --arch {arch})"
         )
     return model, art
+
+
+def _known_pairs(transitions: Path | None, art, mdn: Path, model, vae: Path, v):
+    """Dream with optimism: C's inputs at the real steps M learnt from ([z, h] with an rnn
+    M, h from M run over each episode) and the actions taken there."""
+    if transitions is None:
+        raise UsageError(
+            "--optimism with --source dream needs --transitions, the real transitions "
+            f"{mdn} learnt from (or set --optimism 0)"
+        )
+    artefacts.read(transitions, "transitions")  # a missing or wrong file: its own error
+    hint = "give the transitions M learnt from"
+    checkpoints.check_made_from(art, "transitions", transitions, hint)
+    tr = load_transitions_for(transitions, vae, v)
+    x = inputs_along(model, tr.data) if isinstance(model, RecurrentWorldModel) else tr["mu"]
+    return x.astype(np.float32), tr["action"].astype(np.int64)
 
 
 def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> None:

@@ -236,3 +236,31 @@ def test_mixed_that_would_never_imagine_is_refused(
     assert r.exit_code == 2, r.output
     assert "would learn from real steps alone" in r.stderr and fix in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "c.h5").exists()
+
+
+def test_dream_optimism_needs_the_transitions_m_learnt_from(cli, controllers, tmp_path):
+    """Dream with --optimism reads the pairs M's data tried from --transitions: without it,
+    or with transitions M did not learn from, a one-line error and nothing written; with
+    them, the controller records them as an input."""
+    c = controllers
+    args = ["train-controller", "--source", "dream", "--episodes", "12", "--optimism", "1",
+            "--vae", c["vae"], "--mdn", c["mdn"], "--images", c["images"],
+            "--plots", tmp_path / "plots"]  # fmt: skip
+    out = tmp_path / "c.h5"
+    r = cli(*args, "--out", out)
+    assert r.exit_code == 2 and "--optimism with --source dream needs --transitions" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+    r = cli(*args, "--transitions", tmp_path / "none.h5", "--out", out)
+    assert r.exit_code == 1 and "none.h5" in r.stderr and "Traceback" not in r.output
+    other = tmp_path / "other.h5"
+    made = cli("collect", "--images", c["images"], "--vae", c["vae"], "--episodes", "4",
+               "--seed", "3", "--out", other)  # fmt: skip
+    assert made.exit_code == 0, made.output
+    r = cli(*args, "--transitions", other, "--out", out)
+    assert r.exit_code == 1 and "provenance" in r.stderr and not out.exists()
+    r = cli(*args, "--transitions", c["transitions"], "--out", out,
+            "--metrics", tmp_path / "c.json")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    art = artefacts.read(out, "controller")
+    assert art.params["optimism"] == 1.0
+    assert {i["role"] for i in art.inputs} >= {"mdn", "transitions"}

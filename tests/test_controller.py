@@ -8,7 +8,14 @@ from wmhri.controller import DQN, ControllerConfig, ReplayBuffer, Transitions
 from wmhri.dyna import train_in_env
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
-from wmhri.imagination import DreamConfig, episodes_to_solve, train_in_dream
+from wmhri.imagination import (
+    KNOWN_RADIUS,
+    DreamConfig,
+    Optimism,
+    episodes_to_solve,
+    train_in_dream,
+    untried_pairs,
+)
 from wmhri.model import Step
 from wmhri.rollout import Observer
 from wmhri.task import (
@@ -346,3 +353,39 @@ def test_recorded_transitions_carry_their_step_and_image_indices(tiny_bank):
     assert (cols["image_index"] >= 0).all() and (cols["next_image_index"] >= 0).all()
     assert (cols["image_index"][1:] == cols["next_image_index"][:-1])[cols["step"][1:] > 0].all()
     assert rec.successes == [True] * 5 and len(rec.real_steps) == 5
+
+
+def test_untried_pairs_compares_each_action_with_its_own_known_inputs():
+    g = torch.Generator().manual_seed(0)
+    known, took = torch.randn(200, 3, generator=g), torch.randint(0, 4, (200,), generator=g)
+    z, a = 1.5 * torch.randn(64, 3, generator=g), torch.randint(0, 4, (64,), generator=g)
+    near = torch.cdist(z, known) <= KNOWN_RADIUS
+    brute = [not (near[i] & (took == a[i])).any() for i in range(64)]
+    assert untried_pairs(known, took, z, a).tolist() == brute
+    assert 0 < sum(brute) < 64  # both kinds present
+    assert untried_pairs(known[:0], took[:0], z, a).all()  # nothing known: all untried
+
+
+def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():
+    """R-MAX in the dream: a pair no known input took pays the optimistic reward and ends
+    the imagined episode (not as a handover); a known pair gets M's own step."""
+
+    class Steady:  # M says +1 and never ends
+        def step(self, z, a, temperature=1.0, generator=None):
+            n = len(z)
+            return Step(z.clone(), torch.ones(n), torch.zeros(n, dtype=torch.bool))
+
+    agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=2), np.random.default_rng(0))
+    seen, observe = [], agent.observe
+    agent.observe = lambda *args: seen.append(args) or observe(*args)
+    hope = Optimism(torch.zeros(1, 2), torch.zeros(1, dtype=torch.long), 5.0)  # action 0 at 0
+    initial = np.array([[0, 0], [3, 3]], np.float32)  # the known input, and one far from it
+    cfg = DreamConfig(parallel=8, max_steps=4)
+    curve, _ = train_in_dream(agent, Steady(), initial, 60, cfg, torch.Generator(), optimism=hope)
+    z, a, r, _, done = map(np.concatenate, zip(*seen, strict=True))
+    tried = (np.abs(z).max(1) == 0) & (a == 0)
+    assert tried.any() and (~tried).any()
+    assert (r[tried] == 1).all() and (done[tried] == 0).all()  # M's own step
+    assert (r[~tried] == 5).all() and (done[~tried] == 1).all()  # R-MAX's pay, episode over
+    assert not any(curve.successes)  # paid +5 like a handover, but none was made
+    assert len(curve.returns) == 60

@@ -90,3 +90,23 @@ def test_a_failing_round_is_one_line_naming_its_command(cli, chain, tiny_params,
     last = result.stderr.strip().splitlines()[-1]
     assert last.startswith("error: iterate: wmhri train-mdn failed:") and "collect" in last
     assert not (tmp_path / "it" / "mdn-0.h5").exists()
+
+
+def test_optimism_reaches_each_rounds_dream_c_with_the_data_its_m_learnt_from(
+    cli, chain, tiny_params, tmp_path
+):
+    """--optimism: every round's dream C is trained with it, its tried pairs read from the
+    transitions that round's M learnt from (collect's, then the last round's)."""
+    out = tmp_path / "it"
+    bad = _iterate(cli, chain, tiny_params, out, "--optimism", "-1")
+    assert bad.exit_code == 2 and "--optimism" in bad.stderr and not out.exists()
+    result = _iterate(cli, chain, tiny_params, out, "--rounds", "2", "--optimism", "2",
+                      "--first-imagined-episodes", "8")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    for k, data in ((0, chain["transitions"]), (1, out / "transitions-1.h5")):
+        c = artefacts.read(out / f"dream-{k}.h5", "controller")
+        m = artefacts.read(out / f"mdn-{k}.h5", "mdn")
+        assert c.params["optimism"] == 2.0
+        known = {i["role"]: i for i in c.inputs}["transitions"]
+        learnt = {i["role"]: i for i in m.inputs}["transitions"]
+        assert known["sha256"] == learnt["sha256"] == artefacts.sha256(data)

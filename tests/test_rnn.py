@@ -13,7 +13,14 @@ from wmhri.evaluation import evaluate_policy
 from wmhri.imagination import DreamConfig, train_in_dream
 from wmhri.model import Step, draw
 from wmhri.planning import PlanConfig, planning_policy
-from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState, episode_batch, recurrent_loss
+from wmhri.rnn import (
+    RecurrentWorldModel,
+    RNNConfig,
+    WithState,
+    episode_batch,
+    inputs_along,
+    recurrent_loss,
+)
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.task import sample_next
 from wmhri.tasks import get_task
@@ -250,3 +257,27 @@ def test_mixed_learning_imagines_in_a_trained_recurrent_model_from_real_h():
         observer = RecurrentObserver(_ViewObserver(), model)
         success[name] = evaluate_policy(act, env, observer, 2, 100, seed=7)["success_rate"]
     assert success["mixed"] == 1.0 and success["real"] < 0.5, success
+
+
+def test_inputs_along_are_z_and_the_h_of_running_m_over_each_episode():
+    """C's [z, h] at every recorded step, h from M run over that episode from h = 0, in the
+    artefact's own row order (here shuffled, episodes of different lengths)."""
+    model, g = _model(), np.random.default_rng(0)
+    lengths = [3, 1, 5]
+    episode = np.repeat(np.arange(3), lengths)
+    step = np.concatenate([np.arange(n) for n in lengths])
+    order = g.permutation(len(step))
+    tr = {"episode": episode[order], "step": step[order],
+          "mu": g.normal(size=(len(step), CFG.latent)).astype(np.float32)[order],
+          "action": g.integers(0, 4, len(step))[order]}  # fmt: skip
+    got = inputs_along(model, tr)
+    assert got.shape == (len(step), CFG.latent + CFG.state)
+    for e in range(3):
+        rows = np.flatnonzero(tr["episode"] == e)
+        rows = rows[np.argsort(tr["step"][rows])]
+        h = model.initial_state(1)
+        for i in rows:
+            np.testing.assert_allclose(got[i, : CFG.latent], tr["mu"][i])
+            np.testing.assert_allclose(got[i, CFG.latent :], h[0].detach().numpy(), atol=1e-6)
+            z, a = torch.from_numpy(tr["mu"][i : i + 1]), torch.tensor([int(tr["action"][i])])
+            h = model.advance(z, a, h)[0]

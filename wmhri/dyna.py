@@ -18,7 +18,7 @@ import torch
 
 from wmhri.controller import DQN, ReplayBuffer, Transitions
 from wmhri.env import HRIPickPlaceEnv
-from wmhri.imagination import Curve, Dynamics, Probe, rollout
+from wmhri.imagination import Curve, Dynamics, Probe, rollout, untried_pairs
 from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
 from wmhri.optim import Adam
 from wmhri.planning import PlanConfig, planning_policy
@@ -30,9 +30,6 @@ from wmhri.training import FitConfig, evaluate, fit
 BAND_EDGES = (0.5, 1.0, 2.0, 4.0)
 BAND_NAMES = ("below_0.5", "0.5_to_1", "1_to_2", "2_to_4", "above_4")
 SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
-# Optimism: an imagined (z, a) is untried when no real latent this close to z took a (on
-# the render bank 98% of latent pairs this close show one state, covering 43% of a state's).
-KNOWN_RADIUS = 1.0
 
 
 @dataclass(frozen=True)
@@ -323,6 +320,5 @@ def untried(buffer: ReplayBuffer, z: torch.Tensor, a: torch.Tensor) -> torch.Ten
     `KNOWN_RADIUS` of z took action a: R-MAX's unknown pairs, on which M's reward is a
     guess from other states (most often the commonest reward, -5)."""
     n = len(buffer)
-    near = torch.cdist(z.float(), torch.from_numpy(buffer.obs[:n])) <= KNOWN_RADIUS  # (B, N)
-    took = torch.from_numpy(buffer.action[:n])[None, :] == a[:, None]  # (B, N)
-    return ~(near & took).any(1)
+    obs, action = torch.from_numpy(buffer.obs[:n]), torch.from_numpy(buffer.action[:n])
+    return untried_pairs(obs, action, z, a)

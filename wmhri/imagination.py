@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import torch
@@ -16,6 +16,12 @@ import torch
 from wmhri.controller import DQN
 from wmhri.model import Step
 from wmhri.task import REWARD_HANDOVER
+
+# Optimism: an imagined (z, a) is untried when no real latent this close to z took a (on
+# the render bank 98% of latent pairs this close show one state, covering 43% of a state's;
+# on the sequence task's [z, h] it flags the right give M's data never held on 98% of its
+# visits, and the optimal action elsewhere on 0.7%: scripts/known_pairs.py).
+KNOWN_RADIUS = 1.0
 
 
 def episodes_to_solve(successes: list[bool], window: int = 20) -> int | None:
@@ -67,6 +73,16 @@ def first_perfect(curve: Curve) -> int | None:
     return next((e for e, v in checks if v >= 1.0), None)
 
 
+class Optimism(NamedTuple):
+    """R-MAX in the dream: an imagined action that no `known` real input (N, D) near this
+    one took (`known_actions`, (N,)) pays `reward` and ends the imagined episode, instead
+    of M's guess for a pair its data never held."""
+
+    known: torch.Tensor
+    known_actions: torch.Tensor
+    reward: float
+
+
 @dataclass(frozen=True)
 class DreamConfig:
     """How imagined episodes are run."""
@@ -114,11 +130,13 @@ def train_in_dream(
     bar: Callable | None = None,
     probe: Probe | None = None,
     probe_every: int = 10,
+    optimism: Optimism | None = None,
 ) -> tuple[Curve, int]:
     """DQN entirely inside M: no real interaction. Returns the curve and imagined steps.
 
     `parallel` imagined episodes advance together; each finished one is replaced by a new
-    episode seeded from a real initial-state latent, until `episodes` have finished.
+    episode seeded from a real initial-state latent, until `episodes` have finished. With
+    `optimism`, an untried pair pays its reward and ends the episode (`Optimism`).
     """
     rng, b = agent.rng, cfg.parallel
     z0 = initial[rng.integers(0, len(initial), b)]  # (B, D)
@@ -131,13 +149,17 @@ def train_in_dream(
 
     def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> bool:
         z_next, r, done = out.z.numpy(), out.reward.numpy(), out.done.numpy()
+        won = done & (r == REWARD_HANDOVER)  # an optimistic end is no success
+        if optimism is not None:
+            new = untried_pairs(optimism.known, optimism.known_actions, z, a).numpy()
+            r, done, won = np.where(new, np.float32(optimism.reward), r), done | new, won & ~new
         agent.observe(z.numpy(), a.numpy(), r, z_next, done.astype(np.float32))
         imagined[0] += b
         ret[:], t[:] = ret + r, t + 1
         finished[:] = done | (t >= cfg.max_steps)
         for i in np.flatnonzero(finished)[: episodes - len(curve.returns)]:
             curve.returns.append(float(ret[i]))
-            curve.successes.append(bool(done[i] and r[i] == REWARD_HANDOVER))
+            curve.successes.append(bool(won[i]))
             curve.real_steps.append(0)
             curve.check(agent, probe, probe_every, len(curve.returns))
             if ticker is not None:
@@ -151,3 +173,22 @@ def train_in_dream(
 
     rollout(model, torch.from_numpy(z0), choose, cfg.temperature, gen, on_step, restart)
     return curve, imagined[0]
+
+
+def untried_pairs(
+    known: torch.Tensor,
+    known_actions: torch.Tensor,
+    z: torch.Tensor,
+    a: torch.Tensor,
+    radius: float = KNOWN_RADIUS,
+) -> torch.Tensor:
+    """(B,) bool: the pairs (z, a) for which no `known` input (N, D) within `radius` of z
+    took action a (`known_actions`, (N,)); each action's rows are compared with that
+    action's known inputs only."""
+    out = torch.ones(len(a), dtype=torch.bool)
+    for action in torch.unique(a).tolist():
+        rows, took = a == action, known[known_actions == action]
+        if len(took):
+            near = torch.cdist(z[rows].float(), took.float()) <= radius  # (b, n)
+            out[rows] = ~near.any(1)
+    return out

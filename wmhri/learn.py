@@ -23,6 +23,7 @@ from wmhri.evaluation import policy_accuracy
 from wmhri.imagination import (
     Curve,
     DreamConfig,
+    Optimism,
     episodes_to_solve,
     first_perfect,
     train_in_dream,
@@ -67,7 +68,7 @@ class Settings:
     imagine_epsilon: float = DynaConfig.imagine_epsilon  # mixed: imagined actions' epsilon
     act_plan: int = DynaConfig.act_depth  # mixed: plan real actions this deep in M (0: C's)
     act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
-    optimism: float = DynaConfig.optimism  # mixed: reward imagined for an untried pair (0: off)
+    optimism: float = DynaConfig.optimism  # mixed, dream: reward for an untried pair (0: off)
     train_model: bool = False  # real: also grow M online, as the paper did
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
@@ -182,6 +183,7 @@ def learn(
     model: WorldModel | RecurrentWorldModel | None = None,
     initial: np.ndarray | None = None,
     bar: Callable | None = None,
+    known: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Learnt:
     """Train C as `s.source` says: in the env (real, baseline, mixed) or in `model` (dream,
     from the `initial` latents). With a recurrent `model`, C reads [z, h]: h from stepping
@@ -189,7 +191,9 @@ def learn(
     mixed); mixed then imagines in `model` from the real [z, h] it saw (no online M).
     Every `probe_every` episodes the greedy policy is checked on the bank's images against
     the optimal action, a diagnostic that learns nothing (and that only a task whose every
-    state is its own view, read by a C without memory, allows)."""
+    state is its own view, read by a C without memory, allows). Dream with `s.optimism`:
+    `known` holds the real inputs M learnt from (C's, [z, h] with a recurrent M) and their
+    actions, and an imagined pair none of them took pays `s.optimism` (R-MAX)."""
     recurrent = isinstance(model, RecurrentWorldModel)
     observer = Observer(v, bank.images)
     if recurrent and s.source != "dream":
@@ -206,8 +210,11 @@ def learn(
         dream = DreamConfig(parallel=s.parallel, temperature=s.temperature)
         dynamics = WithState(model) if recurrent else model
         start = dynamics.start(initial) if recurrent else initial
+        hope = None
+        if s.optimism and known is not None:
+            hope = Optimism(*map(torch.from_numpy, known), s.optimism)
         curve, imagined = train_in_dream(
-            agent, dynamics, start, s.episodes, dream, gen, bar, probe, s.probe_every
+            agent, dynamics, start, s.episodes, dream, gen, bar, probe, s.probe_every, hope
         )
         return Learnt(agent, curve, imagined, None)
     online = fixed = None

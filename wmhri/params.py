@@ -92,6 +92,7 @@ SCHEMA: dict[str, Any] = {
         "epsilon_decay": (int, 0, None),
         "first_imagined_episodes": (int, 1, None),
         "first_epsilon_decay": (int, 0, None),
+        "optimism": (float, 0.0, 100.0),
     },
     "controller": {
         "hidden": (int, 1, None),

@@ -130,6 +130,17 @@ def pad(tr: dict[str, np.ndarray], values: np.ndarray, keep: np.ndarray) -> torc
     return torch.from_numpy(padded)
 
 
+@torch.no_grad()
+def inputs_along(model: RecurrentWorldModel, tr: dict[str, np.ndarray]) -> np.ndarray:
+    """C's input [z, h] at every recorded transition (T, D + H), in the artefact's order:
+    h from running M over each whole episode from h = 0, as in the real env."""
+    keep = np.ones(len(tr["action"]), bool)
+    z, a = pad(tr, tr["mu"], keep), pad(tr, tr["action"].astype(np.int64), keep)
+    h = model.states(z, a).numpy()
+    _, row = np.unique(tr["episode"], return_inverse=True)
+    return np.concatenate([tr["mu"], h[row, tr["step"]]], 1).astype(np.float32)
+
+
 def _terms(model: RecurrentWorldModel, batch: Batch):
     """Per real step: mixture NLL of live next latents, reward logits and classes, done."""
     z, mask = batch["z"], batch["mask"]
