@@ -67,7 +67,8 @@ def command(
         typer.Option(
             help="Each round's dream C: R-MAX optimism, the reward of an imagined action no "
             "real step so far took near there (train-controller --optimism; 0: M's guess), "
-            "so the C that recollects tries what M's data lack."
+            "so the C that recollects tries what M's data lack. Below 0 (above -5), C tries "
+            "such an action only where all it knows ends in -5, as late as it can."
         ),
     ] = 0.0,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),

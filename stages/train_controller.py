@@ -129,7 +129,7 @@ def command(
             help="Mixed and dream: R-MAX optimism: an imagined action that no real input of "
             f"C's within distance {KNOWN_RADIUS:g} took pays this reward and ends the "
             "rollout (dream: the episode), so C tries it for real (0: M's guess; dream needs "
-            "--transitions)."
+            "--transitions). Below 0 (above -5): only where all C knows ends in -5."
         ),
     ] = S.optimism,
     transitions: Annotated[

@@ -389,3 +389,32 @@ def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():
     assert (r[~tried] == 5).all() and (done[~tried] == 1).all()  # R-MAX's pay, episode over
     assert not any(curve.successes)  # paid +5 like a handover, but none was made
     assert len(curve.returns) == 60
+
+
+class _Corridor:
+    """s0 -> s1 -> s2 by waiting (action 3, reward 0); any other action, and everything at
+    s2, ends with -5: M's belief where its data never showed a way on."""
+
+    def step(self, z, a, temperature=1.0, generator=None):
+        s = z.argmax(-1)
+        on = (a == 3) & (s < 2)
+        nxt = torch.nn.functional.one_hot(torch.clamp(s + 1, max=2), 3).float()
+        return Step(nxt, torch.where(on, 0.0, -5.0), ~on)
+
+
+@pytest.mark.parametrize("hope", [-1.0, 1.0])
+def test_negative_optimism_tries_the_untried_pair_at_the_end_of_a_failing_path(hope):
+    """Two untried pairs: action 2 at s0 (the path's start) and at s2 (its end, where all
+    M knows ends in -5). Paid +1, C takes the first at once; paid -1, ending later is
+    worth more (-0.9^k > -1), so C walks on and tries the one at the end."""
+    eye = torch.eye(3)
+    known = torch.cat([eye[[0, 0, 0]], eye[[1, 1, 1, 1]], eye[[2, 2, 2]]])
+    took = torch.tensor([0, 1, 3, 0, 1, 2, 3, 0, 1, 3])
+    agent = DQN(
+        dataclasses.replace(STATE_CFG, obs_dim=3, epsilon_decay=200), np.random.default_rng(0)
+    )
+    train_in_dream(agent, _Corridor(), np.eye(3, dtype=np.float32)[:1], 600,
+                   DreamConfig(parallel=8), torch.Generator().manual_seed(0),
+                   optimism=Optimism(known, took, hope))  # fmt: skip
+    greedy = agent.greedy(np.eye(3, dtype=np.float32)).tolist()
+    assert greedy == ([3, 3, 2] if hope < 0 else [2, 3, 2])

@@ -98,7 +98,7 @@ def test_optimism_reaches_each_rounds_dream_c_with_the_data_its_m_learnt_from(
     """--optimism: every round's dream C is trained with it, its tried pairs read from the
     transitions that round's M learnt from (collect's, then the last round's)."""
     out = tmp_path / "it"
-    bad = _iterate(cli, chain, tiny_params, out, "--optimism", "-1")
+    bad = _iterate(cli, chain, tiny_params, out, "--optimism", "-5")  # no better than -5
     assert bad.exit_code == 2 and "--optimism" in bad.stderr and not out.exists()
     result = _iterate(cli, chain, tiny_params, out, "--rounds", "2", "--optimism", "2",
                       "--first-imagined-episodes", "8")  # fmt: skip

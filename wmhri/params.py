@@ -92,7 +92,7 @@ SCHEMA: dict[str, Any] = {
         "epsilon_decay": (int, 0, None),
         "first_imagined_episodes": (int, 1, None),
         "first_epsilon_decay": (int, 0, None),
-        "optimism": (float, 0.0, 100.0),
+        "optimism": (float, -5.0, 100.0, OPEN),  # above a wrong action's -5 (0: off)
     },
     "controller": {
         "hidden": (int, 1, None),
@@ -113,7 +113,7 @@ SCHEMA: dict[str, Any] = {
         "imagine_epsilon": (float, 0.0, 1.0),
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
-        "optimism": (float, 0.0, 100.0),
+        "optimism": (float, -5.0, 100.0, OPEN),  # above a wrong action's -5 (0: off)
         "probe_every": (int, 1, None),
         "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
     },
