@@ -68,9 +68,9 @@ def command(
             help="Each round's dream C: R-MAX optimism, the reward of an imagined action no "
             "real step so far took near there (train-controller --optimism; 0: M's guess), "
             "so the C that recollects tries what M's data lack. Below 0 (above -5), C tries "
-            "such an action only where all it knows ends in -5, as late as it can."
+            "one only where everything it knows from there ends in -5."
         ),
-    ] = 0.0,
+    ] = -1.0,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
     seed: Annotated[
@@ -100,7 +100,7 @@ def command(
         t = out / ("transitions.h5" if last else f"transitions-{k + 1}.h5")
         _run(train_mdn, "--transitions", made, *common, *mdn, "--seed", seed, "--out", m,
              "--metrics", out / f"mdn-{k}.json", "--plots", out / f"plots-{k}")  # fmt: skip
-        hope = ["--optimism", optimism, "--transitions", made] if optimism else []
+        hope = ["--optimism", optimism, *(["--transitions", made] if optimism else [])]
         _run(train_controller, "--params", params, "--source", "dream", "--seed", seed,
              "--episodes", budget[0], "--epsilon-decay", budget[1], *common, *hope,
              "--mdn", m, "--out", c, "--metrics", out / f"dream-{k}.json",

@@ -193,6 +193,7 @@ def command(
     """Train the Q-network controller (C) on real, imagined, mixed or baseline experience."""
     given = {k: v for k, v in locals().items() if k in SETTING_NAMES}
     s, task, arch = _settings(ctx, params, given, task, arch, mdn)
+    _check_known(s, transitions, mdn)
     out = out or Path(f"data/controllers/{s.source}-{s.seed}.h5")
     metrics = metrics or Path(f"data/metrics/controllers/{s.source}-{s.seed}.json")
     curve_csv = plots / f"{s.source}-{s.seed}.csv"
@@ -265,14 +266,26 @@ def _load_mdn(mdn: Path, vae: Path, v, arch: str, task: str):
     return model, art
 
 
-def _known_pairs(transitions: Path | None, art, mdn: Path, model, vae: Path, v):
-    """Dream with optimism: C's inputs at the real steps M learnt from ([z, h] with an rnn
-    M, h from M run over each episode) and the actions taken there."""
-    if transitions is None:
+def _check_known(s, transitions: Path | None, mdn: Path) -> None:
+    """--transitions goes with dream's --optimism, and that with it."""
+    wanted = s.source == "dream" and bool(s.optimism)
+    if wanted and transitions is None:
         raise UsageError(
             "--optimism with --source dream needs --transitions, the real transitions "
             f"{mdn} learnt from (or set --optimism 0)"
         )
+    if transitions is not None and not wanted:
+        raise UsageError(
+            "--transitions applies to --source dream with --optimism (the pairs M's data "
+            "tried); leave it out"
+        )
+
+
+def _known_pairs(transitions: Path, art, mdn: Path, model, vae: Path, v):
+    """Dream with optimism: C's inputs at the real steps M learnt from ([z, h] with an rnn
+    M, h from M run over each episode) and the actions taken there: R-MAX's known pairs
+    with m = 1 (one step within the radius makes a pair tried, from M's training or
+    held-out episodes alike)."""
     artefacts.read(transitions, "transitions")  # a missing or wrong file: its own error
     hint = "give the transitions M learnt from"
     checkpoints.check_made_from(art, "transitions", transitions, hint)

@@ -252,6 +252,10 @@ def test_dream_optimism_needs_the_transitions_m_learnt_from(cli, controllers, tm
     assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
     r = cli(*args, "--transitions", tmp_path / "none.h5", "--out", out)
     assert r.exit_code == 1 and "none.h5" in r.stderr and "Traceback" not in r.output
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+    real = cli("train-controller", "--source", "real", "--transitions", c["transitions"],
+               "--out", out)  # fmt: skip
+    assert real.exit_code == 2 and "--transitions applies to --source dream" in real.stderr
     other = tmp_path / "other.h5"
     made = cli("collect", "--images", c["images"], "--vae", c["vae"], "--episodes", "4",
                "--seed", "3", "--out", other)  # fmt: skip

@@ -375,6 +375,11 @@ def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():
             n = len(z)
             return Step(z.clone(), torch.ones(n), torch.zeros(n, dtype=torch.bool))
 
+    class Handover:  # M says every action is the +5 handover
+        def step(self, z, a, temperature=1.0, generator=None):
+            n = len(z)
+            return Step(z.clone(), torch.full((n,), 5.0), torch.ones(n, dtype=torch.bool))
+
     agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=2), np.random.default_rng(0))
     seen, observe = [], agent.observe
     agent.observe = lambda *args: seen.append(args) or observe(*args)
@@ -389,6 +394,13 @@ def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():
     assert (r[~tried] == 5).all() and (done[~tried] == 1).all()  # R-MAX's pay, episode over
     assert not any(curve.successes)  # paid +5 like a handover, but none was made
     assert len(curve.returns) == 60
+    # one-step episodes in an M of handovers: a known pair is M's +5 handover, a success;
+    # an untried one pays R = 2 instead, and is none
+    agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=2), np.random.default_rng(1))
+    curve, _ = train_in_dream(agent, Handover(), initial, 60, cfg, torch.Generator(),
+                              optimism=hope._replace(reward=2.0))  # fmt: skip
+    assert set(curve.returns) == {5.0, 2.0}
+    assert curve.successes == [r == 5.0 for r in curve.returns]
 
 
 class _Corridor:

@@ -149,3 +149,14 @@ def test_a_variant_changing_both_budgets_passes_and_the_stage_refuses_one(cli, t
     assert r.exit_code != 0
     assert "controller.sources.baseline.episodes is 150 but mixed's is 500" in r.stderr
     assert not (tmp_path / "data").exists()
+
+
+def test_controller_optimism_is_mixeds_and_never_reaches_dream_from_the_file():
+    """`controller.optimism` set for a mixed experiment must not turn the pipeline's dream
+    stage (or iterate's rounds) into an optimistic run that then needs --transitions."""
+    from wmhri.learn import from_params
+
+    p = yaml.safe_load((ROOT / "params.yaml").read_text())
+    p["controller"]["optimism"] = 3.0
+    assert from_params(p, "mixed")["optimism"] == 3.0
+    assert "optimism" not in from_params(p, "dream")

@@ -115,8 +115,11 @@ class Settings:
 
 def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     """The settings a params file gives for `source`: the shared `controller` keys and
-    that source's entry under `controller.sources` (its `needs` is for dvc.yaml only)."""
-    shared = {k: v for k, v in params["controller"].items() if k != "sources"}
+    that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
+    `controller.optimism` is mixed's: the dream source takes optimism on the command line
+    only (`iterate --optimism`), with the transitions M learnt from."""
+    skip = {"sources", "optimism"} if source == "dream" else {"sources"}
+    shared = {k: v for k, v in params["controller"].items() if k not in skip}
     own = {k: v for k, v in params["controller"]["sources"][source].items() if k != "needs"}
     return shared | own
 
@@ -211,7 +214,9 @@ def learn(
         dynamics = WithState(model) if recurrent else model
         start = dynamics.start(initial) if recurrent else initial
         hope = None
-        if s.optimism and known is not None:
+        if s.optimism and known is None:
+            raise UsageError("dream with optimism needs the pairs M's data tried (known)")
+        if s.optimism:
             hope = Optimism(*map(torch.from_numpy, known), s.optimism)
         curve, imagined = train_in_dream(
             agent, dynamics, start, s.episodes, dream, gen, bar, probe, s.probe_every, hope
