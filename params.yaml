@@ -61,7 +61,7 @@ iterate:  # iterate: World Models' iterative procedure, off by default (no round
   epsilon_decay: 2500
   first_imagined_episodes: 10000  # round 1's dream C, whose M knows only collect's data
   first_epsilon_decay: 5000
-  optimism: -1.0  # each round's dream C: an untried pair's reward (0: off; below 0: tried late)
+  optimism: 0.0  # each round's dream C: an untried pair's reward (0: off; below 0: tried late)
 controller:  # train-controller (C), shared by the sources
   hidden: 64
   gamma: 0.9

@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
-# The sequence variant's rounds again with optimism (README: "Closing the hole"): from a
-# variant run's collect, `wmhri iterate --optimism R` (every round's dream C paid R for an
-# imagined action M's data never took near there), then train-mdn on its last round and the
-# five reporting dream C's (seeds 10-14) in that M, each evaluated on the variant's test
-# bank (seed 5000, 10 x 100), with the per-order and hole diagnostics.
+# The sequence variant's rounds again with optimism (README: "Optimism while
+# recollecting"): from a variant run's collect, `wmhri iterate --optimism R` (every round's
+# dream C paid R for an imagined action M's data never took near there), then train-mdn on
+# its last round and the five reporting dream C's (seeds 10-14) in that M, each evaluated
+# on the variant's test bank (seed 5000, 10 x 100), with the per-order and hole diagnostics.
 #   [PARAMS=FILE] bash scripts/sequence_optimism.sh DIR SEED R OUT
 # DIR holds the variant's data/ (images.h5, test-images.h5, vae.h5 and collect's
 # transitions.h5: `dvc repro collect generate-test-images` of the README's variant command

@@ -70,7 +70,7 @@ def command(
             "so the C that recollects tries what M's data lack. Below 0 (above -5), C tries "
             "one only where everything it knows from there ends in -5."
         ),
-    ] = -1.0,
+    ] = 0.0,
     images: Annotated[Path, typer.Option(help="Image bank.")] = Path("data/images.h5"),
     vae: Annotated[Path, typer.Option(help="Trained V.")] = Path("data/vae.h5"),
     seed: Annotated[
