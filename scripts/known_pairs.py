@@ -26,7 +26,7 @@ from wmhri import artefacts
 from wmhri.env import HRIEnv
 from wmhri.imagination import untried_pairs
 from wmhri.model import load_mdn
-from wmhri.rnn import RecurrentWorldModel, inputs_along
+from wmhri.rnn import RECURRENT, inputs_along
 from wmhri.rollout import Observer, RecurrentObserver, run_episodes
 from wmhri.tasks import get_task
 
@@ -36,7 +36,7 @@ def visited_inputs(vae: Path, bank_path: Path, model) -> tuple[np.ndarray, np.nd
     v, bank = load_vae_and_bank(vae, bank_path, test_bank_ok=True)
     task = get_task(bank.task)
     observer = Observer(v, bank.images)
-    if isinstance(model, RecurrentWorldModel):
+    if isinstance(model, RECURRENT):
         observer = RecurrentObserver(observer, model)
     xs, states = [], []
 
@@ -52,7 +52,7 @@ def visited_inputs(vae: Path, bank_path: Path, model) -> tuple[np.ndarray, np.nd
 def main(vae: Path, bank: Path, mdn: Path, transitions: Path, radii: list[float]) -> None:
     model, _ = load_mdn(mdn)
     tr = artefacts.read(transitions, "transitions").data
-    recurrent = isinstance(model, RecurrentWorldModel)
+    recurrent = isinstance(model, RECURRENT)
     known = torch.from_numpy(inputs_along(model, tr) if recurrent else tr["mu"])
     took = torch.from_numpy(tr["action"].astype(np.int64))
     x, states, name = visited_inputs(vae, bank, model)

@@ -66,10 +66,9 @@ def reward_of_right_give(run, episodes: int = 1200) -> Counter:
     def act(x, state, ep, q, model):
         s, right = STATES[state], task.optimal_action(state)
         if s[0] == "ask":
-            z, h = x[:, : -model.cfg.state], x[:, -model.cfg.state :]
-            with torch.no_grad():
-                logits = model.outputs(model.advance(z, torch.tensor([right]), h)[1])[1]
-            out[(_key(s[1]), len(s[2]) + 1, float(REWARDS[logits.argmax(-1)][0]))] += 1
+            z, h = x[:, : -model.memory], x[:, -model.memory :]
+            probs = model.reward_probs(z, torch.tensor([right]), h)  # an ensemble's: the mean
+            out[(_key(s[1]), len(s[2]) + 1, float(REWARDS[probs.argmax(-1)][0]))] += 1
         return right
 
     play(run, episodes, act)

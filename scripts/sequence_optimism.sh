@@ -4,7 +4,9 @@
 # dream C paid R for an imagined action M's data never took near there), then train-mdn on
 # its last round and the five reporting dream C's (seeds 10-14) in that M, each evaluated
 # on the variant's test bank (seed 5000, 10 x 100), with the per-order and hole diagnostics.
-#   [PARAMS=FILE] bash scripts/sequence_optimism.sh DIR SEED R OUT
+#   [PARAMS=FILE] [ENSEMBLE=E] bash scripts/sequence_optimism.sh DIR SEED R OUT
+# ENSEMBLE (default 1) is the members of that last M (train-mdn --arch rnn --ensemble E);
+# the rounds' M's stay single.
 # DIR holds the variant's data/ (images.h5, test-images.h5, vae.h5 and collect's
 # transitions.h5: `dvc repro collect generate-test-images` of the README's variant command
 # with `-S seed=SEED`); PARAMS (default DIR/params.yaml) is that run's params file (one that
@@ -23,7 +25,8 @@ common=(--images "$D/images.h5" --vae "$D/vae.h5")
   --first-epsilon-decay 5000 --optimism "$R" --params "$P" --seed "$SEED" \
   --transitions "$D/transitions.h5" "${common[@]}" 2> "$OUT/iterate.log"
 "$W" train-mdn --components 48 --hidden 128 --epochs 80 --batch-size 64 --lr 0.002 \
-  --val-fraction 0.2 --arch rnn --rnn-state 32 --transitions "$OUT/iterate/transitions.h5" \
+  --val-fraction 0.2 --arch rnn --rnn-state 32 --ensemble "${ENSEMBLE:-1}" \
+  --transitions "$OUT/iterate/transitions.h5" \
   --seed "$SEED" "${common[@]}" --out "$OUT/mdn.h5" --metrics "$OUT/mdn.json" \
   --plots "$OUT/plots" 2> "$OUT/mdn.log"
 for s in 10 11 12 13 14; do

@@ -64,6 +64,6 @@ def memory_model_for(art, controller: Path, mdn: Path, vae: Path, v: VAE, cache:
         )
     hint = "give --mdn the rnn M the controller was trained with"
     checkpoints.check_made_from(art, "mdn", mdn, hint)
-    if model.cfg.state != memory:
-        raise WmhriError(f"{mdn}: h has {model.cfg.state} dimensions, C reads {memory}; {hint}")
+    if model.memory != memory:
+        raise WmhriError(f"{mdn}: h has {model.memory} dimensions, C reads {memory}; {hint}")
     return model

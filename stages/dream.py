@@ -18,7 +18,7 @@ from wmhri.console import err
 from wmhri.imagination import rollout
 from wmhri.params import check_options
 from wmhri.plots import grid, save_png
-from wmhri.rnn import RecurrentWorldModel, WithState
+from wmhri.rnn import RECURRENT, WithState
 from wmhri.runtime import device_of, resolve_device, seed_everything
 from wmhri.task import N_ACTIONS
 from wmhri.tasks import get_task
@@ -54,7 +54,7 @@ def command(
     artefacts.prepare_outputs(out, plot)
     v, bank = load_vae_and_bank(vae, images, device=dev)
     model, _ = load_mdn_for(mdn, vae, v)
-    if isinstance(model, RecurrentWorldModel):  # C reads [z, h]; V decodes z
+    if isinstance(model, RECURRENT):  # C reads [z, h]; V decodes z
         model = WithState(model)
     inputs = {"images": images, "vae": vae, "mdn": mdn}
     policy = None

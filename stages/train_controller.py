@@ -29,7 +29,7 @@ from wmhri.learn import (
 from wmhri.model import UNCERTAINTIES
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
-from wmhri.rnn import ARCHS, RecurrentWorldModel, inputs_along
+from wmhri.rnn import ARCHS, RECURRENT, inputs_along
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
 
@@ -215,7 +215,7 @@ def command(
     if s.train_model:
         _save_online_model(run.online, v, bank, model_out, inputs, s.seed)
     summary = run.summary(s)
-    memory = model.cfg.state if model is not None and arch == "rnn" else 0  # C reads [z, h]
+    memory = model.memory if model is not None and arch == "rnn" else 0  # C reads [z, h]
     attrs = {"source": s.source, "summary": summary, "task": task, "memory": memory}
     params = dataclasses.asdict(s) | {"task": task, "arch": arch}
     checkpoints.save(
@@ -290,7 +290,7 @@ def _known_pairs(transitions: Path, art, mdn: Path, model, vae: Path, v):
     hint = "give the transitions M learnt from"
     checkpoints.check_made_from(art, "transitions", transitions, hint)
     tr = load_transitions_for(transitions, vae, v)
-    x = inputs_along(model, tr.data) if isinstance(model, RecurrentWorldModel) else tr["mu"]
+    x = inputs_along(model, tr.data) if isinstance(model, RECURRENT) else tr["mu"]
     return x.astype(np.float32), tr["action"].astype(np.int64)
 
 

@@ -50,7 +50,9 @@ def command(
         int,
         typer.Option(
             help="Members: 1 trains one M; more train an ensemble, each on its own bootstrap "
-            "resample, whose disagreement `step` returns (held-out calibration in the metrics)."
+            "resample, whose disagreement `step` returns (held-out calibration in the metrics). "
+            "With --arch rnn: members on bootstrap episodes, C reads every member's h, and "
+            "each imagined step comes from one member drawn per row."
         ),
     ] = D.ensemble,
     uncertainty: Annotated[
@@ -93,8 +95,11 @@ def command(
     )
     check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
     check_options("mdn", min_any_action=min_any_action)
-    if arch == "rnn" and ensemble > 1:
-        raise UsageError("--ensemble applies to --arch mlp only; give --ensemble 1 with rnn")
+    if arch == "rnn" and ensemble > 1 and uncertainty == "dropout":
+        raise UsageError(
+            "--uncertainty dropout applies to --arch mlp only; an rnn M's --ensemble is "
+            "bootstrap members (--uncertainty ensemble)"
+        )
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
@@ -106,7 +111,7 @@ def command(
     kind = dict(ensemble=ensemble, uncertainty=uncertainty, dropout=dropout)
     cfg = MDNConfig(v.cfg.latent, components, hidden, **kind)
     if arch == "rnn":
-        cfg = RNNConfig(v.cfg.latent, components, hidden, rnn_state)
+        cfg = RNNConfig(v.cfg.latent, components, hidden, rnn_state, members=ensemble)
     centroids = latent_landmarks(bank, v)[0]  # for the diagnostic only
     fit_cfg, task = FitConfig(epochs, batch_size, lr), get_task(bank.task)
     m = learn_world_model(tr.data, cfg, fit_cfg, val_fraction, centroids, gen, rng, dev, task)
@@ -172,6 +177,8 @@ def _summary(out: Path, cfg, report: dict) -> str:
     kind = "rnn" if isinstance(cfg, RNNConfig) else "mlp"
     if getattr(cfg, "ensemble", 1) > 1:
         kind += f", {cfg.uncertainty} of {cfg.ensemble}"
+    if getattr(cfg, "members", 1) > 1:
+        kind += f", ensemble of {cfg.members}"
     line = (
         f"wrote {out} ({kind}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
         f"{report['reward_accuracy']:.1%}"

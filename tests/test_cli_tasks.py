@@ -10,6 +10,7 @@ import yaml
 from conftest import Cli
 
 from wmhri import artefacts
+from wmhri.model import load_mdn
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -214,3 +215,44 @@ def test_recollect_appends_what_a_trained_c_saw(cli, memory_chain, tmp_path):
     assert totals["episodes"] == 35 and totals["new_episodes"] == 5
     same = cli(*args, "--out", memory_chain["transitions"])
     assert same.exit_code == 2 and "--out must differ" in same.output
+
+
+def test_an_rnn_ensemble_m_trains_a_dream_c_on_every_members_h(cli, memory_chain, tmp_path):
+    """train-mdn --arch rnn --ensemble 2 writes the stacked ensemble; a dream C trained in
+    it reads [z, h_1, h_2], evaluate and planning run it, and the single rnn M it was not
+    trained with is refused."""
+    d, m = memory_chain, tmp_path / "ens.h5"
+    base = ("--vae", d["vae"], "--images", d["images"])
+    result = cli("train-mdn", "--arch", "rnn", "--rnn-state", "8", "--ensemble", "2",
+                 "--transitions", d["transitions"], *base, "--components", "3", "--hidden",
+                 "16", "--epochs", "2", "--out", m, "--metrics", tmp_path / "m.json",
+                 "--plots", tmp_path)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "(rnn, ensemble of 2)" in " ".join(result.stderr.split())
+    model, art = load_mdn(m)
+    assert type(model).__name__ == "RecurrentEnsemble" and model.memory == 16
+    assert art.attrs["config"]["members"] == 2 and art.params["ensemble"] == 2
+    c = tmp_path / "c.h5"
+    result = cli("train-controller", "--task", "memory", "--arch", "rnn", "--source", "dream",
+                 "--episodes", "20", *base, "--mdn", m, "--out", c, "--metrics",
+                 tmp_path / "c.json", "--plots", tmp_path)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    ctrl = artefacts.read(c, "controller")
+    assert ctrl.attrs["memory"] == 16 and ctrl.attrs["config"]["obs_dim"] == 4 + 16
+    ev = ("--vae", d["vae"], "--images", d["test"], "--runs", "1", "--episodes", "3")
+    result = cli("evaluate", "--controller", c, "--mdn", m, *ev, "--plan", "1",
+                 "--plan-samples", "2", "--out", tmp_path / "e.json")  # fmt: skip
+    assert result.exit_code == 0, result.output
+    result = cli("evaluate", "--controller", c, "--mdn", d["mdn"], *ev, "--out",
+                 tmp_path / "f.json")  # fmt: skip
+    _refused(result, "another mdn", "give --mdn the rnn M")
+    assert not (tmp_path / "f.json").exists()
+
+
+def test_an_rnn_m_refuses_dropout_members(cli, memory_chain, tmp_path):
+    d = memory_chain
+    result = cli("train-mdn", "--arch", "rnn", "--ensemble", "2", "--uncertainty", "dropout",
+                 "--transitions", d["transitions"], "--vae", d["vae"], "--images", d["images"],
+                 "--out", tmp_path / "x.h5")  # fmt: skip
+    _refused(result, "--uncertainty dropout", "--arch mlp", code=2)
+    assert not (tmp_path / "x.h5").exists()

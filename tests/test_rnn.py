@@ -141,6 +141,7 @@ class ExactMemoryModel:
     human last pointed at while the robot held another (the request then hidden)."""
 
     cfg = _Cfg()
+    memory = 3  # the h C reads
 
     def __init__(self) -> None:
         task = self.task = get_task("memory")

@@ -30,7 +30,7 @@ from wmhri.imagination import (
 )
 from wmhri.model import MDNConfig, WorldModel
 from wmhri.params import check_options
-from wmhri.rnn import RecurrentWorldModel, WithState
+from wmhri.rnn import RECURRENT, RecurrentM, WithState
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
 from wmhri.tasks import get_task
@@ -183,7 +183,7 @@ def learn(
     bank: ImageBank,
     gen: torch.Generator,
     device: torch.device,
-    model: WorldModel | RecurrentWorldModel | None = None,
+    model: WorldModel | RecurrentM | None = None,
     initial: np.ndarray | None = None,
     bar: Callable | None = None,
     known: tuple[np.ndarray, np.ndarray] | None = None,
@@ -197,12 +197,12 @@ def learn(
     state is its own view, read by a C without memory, allows). Dream with `s.optimism`:
     `known` holds the real inputs M learnt from (C's, [z, h] with a recurrent M) and their
     actions, and an imagined pair none of them took pays `s.optimism` (R-MAX)."""
-    recurrent = isinstance(model, RecurrentWorldModel)
+    recurrent = isinstance(model, RECURRENT)
     observer = Observer(v, bank.images)
     if recurrent and s.source != "dream":
         observer = RecurrentObserver(observer, model)
     rng = np.random.default_rng([s.seed, AGENT_STREAM])
-    obs_dim = v.cfg.latent + (model.cfg.state if recurrent else 0)
+    obs_dim = v.cfg.latent + (model.memory if recurrent else 0)
     agent = DQN(s.controller_config(obs_dim), rng, device=device)
 
     def accuracy(a: DQN) -> float:

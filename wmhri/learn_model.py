@@ -22,8 +22,11 @@ from wmhri.model import (
     transition_fidelity,
 )
 from wmhri.rnn import (
-    RecurrentWorldModel,
+    RECURRENT,
     RNNConfig,
+    build_recurrent,
+    ensemble_columns,
+    ensemble_recurrent_loss,
     episode_batch,
     pad,
     recurrent_heldout_metrics,
@@ -117,9 +120,15 @@ def _fidelity(model, tr, is_val, centroids, task: Task, gen) -> dict | None:
 def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
     """The recurrent M on whole episodes: its fit, curve and held-out report."""
     train, val = episode_batch(tr, ~is_val), episode_batch(tr, is_val)
-    model = RecurrentWorldModel(cfg).to(device)
-    loss = lambda b: recurrent_loss(model, b)  # noqa: E731
-    curve = fit(model, loss, train, val, fit_cfg, gen, "train-mdn (rnn)", keep_best=True)
+    model = build_recurrent(cfg).to(device)
+    if cfg.members > 1:  # each member on its own bootstrap episodes, scored on all of val
+        columns = ensemble_columns(train, val, cfg.members, gen)
+        loss = lambda b: ensemble_recurrent_loss(model, b)  # noqa: E731
+        what = f"train-mdn (rnn, {cfg.members} members)"
+        curve = fit(model, loss, *columns, fit_cfg, gen, what, keep_best=True)
+    else:
+        loss = lambda b: recurrent_loss(model, b)  # noqa: E731
+        curve = fit(model, loss, train, val, fit_cfg, gen, "train-mdn (rnn)", keep_best=True)
     report = recurrent_heldout_metrics(model, val)
     held = val | {"mask": val["mask"] & pad(tr, hidden, is_val)}  # views several states share
     if held["mask"].any():
@@ -148,7 +157,7 @@ def reward_any_action(model, tr: dict[str, np.ndarray], is_val: np.ndarray, task
     model.eval()
     device = next(model.parameters()).device
     z_t = torch.from_numpy(z).to(device)
-    if isinstance(model, RecurrentWorldModel):
+    if isinstance(model, RECURRENT):
         z_e, a_e = pad(tr, tr["mu"], is_val), pad(tr, tr["action"], is_val)
         mask = pad(tr, np.ones(len(is_val), bool), is_val)
         h = model.states(z_e.to(device), a_e.to(device))[mask.to(device)]
@@ -158,8 +167,8 @@ def reward_any_action(model, tr: dict[str, np.ndarray], is_val: np.ndarray, task
         state, z_t = state[order], z_t[torch.from_numpy(order).to(device)]
     for a in range(len(acts)):
         act = torch.full((len(z_t),), a, device=device)
-        if isinstance(model, RecurrentWorldModel):
-            logits.append(model.outputs(model.advance(z_t, act, h)[1])[1])
+        if isinstance(model, RECURRENT):
+            logits.append(model.reward_probs(z_t, act, h))
         elif getattr(model.cfg, "ensemble", 1) > 1:
             logits.append(model.members(z_t, act)[1].softmax(-1).mean(0))
         else:

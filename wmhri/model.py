@@ -346,7 +346,7 @@ def load_mdn(path):
 
 def _classes_of(config: dict):
     if config.get("arch") == "rnn":
-        from wmhri.rnn import RecurrentWorldModel, RNNConfig
+        from wmhri.rnn import RNNConfig, build_recurrent
 
-        return RNNConfig, RecurrentWorldModel
+        return RNNConfig, build_recurrent
     return MDNConfig, build_world_model

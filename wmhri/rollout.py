@@ -66,7 +66,7 @@ class RecurrentObserver:
 
     def __init__(self, base: Observer, model) -> None:
         self.base, self.model = base, model
-        self.dim = base.dim + model.cfg.state
+        self.dim = base.dim + model.memory
         self.latents = None  # C's input depends on the past: no lookup table per image
         self.reset()
 
