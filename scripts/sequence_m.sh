@@ -3,15 +3,16 @@
 # "Why the held-out draw missed"): train-mdn --arch rnn with seed SEED and E members (1: the
 # single M) on TRANSITIONS, the dream C's seeds 10-14, each evaluated on the draw's test bank
 # (seed 5000, 10 x 100), the per-order and hole diagnostics, and summary.json.
-#   bash scripts/sequence_m.sh DIR TRANSITIONS SEED E OUT
-# DIR holds the draw's data/ (images.h5, test-images.h5, vae.h5) and params.yaml (as for
-# scripts/sequence_optimism.sh); TRANSITIONS is what its last M learnt from (that script's
-# OUT/iterate/transitions.h5). Every command runs from OUT. One torch thread, as measured.
+#   [PARAMS=FILE] bash scripts/sequence_m.sh DIR TRANSITIONS SEED E OUT
+# DIR holds the draw's data/ (images.h5, test-images.h5, vae.h5); PARAMS (default
+# DIR/params.yaml) is its params file, as for scripts/sequence_optimism.sh, which ends by
+# calling this on its rounds' data (TRANSITIONS: OUT/iterate/transitions.h5). Every
+# command runs from OUT. One torch thread, as measured.
 set -euo pipefail
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}  # as measured
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 W="$ROOT/.venv/bin/wmhri"; PY="$ROOT/.venv/bin/python"
-D="$(cd "$1" && pwd)/data"; P="$(realpath "$1/params.yaml")"; TR="$(realpath "$2")"
+D="$(cd "$1" && pwd)/data"; P="$(realpath "${PARAMS:-$1/params.yaml}")"; TR="$(realpath "$2")"
 SEED=$3; E=$4; OUT=$5
 mkdir -p "$OUT"; OUT="$(cd "$OUT" && pwd)"; cd "$OUT"
 common=(--images "$D/images.h5" --vae "$D/vae.h5")
