@@ -93,13 +93,8 @@ def command(
     check_options(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
-    check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
+    _check_kind(arch, rnn_state, uncertainty, dropout, ensemble)
     check_options("mdn", min_any_action=min_any_action)
-    if arch == "rnn" and ensemble > 1 and uncertainty == "dropout":
-        raise UsageError(
-            "--uncertainty dropout applies to --arch mlp only; an rnn M's --ensemble is "
-            "bootstrap members (--uncertainty ensemble)"
-        )
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
@@ -131,6 +126,16 @@ def command(
     err.print(_summary(out, cfg, m.report))
     if warning:
         err.print(f"[yellow]warning: {warning}", soft_wrap=True)
+
+
+def _check_kind(arch: str, rnn_state: int, uncertainty: str, dropout: float, members: int):
+    """The arch and the members' kind: an rnn M's members are bootstrap ones only."""
+    check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
+    if arch == "rnn" and members > 1 and uncertainty == "dropout":
+        raise UsageError(
+            "--uncertainty dropout applies to --arch mlp only; an rnn M's --ensemble is "
+            "bootstrap members (--uncertainty ensemble)"
+        )
 
 
 def _write_reports(report: dict, health: dict, metrics: Path, plots: Path, curve, tags: dict):
