@@ -236,6 +236,7 @@ stages:
         - mdn.ensemble
         - mdn.uncertainty
         - mdn.dropout
+        - mdn.resample
         - mdn.arch
         - mdn.rnn_state
         - controller
@@ -247,8 +248,8 @@ stages:
       wmhri train-mdn --components ${mdn.components} --hidden ${mdn.hidden}
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
       --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble}
-      --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --arch ${mdn.arch}
-      --rnn-state ${mdn.rnn_state} --min-any-action ${mdn.min_any_action}
+      --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --resample ${mdn.resample}
+      --arch ${mdn.arch} --rnn-state ${mdn.rnn_state} --min-any-action ${mdn.min_any_action}
       --transitions ${mdn.transitions} --seed ${seed}
     deps:
       - ${mdn.transitions}

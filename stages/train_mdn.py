@@ -15,7 +15,7 @@ from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import UsageError
 from wmhri.learn_model import learn_world_model
-from wmhri.model import UNCERTAINTIES, MDNConfig
+from wmhri.model import RESAMPLES, UNCERTAINTIES, MDNConfig
 from wmhri.params import check_options
 from wmhri.plots import save_csv, save_json
 from wmhri.rnn import ARCHS, RNNConfig
@@ -65,6 +65,14 @@ def command(
     dropout: Annotated[
         float, typer.Option(help="--uncertainty dropout: probability a hidden unit is dropped.")
     ] = D.dropout,
+    resample: Annotated[
+        choice(RESAMPLES),
+        typer.Option(
+            help="--ensemble 2+ (ensemble members, either arch): each member fits its own "
+            "bootstrap resample, or none (all of the data; members differ by their initial "
+            "weights only, as deep ensembles do)."
+        ),
+    ] = D.resample,
     arch: Annotated[
         choice(ARCHS),
         typer.Option(
@@ -93,7 +101,7 @@ def command(
     check_options(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
-    _check_kind(arch, rnn_state, uncertainty, dropout, ensemble)
+    _check_kind(arch, rnn_state, uncertainty, dropout, ensemble, resample)
     check_options("mdn", min_any_action=min_any_action)
     check_options("", seed=seed)
     dev = resolve_device(device)
@@ -103,10 +111,12 @@ def command(
     check_task(tr, transitions, bank.task, f"collect again with --images {images}")
     set_threads()
     gen, rng = seed_everything(seed), np.random.default_rng(seed)
-    kind = dict(ensemble=ensemble, uncertainty=uncertainty, dropout=dropout)
+    kind = dict(ensemble=ensemble, uncertainty=uncertainty, dropout=dropout, resample=resample)
     cfg = MDNConfig(v.cfg.latent, components, hidden, **kind)
     if arch == "rnn":
-        cfg = RNNConfig(v.cfg.latent, components, hidden, rnn_state, members=ensemble)
+        cfg = RNNConfig(
+            v.cfg.latent, components, hidden, rnn_state, members=ensemble, resample=resample
+        )
     centroids = latent_landmarks(bank, v)[0]  # for the diagnostic only
     fit_cfg, task = FitConfig(epochs, batch_size, lr), get_task(bank.task)
     m = learn_world_model(tr.data, cfg, fit_cfg, val_fraction, centroids, gen, rng, dev, task)
@@ -128,13 +138,14 @@ def command(
         err.print(f"[yellow]warning: {warning}", soft_wrap=True)
 
 
-def _check_kind(arch: str, rnn_state: int, uncertainty: str, dropout: float, members: int):
-    """The arch and the members' kind: an rnn M's members are bootstrap ones only."""
+def _check_kind(arch: str, rnn_state: int, uncertainty: str, dropout: float, members, resample):
+    """The arch and the members' kind: an rnn M's members are ensemble ones only."""
     check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
+    check_options("mdn", resample=resample)
     if arch == "rnn" and members > 1 and uncertainty == "dropout":
         raise UsageError(
             "--uncertainty dropout applies to --arch mlp only; an rnn M's --ensemble is "
-            "bootstrap members (--uncertainty ensemble)"
+            "ensemble members (--uncertainty ensemble, with --resample bootstrap or none)"
         )
 
 
@@ -184,6 +195,8 @@ def _summary(out: Path, cfg, report: dict) -> str:
         kind += f", {cfg.uncertainty} of {cfg.ensemble}"
     if getattr(cfg, "members", 1) > 1:
         kind += f", ensemble of {cfg.members}"
+    if max(getattr(cfg, "ensemble", 1), getattr(cfg, "members", 1)) > 1 and cfg.resample == "none":
+        kind += ", each on all the data" if getattr(cfg, "uncertainty", "") != "dropout" else ""
     line = (
         f"wrote {out} ({kind}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
         f"{report['reward_accuracy']:.1%}"

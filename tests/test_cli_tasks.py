@@ -6,6 +6,7 @@ from pathlib import Path
 
 import h5py
 import pytest
+import torch
 import yaml
 from conftest import Cli
 
@@ -232,6 +233,7 @@ def test_an_rnn_ensemble_m_trains_a_dream_c_on_every_members_h(cli, memory_chain
     model, art = load_mdn(m)
     assert type(model).__name__ == "RecurrentEnsemble" and model.memory == 16
     assert art.attrs["config"]["members"] == 2 and art.params["ensemble"] == 2
+    assert model.cfg.resample == "bootstrap" == art.params["resample"]
     c = tmp_path / "c.h5"
     result = cli("train-controller", "--task", "memory", "--arch", "rnn", "--source", "dream",
                  "--episodes", "20", *base, "--mdn", m, "--out", c, "--metrics",
@@ -255,4 +257,26 @@ def test_an_rnn_m_refuses_dropout_members(cli, memory_chain, tmp_path):
                  "--transitions", d["transitions"], "--vae", d["vae"], "--images", d["images"],
                  "--out", tmp_path / "x.h5")  # fmt: skip
     _refused(result, "--uncertainty dropout", "--arch mlp", code=2)
+    assert not (tmp_path / "x.h5").exists()
+
+
+def test_an_rnn_ensemble_on_all_the_data_is_recorded_and_a_bad_resample_refused(
+    cli, memory_chain, tmp_path
+):
+    """--resample none: the members fit every episode (from their own initial weights), the
+    artefact says so, and a value that is neither bootstrap nor none writes nothing."""
+    d, m = memory_chain, tmp_path / "all.h5"
+    args = ("train-mdn", "--arch", "rnn", "--rnn-state", "8", "--ensemble", "2",
+            "--transitions", d["transitions"], "--vae", d["vae"], "--images", d["images"],
+            "--components", "3", "--hidden", "16", "--epochs", "1", "--metrics",
+            tmp_path / "m.json", "--plots", tmp_path)  # fmt: skip
+    result = cli(*args, "--resample", "none", "--out", m)
+    assert result.exit_code == 0, result.output
+    assert "ensemble of 2, each on all the data" in " ".join(result.stderr.split())
+    model, art = load_mdn(m)
+    assert model.cfg.resample == "none" == art.params["resample"]
+    w = model.cell.weight_ih
+    assert not torch.allclose(w[0], w[1])  # their own initial weights
+    result = cli(*args, "--resample", "sometimes", "--out", tmp_path / "x.h5")
+    _refused(result, "--resample", code=2)
     assert not (tmp_path / "x.h5").exists()

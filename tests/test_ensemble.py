@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from wmhri import checkpoints
-from wmhri.ensemble import EnsembleWorldModel, bootstrap, member, spearman
+from wmhri.ensemble import EnsembleWorldModel, bootstrap, member, member_data, spearman
 from wmhri.model import MDNConfig, build_world_model, load_mdn, train_world_model
 from wmhri.training import FitConfig
 
@@ -37,6 +37,20 @@ def test_bootstrap_gives_each_member_its_own_resample():
     unique = [len(torch.unique(cols[:, e])) for e in range(5)]
     assert all(550 < u < 720 for u in unique)  # ~63% of the points, with repeats
     assert not torch.equal(cols[:, 0], cols[:, 1])
+
+
+def test_resample_none_gives_every_member_all_of_the_data_and_draws_nothing():
+    """Members on all the data (deep ensembles): each column is the whole training set in
+    its order, the generator is not drawn from, and bootstrap's columns are resamples."""
+    data = {"a": torch.arange(50), "z": torch.randn(50, 2)}
+    gen = torch.Generator().manual_seed(3)
+    before = gen.get_state()
+    train, val = member_data(dataclasses.replace(CFG, resample="none"), data, data, gen)
+    assert torch.equal(gen.get_state(), before)
+    for e in range(CFG.ensemble):
+        assert torch.equal(train["a"][:, e], data["a"]) and torch.equal(val["z"][:, e], data["z"])
+    train, _ = member_data(CFG, data, data, gen)  # the default: bootstrap
+    assert not torch.equal(train["a"][:, 0], data["a"]) and not torch.equal(gen.get_state(), before)
 
 
 def test_every_member_learns_both_modes_and_the_members_differ():

@@ -2,16 +2,17 @@
 against the members' own losses, and members that fit their own bootstrap episodes."""
 
 import numpy as np
+import pytest
 import torch
 from test_rnn import _memory_episodes
 
+from wmhri.ensemble import ensemble_columns
 from wmhri.model import draw
 from wmhri.rnn import (
     RecurrentEnsemble,
     RNNConfig,
     WithState,
     build_recurrent,
-    ensemble_columns,
     ensemble_recurrent_loss,
     episode_batch,
     recurrent_heldout_metrics,
@@ -88,24 +89,27 @@ def test_the_ensemble_loss_is_the_mean_of_the_members_own_losses():
     batch["z_logvar"] = batch["z_logvar"][..., : CFG.latent]
     lengths = batch["mask"].sum(1)
     assert lengths.min() < lengths.max()  # padding is exercised
-    _, columns = ensemble_columns(batch, batch, 3, torch.Generator())
+    _, columns = ensemble_columns(batch, batch, 3, torch.Generator(), "bootstrap")
     with torch.no_grad():
         stacked = ensemble_recurrent_loss(model, columns)
         alone = [recurrent_loss(recurrent_member(model, e), batch) for e in range(3)]
     torch.testing.assert_close(stacked, torch.stack(alone).mean())
 
 
-def test_bootstrap_members_differ_and_each_learns_what_the_frame_hides():
-    """On `memory`, members fitted each to its own bootstrap episodes end different, and
-    each predicts the reward of a pick at the resting arm (which only h can know)."""
+@pytest.mark.parametrize("resample", ["bootstrap", "none"])
+def test_members_differ_and_each_learns_what_the_frame_hides(resample):
+    """On `memory`, members fitted each to its own bootstrap episodes (or all of them, from
+    their own initial weights) end different, and each predicts the reward of a pick at the
+    resting arm (which only h can know)."""
     data = _memory_episodes(200, 0)
     cfg = RNNConfig(latent=13, components=3, hidden=32, state=16, members=3)
     torch.manual_seed(0)
     model = build_recurrent(cfg)
     batch = episode_batch(data)
     gen = torch.Generator().manual_seed(0)
-    train, _ = ensemble_columns(batch, batch, 3, gen)
-    assert not torch.equal(train["z"][:, 0], train["z"][:, 1])  # their own resamples
+    train, _ = ensemble_columns(batch, batch, 3, gen, resample)
+    own = not torch.equal(train["z"][:, 0], train["z"][:, 1])
+    assert own == (resample == "bootstrap")  # their own resamples, or all the episodes
     fit(model, lambda b: ensemble_recurrent_loss(model, b), train, None,
         FitConfig(30, 16, 3e-3), gen, "test", show_progress=False)  # fmt: skip
     model.eval()

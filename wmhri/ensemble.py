@@ -157,11 +157,20 @@ def member(model: EnsembleWorldModel, e: int):
 
 def member_data(cfg: MDNConfig, train: Batch, val: Batch, gen: torch.Generator):
     """(N, E, ...) training and held-out columns: an ensemble's members each fit their own
-    bootstrap resample of `train` and are all scored on the whole of `val`; MC dropout's
-    one network fits all of `train` (one column of each)."""
+    bootstrap resample of `train` (all of it with resample "none") and are all scored on the
+    whole of `val`; MC dropout's one network fits all of `train` (one column of each)."""
     if cfg.uncertainty == "dropout":
         return repeat_members(train, 1), repeat_members(val, 1)
-    return bootstrap(train, cfg.ensemble, gen), repeat_members(val, cfg.ensemble)
+    return ensemble_columns(train, val, cfg.ensemble, gen, cfg.resample)
+
+
+def ensemble_columns(train: Batch, val: Batch, members: int, gen: torch.Generator, resample: str):
+    """(N, E, ...) columns, rows being transitions or whole episodes: column e of the training
+    data is member e's bootstrap resample (with replacement), or all of `train` with resample
+    "none"; every member is scored on every held-out row."""
+    if resample == "none":
+        return repeat_members(train, members), repeat_members(val, members)
+    return bootstrap(train, members, gen), repeat_members(val, members)
 
 
 def bootstrap(batch: Batch, members: int, gen: torch.Generator) -> Batch:

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from wmhri.ensemble import ensemble_columns
 from wmhri.model import (
     MDNConfig,
     WorldModel,
@@ -25,7 +26,6 @@ from wmhri.rnn import (
     RECURRENT,
     RNNConfig,
     build_recurrent,
-    ensemble_columns,
     ensemble_recurrent_loss,
     episode_batch,
     pad,
@@ -121,8 +121,8 @@ def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
     """The recurrent M on whole episodes: its fit, curve and held-out report."""
     train, val = episode_batch(tr, ~is_val), episode_batch(tr, is_val)
     model = build_recurrent(cfg).to(device)
-    if cfg.members > 1:  # each member on its own bootstrap episodes, scored on all of val
-        columns = ensemble_columns(train, val, cfg.members, gen)
+    if cfg.members > 1:  # each member on its bootstrap (or all) episodes, scored on all of val
+        columns = ensemble_columns(train, val, cfg.members, gen, cfg.resample)
         loss = lambda b: ensemble_recurrent_loss(model, b)  # noqa: E731
         what = f"train-mdn (rnn, {cfg.members} members)"
         curve = fit(model, loss, *columns, fit_cfg, gen, what, keep_best=True)

@@ -23,6 +23,9 @@ from wmhri.training import Batch, FitConfig, fit
 
 REWARDS = torch.tensor(REWARD_VALUES)
 UNCERTAINTIES = ("ensemble", "dropout")  # where a multi-member M's disagreement comes from
+# What an ensemble's members fit: each its own bootstrap resample, or all of the data (the
+# members then differ by their initial weights only, as in deep ensembles)
+RESAMPLES = ("bootstrap", "none")
 LOG_2PI = math.log(2 * math.pi)
 
 
@@ -40,6 +43,7 @@ class MDNConfig:
     # its own bootstrap resample) or "dropout" (one M; E MC-dropout masks per step)
     uncertainty: str = "ensemble"
     dropout: float = 0.1  # MC dropout: the probability that a hidden unit is dropped
+    resample: str = "bootstrap"  # uncertainty "ensemble": what each member fits (RESAMPLES)
 
 
 def mlp(inp: int, hidden: int, out: int) -> nn.Sequential:
@@ -226,7 +230,8 @@ def train_world_model(
     """Fit M (new, or `model` further) on transitions; returns it and its loss curve.
 
     An ensemble's members each fit their own bootstrap resample of `train` (drawn from
-    `gen`) and are all scored on the whole of `val` (`ensemble.member_data`)."""
+    `gen`; all of it with resample "none") and are all scored on the whole of `val`
+    (`ensemble.member_data`)."""
     model = model or build_world_model(cfg).to(device)
     loss = lambda b: world_model_loss(model, b)  # noqa: E731
     if cfg.ensemble > 1:

@@ -79,6 +79,7 @@ SCHEMA: dict[str, Any] = {
         "ensemble": (int, 1, 64),
         "uncertainty": (str, ("ensemble", "dropout")),
         "dropout": (float, 0.0, 1.0, OPEN),
+        "resample": (str, ("bootstrap", "none")),
         "arch": (str, ("mlp", "rnn")),
         "rnn_state": (int, 1, 1024),
         "min_any_action": (float, 0.0, 1.0),

@@ -27,7 +27,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from wmhri.ensemble import bootstrap, member_nll, repeat_members, stacked_mlp
+from wmhri.ensemble import member_nll, repeat_members, stacked_mlp
 from wmhri.model import REWARDS, Mixture, Step, draw, mixture_nll, mlp, reward_class, split_mixture
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch
@@ -47,6 +47,7 @@ class RNNConfig:
     max_log_sigma: float = 1.0
     arch: str = "rnn"  # recorded in the artefact's config, so loaders can tell the archs apart
     members: int = 1  # 2+: an ensemble (`RecurrentEnsemble`), each on its bootstrap episodes
+    resample: str = "bootstrap"  # members: what each fits, as the MLP ensemble's (RESAMPLES)
 
 
 class RecurrentStep(NamedTuple):
@@ -327,12 +328,6 @@ def recurrent_loss(model: RecurrentWorldModel, batch: Batch) -> torch.Tensor:
     loss = F.cross_entropy(reward_logits, reward_target)
     loss = loss + F.binary_cross_entropy_with_logits(done_logit, terminated.float())
     return loss + nll.sum() / max(1, len(nll)) / model.cfg.latent
-
-
-def ensemble_columns(train: Batch, val: Batch, members: int, gen: torch.Generator):
-    """(Ep, E, T, ...) episodes: column e is member e's bootstrap resample of the training
-    episodes (with replacement); every member is scored on every held-out one."""
-    return bootstrap(train, members, gen), repeat_members(val, members)
 
 
 def _ensemble_terms(model: RecurrentEnsemble, batch: Batch):
