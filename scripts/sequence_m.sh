@@ -19,8 +19,8 @@ mkdir -p "$OUT"; OUT="$(cd "$OUT" && pwd)"; cd "$OUT"
 common=(--images "$D/images.h5" --vae "$D/vae.h5")
 "$W" train-mdn --components 48 --hidden 128 --epochs 80 --batch-size 64 --lr 0.002 \
   --val-fraction 0.2 --arch rnn --rnn-state 32 --ensemble "$E" \
-  --resample "${RESAMPLE:-bootstrap}" --transitions "$TR" --seed "$SEED" "${common[@]}" --out "$OUT/mdn.h5" --metrics "$OUT/mdn.json" \
-  --plots "$OUT/plots" 2> "$OUT/mdn.log"
+  --resample "${RESAMPLE:-bootstrap}" --transitions "$TR" --seed "$SEED" "${common[@]}" \
+  --out "$OUT/mdn.h5" --metrics "$OUT/mdn.json" --plots "$OUT/plots" 2> "$OUT/mdn.log"
 for s in 10 11 12 13 14; do
   "$W" train-controller --params "$P" --source dream --seed "$s" --mdn "$OUT/mdn.h5" \
     "${common[@]}" --out "$OUT/dream-$s.h5" --metrics "$OUT/dream-$s.json" \
