@@ -44,10 +44,10 @@ mdn:  # train-mdn
   batch_size: 64
   lr: 0.002
   val_fraction: 0.2
-  ensemble: 1  # members; > 1 trains an ensemble on bootstrap resamples
-  uncertainty: ensemble  # ensemble > 1: bootstrap members, or dropout (E MC-dropout masks)
+  ensemble: 1  # members; > 1 trains an ensemble (on bootstrap resamples: resample)
+  uncertainty: ensemble  # ensemble > 1: separate members, or dropout (E MC-dropout masks)
   dropout: 0.1  # uncertainty dropout: probability a hidden unit is dropped
-  resample: bootstrap  # ensemble members: each on a bootstrap resample, or none (all the data)
+  resample: bootstrap  # separate members: each on a bootstrap resample, or none (all the data)
   arch: mlp  # mlp: M on (z, a); rnn: an MDN-RNN whose state h C reads beside z
   rnn_state: 32  # rnn: size of the GRU state h
   min_any_action: 0.9  # health check: warn below this reward accuracy over every action

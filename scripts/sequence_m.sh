@@ -17,6 +17,7 @@ D="$(cd "$1" && pwd)/data"; P="$(realpath "${PARAMS:-$1/params.yaml}")"; TR="$(r
 SEED=$3; E=$4; OUT=$5
 mkdir -p "$OUT"; OUT="$(cd "$OUT" && pwd)"; cd "$OUT"
 common=(--images "$D/images.h5" --vae "$D/vae.h5")
+"$W" check-params "$P"  # an older params file fails here, not after M's training
 "$W" train-mdn --components 48 --hidden 128 --epochs 80 --batch-size 64 --lr 0.002 \
   --val-fraction 0.2 --arch rnn --rnn-state 32 --ensemble "$E" \
   --resample "${RESAMPLE:-bootstrap}" --transitions "$TR" --seed "$SEED" "${common[@]}" \

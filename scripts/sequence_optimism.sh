@@ -10,7 +10,8 @@
 # DIR holds the variant's data/ (images.h5, test-images.h5, vae.h5 and collect's
 # transitions.h5: `dvc repro collect generate-test-images` of the README's variant command
 # with `-S seed=SEED`); PARAMS (default DIR/params.yaml) is that run's params file (one that
-# predates `iterate.optimism` needs the key added). Every command runs from OUT, so a DIR
+# predates `iterate.optimism` or `mdn.resample` needs the key added: 0 and bootstrap were the
+# behaviour before them). Every command runs from OUT, so a DIR
 # that is a clone of another commit lends data, not code. One torch thread, as measured.
 set -euo pipefail
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}  # as measured

@@ -30,7 +30,7 @@ from wmhri.plots import save_json
 WMHRI = [sys.executable, "-c", "from wmhri.cli import main; main()"]
 MDN_OPTIONS = (
     "components", "hidden", "epochs", "batch_size", "lr", "val_fraction", "ensemble",
-    "uncertainty", "dropout", "arch", "rnn_state",
+    "uncertainty", "dropout", "resample", "arch", "rnn_state",
 )  # fmt: skip
 
 

@@ -50,15 +50,15 @@ def command(
         int,
         typer.Option(
             help="Members: 1 trains one M; more train an ensemble, each on its own bootstrap "
-            "resample, whose disagreement `step` returns (held-out calibration in the metrics). "
-            "With --arch rnn: members on bootstrap episodes, C reads every member's h, and "
-            "each imagined step comes from one member drawn per row."
+            "resample (see --resample), whose disagreement `step` returns (held-out "
+            "calibration in the metrics). With --arch rnn: members on whole episodes, C reads "
+            "every member's h, and each imagined step comes from one member drawn per row."
         ),
     ] = D.ensemble,
     uncertainty: Annotated[
         choice(UNCERTAINTIES),
         typer.Option(
-            help="With --ensemble 2+: ensemble (bootstrap members) or dropout (one M trained "
+            help="With --ensemble 2+: ensemble (separate members) or dropout (one M trained "
             "with dropout; its disagreement over --ensemble MC-dropout masks per step)."
         ),
     ] = D.uncertainty,
@@ -68,9 +68,10 @@ def command(
     resample: Annotated[
         choice(RESAMPLES),
         typer.Option(
-            help="--ensemble 2+ (ensemble members, either arch): each member fits its own "
-            "bootstrap resample, or none (all of the data; members differ by their initial "
-            "weights only, as deep ensembles do)."
+            help="--ensemble 2+ with --uncertainty ensemble, either arch: each member fits its "
+            "own bootstrap resample, or none: all of the data in one minibatch order (as deep "
+            "ensembles do; members differ by their initial weights and their own draws from "
+            "V's posterior). Ignored otherwise (a dropout M always fits all of the data)."
         ),
     ] = D.resample,
     arch: Annotated[
@@ -138,14 +139,16 @@ def command(
         err.print(f"[yellow]warning: {warning}", soft_wrap=True)
 
 
-def _check_kind(arch: str, rnn_state: int, uncertainty: str, dropout: float, members, resample):
+def _check_kind(
+    arch: str, rnn_state: int, uncertainty: str, dropout: float, members: int, resample: str
+) -> None:
     """The arch and the members' kind: an rnn M's members are ensemble ones only."""
-    check_options("mdn", arch=arch, rnn_state=rnn_state, uncertainty=uncertainty, dropout=dropout)
-    check_options("mdn", resample=resample)
+    kind = dict(uncertainty=uncertainty, dropout=dropout, resample=resample)
+    check_options("mdn", arch=arch, rnn_state=rnn_state, **kind)
     if arch == "rnn" and members > 1 and uncertainty == "dropout":
         raise UsageError(
-            "--uncertainty dropout applies to --arch mlp only; an rnn M's --ensemble is "
-            "ensemble members (--uncertainty ensemble, with --resample bootstrap or none)"
+            "--uncertainty dropout applies to --arch mlp only; an rnn M's --ensemble trains "
+            "separate members (--uncertainty ensemble, with --resample bootstrap or none)"
         )
 
 
@@ -195,8 +198,9 @@ def _summary(out: Path, cfg, report: dict) -> str:
         kind += f", {cfg.uncertainty} of {cfg.ensemble}"
     if getattr(cfg, "members", 1) > 1:
         kind += f", ensemble of {cfg.members}"
-    if max(getattr(cfg, "ensemble", 1), getattr(cfg, "members", 1)) > 1 and cfg.resample == "none":
-        kind += ", each on all the data" if getattr(cfg, "uncertainty", "") != "dropout" else ""
+    members = max(getattr(cfg, "ensemble", 1), getattr(cfg, "members", 1))
+    if members > 1 and cfg.resample == "none" and getattr(cfg, "uncertainty", "") != "dropout":
+        kind += ", each on all the data"
     line = (
         f"wrote {out} ({kind}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
         f"{report['reward_accuracy']:.1%}"

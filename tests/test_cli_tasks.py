@@ -6,7 +6,6 @@ from pathlib import Path
 
 import h5py
 import pytest
-import torch
 import yaml
 from conftest import Cli
 
@@ -261,10 +260,19 @@ def test_an_rnn_m_refuses_dropout_members(cli, memory_chain, tmp_path):
 
 
 def test_an_rnn_ensemble_on_all_the_data_is_recorded_and_a_bad_resample_refused(
-    cli, memory_chain, tmp_path
+    cli, memory_chain, tmp_path, monkeypatch
 ):
-    """--resample none: the members fit every episode (from their own initial weights), the
-    artefact says so, and a value that is neither bootstrap nor none writes nothing."""
+    """--resample none reaches the members' training columns, the artefact says so, and a
+    value that is neither bootstrap nor none writes nothing."""
+    import wmhri.learn_model
+
+    seen, columns = [], wmhri.learn_model.ensemble_columns
+
+    def spy(*args):
+        seen.append(args[-1])
+        return columns(*args)
+
+    monkeypatch.setattr(wmhri.learn_model, "ensemble_columns", spy)
     d, m = memory_chain, tmp_path / "all.h5"
     args = ("train-mdn", "--arch", "rnn", "--rnn-state", "8", "--ensemble", "2",
             "--transitions", d["transitions"], "--vae", d["vae"], "--images", d["images"],
@@ -273,10 +281,9 @@ def test_an_rnn_ensemble_on_all_the_data_is_recorded_and_a_bad_resample_refused(
     result = cli(*args, "--resample", "none", "--out", m)
     assert result.exit_code == 0, result.output
     assert "ensemble of 2, each on all the data" in " ".join(result.stderr.split())
+    assert seen == ["none"]
     model, art = load_mdn(m)
     assert model.cfg.resample == "none" == art.params["resample"]
-    w = model.cell.weight_ih
-    assert not torch.allclose(w[0], w[1])  # their own initial weights
     result = cli(*args, "--resample", "sometimes", "--out", tmp_path / "x.h5")
     _refused(result, "--resample", code=2)
     assert not (tmp_path / "x.h5").exists()

@@ -9,7 +9,7 @@ import torch
 
 from wmhri import checkpoints
 from wmhri.ensemble import EnsembleWorldModel, bootstrap, member, member_data, spearman
-from wmhri.model import MDNConfig, build_world_model, load_mdn, train_world_model
+from wmhri.model import RESAMPLES, MDNConfig, build_world_model, load_mdn, train_world_model
 from wmhri.training import FitConfig
 
 CFG = MDNConfig(latent=2, components=3, hidden=16, ensemble=4)
@@ -51,6 +51,23 @@ def test_resample_none_gives_every_member_all_of_the_data_and_draws_nothing():
         assert torch.equal(train["a"][:, e], data["a"]) and torch.equal(val["z"][:, e], data["z"])
     train, _ = member_data(CFG, data, data, gen)  # the default: bootstrap
     assert not torch.equal(train["a"][:, 0], data["a"]) and not torch.equal(gen.get_state(), before)
+
+
+def test_train_world_model_fits_the_columns_its_resample_names(monkeypatch):
+    import wmhri.ensemble
+
+    seen, columns = [], wmhri.ensemble.ensemble_columns
+    monkeypatch.setattr(
+        wmhri.ensemble, "ensemble_columns", lambda *a: seen.append(a[-1]) or columns(*a)
+    )
+    data = _bimodal(64)
+    for resample in RESAMPLES:
+        cfg = dataclasses.replace(CFG, resample=resample)
+        fit = FitConfig(1, 32, 1e-3)
+        train_world_model(cfg, fit, data, data, torch.Generator(), show_progress=False)
+    assert seen == list(RESAMPLES)
+    with pytest.raises(ValueError, match="resample"):
+        columns(data, data, 2, torch.Generator(), "None")
 
 
 def test_every_member_learns_both_modes_and_the_members_differ():

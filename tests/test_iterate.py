@@ -110,3 +110,13 @@ def test_optimism_reaches_each_rounds_dream_c_with_the_data_its_m_learnt_from(
         known = {i["role"]: i for i in c.inputs}["transitions"]
         learnt = {i["role"]: i for i in m.inputs}["transitions"]
         assert known["sha256"] == learnt["sha256"] == artefacts.sha256(data)
+
+
+def test_every_mdn_setting_reaches_each_rounds_train_mdn():
+    """iterate builds each round's train-mdn from the params file's mdn section: a key left
+    out of MDN_OPTIONS would be ignored there (mdn.resample once was)."""
+    from stages.iterate import MDN_OPTIONS
+    from wmhri.params import SCHEMA
+
+    # min_any_action: a health-check threshold; transitions: iterate passes its own
+    assert set(MDN_OPTIONS) == set(SCHEMA["mdn"]) - {"min_any_action", "transitions"}

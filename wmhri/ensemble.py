@@ -1,9 +1,10 @@
 """An ensemble M: E world models with stacked weights, and how much they disagree.
 
 Each member is the MDN of `wmhri/model.py` (mixture over next latents, reward classes,
-termination) trained on its own bootstrap resample of the transitions, from its own
-initialisation. Every layer of every member runs as one batched matmul (`torch.baddbmm`
-over stacked (E, in, out) weights), never a Python loop over members.
+termination) trained on its own bootstrap resample of the transitions (or, with
+`MDNConfig.resample` "none", on all of them), from its own initialisation. Every layer of
+every member runs as one batched matmul (`torch.baddbmm` over stacked (E, in, out)
+weights), never a Python loop over members.
 
 `step` samples each row's next latent, reward and end from one member drawn at random
 per row (as PETS and MBPO do) and returns the members' disagreement beside it: the
@@ -24,7 +25,15 @@ from torch import nn
 from torch.nn import functional as F
 
 from wmhri.fast_step import draw
-from wmhri.model import LOG_2PI, REWARDS, MDNConfig, Mixture, reward_class, split_mixture
+from wmhri.model import (
+    LOG_2PI,
+    RESAMPLES,
+    REWARDS,
+    MDNConfig,
+    Mixture,
+    reward_class,
+    split_mixture,
+)
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch
 
@@ -168,6 +177,8 @@ def ensemble_columns(train: Batch, val: Batch, members: int, gen: torch.Generato
     """(N, E, ...) columns, rows being transitions or whole episodes: column e of the training
     data is member e's bootstrap resample (with replacement), or all of `train` with resample
     "none"; every member is scored on every held-out row."""
+    if resample not in RESAMPLES:
+        raise ValueError(f"resample must be one of {RESAMPLES}, got {resample!r}")
     if resample == "none":
         return repeat_members(train, members), repeat_members(val, members)
     return bootstrap(train, members, gen), repeat_members(val, members)

@@ -23,8 +23,9 @@ from wmhri.training import Batch, FitConfig, fit
 
 REWARDS = torch.tensor(REWARD_VALUES)
 UNCERTAINTIES = ("ensemble", "dropout")  # where a multi-member M's disagreement comes from
-# What an ensemble's members fit: each its own bootstrap resample, or all of the data (the
-# members then differ by their initial weights only, as in deep ensembles)
+# What an ensemble's members fit: each its own bootstrap resample, or all of the data in one
+# minibatch order (as in deep ensembles: the members then differ by their initial weights and
+# their own draws from V's posterior)
 RESAMPLES = ("bootstrap", "none")
 LOG_2PI = math.log(2 * math.pi)
 
@@ -40,7 +41,8 @@ class MDNConfig:
     max_log_sigma: float = 1.0  # finite and cannot run off to -inf on repeated latents
     ensemble: int = 1  # members: 1 is the single M; more, an ensemble (wmhri/ensemble.py)
     # With ensemble > 1, where the disagreement comes from: "ensemble" (E members, each on
-    # its own bootstrap resample) or "dropout" (one M; E MC-dropout masks per step)
+    # its own bootstrap resample, or on all of it: `resample`) or "dropout" (one M; E
+    # MC-dropout masks per step)
     uncertainty: str = "ensemble"
     dropout: float = 0.1  # MC dropout: the probability that a hidden unit is dropped
     resample: str = "bootstrap"  # uncertainty "ensemble": what each member fits (RESAMPLES)

@@ -8,11 +8,12 @@ episodes, each from h = 0; `step` is the one recurrent step, batched over rows, 
 training unrolls too, so imagination and training cannot disagree.
 
 `RecurrentEnsemble` (`RNNConfig.members` 2+) is E such M's, each fitted to its own
-bootstrap resample of the episodes, in stacked weights (every member's GRU step and heads
-as batched matmuls). All members advance on the same (z, a), each keeping its own h; C
-reads [z, h_1 ... h_E], and each imagined row's next latent, reward and end come from one
-member drawn at random per step (as PETS and MBPO draw), so a guess one member makes
-where its data were thin is seen in 1 of E draws, not every time.
+bootstrap resample of the episodes (or to all of them: `RNNConfig.resample`), in stacked
+weights (every member's GRU step and heads as batched matmuls). All members advance on the
+same (z, a), each keeping its own h; C reads [z, h_1 ... h_E], and each imagined row's next
+latent, reward and end come from one member drawn at random per step (as PETS and MBPO
+draw), so a guess one member makes where its data were thin is seen in 1 of E draws, not
+every time.
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ class RNNConfig:
     min_log_sigma: float = -4.0  # bounds on each component's log scale, as the MLP M's
     max_log_sigma: float = 1.0
     arch: str = "rnn"  # recorded in the artefact's config, so loaders can tell the archs apart
-    members: int = 1  # 2+: an ensemble (`RecurrentEnsemble`), each on its bootstrap episodes
+    members: int = 1  # 2+: an ensemble (`RecurrentEnsemble`), each on its own episodes
     resample: str = "bootstrap"  # members: what each fits, as the MLP ensemble's (RESAMPLES)
 
 
@@ -233,7 +234,7 @@ class RecurrentEnsemble(nn.Module):
 
     def unroll_members(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """Heads' inputs (E, Ep, T, F) along episodes z (E, Ep, T, D), a (E, Ep, T): member
-        e's column is its own (bootstrap) episodes, from h = 0."""
+        e's column is its own (bootstrap, or all) episodes, from h = 0."""
         e, ep = z.shape[:2]
         h = torch.zeros(e, ep, self.cfg.state, device=z.device, dtype=z.dtype)
         xs = []
