@@ -247,7 +247,7 @@ stages:
     cmd: >-
       wmhri train-mdn --components ${mdn.components} --hidden ${mdn.hidden}
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
-      --val-fraction ${mdn.val_fraction} --ensemble ${mdn.ensemble}
+      --val-fraction ${mdn.val_fraction} --fit-on ${mdn.fit_on} --ensemble ${mdn.ensemble}
       --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --resample ${mdn.resample}
       --arch ${mdn.arch} --rnn-state ${mdn.rnn_state} --min-any-action ${mdn.min_any_action}
       --transitions ${mdn.transitions} --seed ${seed}

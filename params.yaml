@@ -44,6 +44,7 @@ mdn:  # train-mdn
   batch_size: 64
   lr: 0.002
   val_fraction: 0.2
+  fit_on: train  # train: M at its best held-out epoch; all: then refit on every episode
   ensemble: 1  # members; > 1 trains an ensemble (on bootstrap resamples: resample)
   uncertainty: ensemble  # ensemble > 1: separate members, or dropout (E MC-dropout masks)
   dropout: 0.1  # uncertainty dropout: probability a hidden unit is dropped

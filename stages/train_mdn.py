@@ -14,7 +14,7 @@ from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err
 from wmhri.errors import UsageError
-from wmhri.learn_model import learn_world_model
+from wmhri.learn_model import FITS_ON, learn_world_model
 from wmhri.model import RESAMPLES, UNCERTAINTIES, MDNConfig
 from wmhri.params import check_options
 from wmhri.plots import save_csv, save_json
@@ -44,8 +44,18 @@ def command(
     batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 64,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 2e-3,
     val_fraction: Annotated[
-        float, typer.Option(help="Fraction of episodes held out for the metrics.")
+        float,
+        typer.Option(help="Fraction of episodes held out to choose the epoch and for the metrics."),
     ] = 0.2,
+    fit_on: Annotated[
+        choice(FITS_ON),
+        typer.Option(
+            help="train: write the M fitted on the training episodes at its best held-out "
+            "epoch; all: then fit M again, from new weights, on every episode (held-out ones "
+            "too) for that many epochs and write that one, so a rare episode is not lost to "
+            "the split (about twice the training; the metrics stay the held-out fit's)."
+        ),
+    ] = "train",
     ensemble: Annotated[
         int,
         typer.Option(
@@ -103,7 +113,7 @@ def command(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
     _check_kind(arch, rnn_state, uncertainty, dropout, ensemble, resample)
-    check_options("mdn", min_any_action=min_any_action)
+    check_options("mdn", min_any_action=min_any_action, fit_on=fit_on)
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
@@ -120,10 +130,11 @@ def command(
         )
     centroids = latent_landmarks(bank, v)[0]  # for the diagnostic only
     fit_cfg, task = FitConfig(epochs, batch_size, lr), get_task(bank.task)
-    m = learn_world_model(tr.data, cfg, fit_cfg, val_fraction, centroids, gen, rng, dev, task)
-    params = dict(components=components, hidden=hidden, epochs=epochs, batch_size=batch_size)
-    params |= dict(lr=lr, val_fraction=val_fraction, arch=arch, rnn_state=rnn_state, seed=seed)
-    params |= kind
+    fit = dict(epochs=epochs, lr=lr, val_fraction=val_fraction, fit_on=fit_on, seed=seed)
+    m = learn_world_model(
+        tr.data, cfg, fit_cfg, val_fraction, centroids, gen, rng, dev, task, fit_on
+    )
+    params = sizes | fit | kind | dict(arch=arch, rnn_state=rnn_state)
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}
     inputs = {"transitions": transitions, "vae": vae, "images": images}
     f = m.report["fidelity"]
@@ -201,6 +212,9 @@ def _summary(out: Path, cfg, report: dict) -> str:
     members = max(getattr(cfg, "ensemble", 1), getattr(cfg, "members", 1))
     if members > 1 and cfg.resample == "none" and getattr(cfg, "uncertainty", "") != "dropout":
         kind += ", each on all the data"
+    if report.get("refit"):
+        r = report["refit"]
+        kind += f", refit on all {r['episodes']} episodes for {r['epochs']} epochs"
     line = (
         f"wrote {out} ({kind}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
         f"{report['reward_accuracy']:.1%}"

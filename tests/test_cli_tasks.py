@@ -5,7 +5,9 @@ import json
 from pathlib import Path
 
 import h5py
+import numpy as np
 import pytest
+import torch
 import yaml
 from conftest import Cli
 
@@ -287,3 +289,27 @@ def test_an_rnn_ensemble_on_all_the_data_is_recorded_and_a_bad_resample_refused(
     result = cli(*args, "--resample", "sometimes", "--out", tmp_path / "x.h5")
     _refused(result, "--resample", code=2)
     assert not (tmp_path / "x.h5").exists()
+
+
+def test_an_rnn_m_refit_on_all_episodes_is_recorded_and_its_report_kept(
+    cli, memory_chain, tmp_path
+):
+    """--fit-on all writes the M fitted again on every episode (its epochs the held-out
+    split's), says so, records it, and keeps the held-out fit's figures in mdn.json."""
+    d = memory_chain
+    args = ("train-mdn", "--arch", "rnn", "--rnn-state", "8", "--transitions",
+            d["transitions"], "--vae", d["vae"], "--images", d["images"], "--components", "3",
+            "--hidden", "16", "--epochs", "3", "--plots", tmp_path)  # fmt: skip
+    runs = {}
+    for fit_on in ("train", "all"):
+        m, metrics = tmp_path / f"{fit_on}.h5", tmp_path / f"{fit_on}.json"
+        result = cli(*args, "--fit-on", fit_on, "--out", m, "--metrics", metrics)
+        assert result.exit_code == 0, result.output
+        runs[fit_on] = (result, load_mdn(m), json.loads(metrics.read_text()))
+    (said, (model, art), report), (_, (split, _), held) = runs["all"], runs["train"]
+    episodes = len(np.unique(artefacts.read(d["transitions"], "transitions")["episode"]))
+    assert report["refit"]["episodes"] == episodes and 1 <= report["refit"]["epochs"] <= 3
+    assert f"refit on all {episodes} episodes" in " ".join(said.stderr.split())
+    assert art.params["fit_on"] == "all" and held["refit"] is None
+    assert report["nll_per_dim"] == held["nll_per_dim"]  # the split fit's, measured unseen
+    assert not torch.equal(model.cell.weight_ih, split.cell.weight_ih)

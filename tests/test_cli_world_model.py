@@ -213,6 +213,7 @@ CHOICES = [
     ("generate-images", "--role", ("train", "test")),
     ("train-mdn", "--device", ("auto", "cpu", "cuda")),
     ("train-mdn", "--uncertainty", ("ensemble", "dropout")),
+    ("train-mdn", "--fit-on", ("train", "all")),
     ("train-controller", "--model-uncertainty", ("ensemble", "dropout")),
     ("train-vae", "--objective", OBJECTIVES),
 ]
@@ -390,3 +391,29 @@ def test_learned_play_is_collects_play(cli, chain, tmp_path):
     for key in ("action", "image_index", "next_image_index"):
         assert np.array_equal(play[key], rec[key]), key
     assert np.array_equal(play["done"], rec["terminated"].astype(np.float32))
+
+
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+def test_an_mlp_m_refit_on_all_episodes_keeps_its_held_out_report(
+    cli, chain, tmp_path, uncertainty
+):
+    """--fit-on all on the MLP M (members, or MC dropout): the written M is a new fit on
+    every episode, mdn.json keeps the held-out fit's figures and records the refit."""
+    args = (
+        "train-mdn",
+        *("--transitions", chain["transitions"], "--vae", chain["vae"]),
+        *("--images", chain["images"], "--components", "4", "--hidden", "16"),
+        *("--epochs", "2", "--ensemble", "2", "--uncertainty", uncertainty),
+        *("--plots", tmp_path),
+    )
+    runs = {}
+    for fit_on in ("train", "all"):
+        out, metrics = tmp_path / f"{fit_on}.h5", tmp_path / f"{fit_on}.json"
+        r = cli(*args, "--fit-on", fit_on, "--out", out, "--metrics", metrics)
+        assert r.exit_code == 0, r.stderr
+        runs[fit_on] = (load_mdn(out), json.loads(metrics.read_text()))
+    ((model, art), report), ((split, _), held) = runs["all"], runs["train"]
+    assert art.params["fit_on"] == "all" and 1 <= report.pop("refit")["epochs"] <= 2
+    assert held.pop("refit") is None and report == held
+    pairs = zip(model.state_dict().values(), split.state_dict().values(), strict=True)
+    assert any(not torch.equal(a, b) for a, b in pairs)

@@ -83,7 +83,8 @@ def _memory_episodes(n: int, seed: int) -> dict[str, np.ndarray]:
     """Optimal-with-noise episodes of `memory` with a one-hot latent per view."""
     task, rng = get_task("memory"), np.random.default_rng(seed)
     eye = np.eye(len(task.views), dtype=np.float32)
-    rows = {k: [] for k in ("mu", "next_mu", "action", "reward", "terminated", "episode", "step")}
+    names = ("mu", "next_mu", "action", "reward", "terminated", "episode", "step", "state")
+    rows = {k: [] for k in (*names, "next_state")}
     for ep in range(n):
         s, t = int(rng.choice(task.initial)), 0
         while True:
@@ -100,6 +101,8 @@ def _memory_episodes(n: int, seed: int) -> dict[str, np.ndarray]:
                     out.terminated,
                     ep,
                     t,
+                    s,
+                    nxt,
                 ),
                 strict=True,
             ):

@@ -173,10 +173,12 @@ def member_data(cfg: MDNConfig, train: Batch, val: Batch, gen: torch.Generator):
     return ensemble_columns(train, val, cfg.ensemble, gen, cfg.resample)
 
 
-def ensemble_columns(train: Batch, val: Batch, members: int, gen: torch.Generator, resample: str):
+def ensemble_columns(
+    train: Batch, val: Batch | None, members: int, gen: torch.Generator, resample: str
+):
     """(N, E, ...) columns, rows being transitions or whole episodes: column e of the training
     data is member e's bootstrap resample (with replacement), or all of `train` with resample
-    "none"; every member is scored on every held-out row."""
+    "none"; every member is scored on every held-out row (None: no held-out data)."""
     if resample not in RESAMPLES:
         raise ValueError(f"resample must be one of {RESAMPLES}, got {resample!r}")
     if resample == "none":
@@ -191,8 +193,10 @@ def bootstrap(batch: Batch, members: int, gen: torch.Generator) -> Batch:
     return {k: v[idx] for k, v in batch.items()}
 
 
-def repeat_members(batch: Batch, members: int) -> Batch:
+def repeat_members(batch: Batch | None, members: int) -> Batch | None:
     """(N, E, ...) tensors with every member seeing all of `batch` (held-out data)."""
+    if batch is None:
+        return None
     return {k: v.unsqueeze(1).expand(-1, members, *v.shape[1:]) for k, v in batch.items()}
 
 

@@ -6,7 +6,7 @@ returns. The true states in the transitions serve the fidelity diagnostic only.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -36,6 +36,11 @@ from wmhri.task import TaskConfig, transition_table
 from wmhri.tasks import Task, pickplace_task
 from wmhri.training import FitConfig, fit
 
+# What the written M fits: the training episodes, keeping its best epoch on the held-out
+# ones; or then all the episodes, held-out ones too, afresh for that many epochs (a rare
+# episode's few examples are not lost to the split, which M's seed draws).
+FITS_ON = ("train", "all")
+
 
 def held_out_episodes(episode: np.ndarray, fraction: float, rng: np.random.Generator):
     """(T,) True for the transitions of `fraction` of the episodes (at least one, never all)."""
@@ -64,6 +69,7 @@ def learn_world_model(
     rng: np.random.Generator,
     device: torch.device | str = "cpu",
     task: Task | None = None,
+    fit_on: str = "train",
 ) -> LearntModel:
     """Fit M (the MLP, or with an `RNNConfig` the recurrent M on whole episodes) on the
     training episodes of `tr` (a transitions artefact's arrays), keeping the epoch best on
@@ -71,17 +77,32 @@ def learn_world_model(
     map sampled latents to states for the fidelity diagnostic (pickplace's, where every
     state is its own view; None elsewhere). Where the task hides its state
     (`task.observable` false), `reward_accuracy_hidden` is the reward head's accuracy on
-    the steps from a view several states share: what only a memory can get right."""
+    the steps from a view several states share: what only a memory can get right.
+
+    With `fit_on` "all" the M returned is trained again, from new initial weights, on every
+    episode for the epochs the held-out split chose (`refit_on_all`); the report and curve
+    stay the held-out fit's, the only figures measured on episodes M had not seen."""
     task = task or pickplace_task()
+    if fit_on not in FITS_ON:
+        raise ValueError(f"fit_on must be one of {FITS_ON}, got {fit_on!r}")
     is_val = held_out_episodes(tr["episode"], val_fraction, rng)
     hidden = _hidden_view(task, tr["state"])
     if isinstance(cfg, RNNConfig):
         model, curve, report = _learn_recurrent(tr, cfg, fit_cfg, is_val, hidden, gen, device)
         report["reward_any_action"] = reward_any_action(model, tr, is_val, task)
-        return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
-    batch = transition_batch(
-        tr["mu"], tr["action"], tr["reward"], tr["next_mu"], tr["terminated"], tr["logvar"]
-    )
+    else:
+        args = (tr, cfg, fit_cfg, is_val, hidden, centroids, gen, task, device)
+        model, curve, report = _learn_mlp(*args)
+    report["refit"] = None
+    if fit_on == "all":
+        model, report["refit"] = refit_on_all(tr, cfg, fit_cfg, curve, gen, device)
+    # dreams start where recorded episodes started: no label picks the start latents
+    return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
+
+
+def _learn_mlp(tr, cfg: MDNConfig, fit_cfg, is_val, hidden, centroids, gen, task, device):
+    """The MLP M (or its ensemble) on the training transitions: its fit, curve and report."""
+    batch = _transitions(tr)
     train = {k: t[torch.from_numpy(~is_val)] for k, t in batch.items()}
     val = {k: t[torch.from_numpy(is_val)] for k, t in batch.items()}
     model, curve = train_world_model(cfg, fit_cfg, train, val, gen, device=device)
@@ -91,8 +112,36 @@ def learn_world_model(
         report["reward_accuracy_hidden"] = heldout_metrics(model, held)["reward_accuracy"]
     report["fidelity"] = _fidelity(model, tr, is_val, centroids, task, gen)
     report["reward_any_action"] = reward_any_action(model, tr, is_val, task)
-    # dreams start where recorded episodes started: no label picks the start latents
-    return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
+    return model, curve, report
+
+
+def _transitions(tr: dict[str, np.ndarray]):
+    """The MLP M's training tensors from a transitions artefact's arrays."""
+    names = ("mu", "action", "reward", "next_mu", "terminated", "logvar")
+    return transition_batch(*(tr[k] for k in names))
+
+
+def best_epoch(curve: np.ndarray) -> int:
+    """The epoch (1-based) `fit(keep_best=True)` kept: the last with the lowest finite
+    held-out loss (the last epoch where none is finite)."""
+    val = curve[:, 2]
+    if not np.isfinite(val).any():
+        return len(curve)
+    return int(np.flatnonzero(val <= np.nanmin(val))[-1]) + 1
+
+
+def refit_on_all(tr, cfg, fit_cfg: FitConfig, curve: np.ndarray, gen, device):
+    """M trained afresh on every episode, held-out ones included, for the epochs the
+    held-out split chose; returns it and what it fitted (the `refit` entry of the report).
+    An ensemble's members draw their resamples from all the episodes."""
+    epochs = best_epoch(curve)
+    again = replace(fit_cfg, epochs=epochs)
+    if isinstance(cfg, RNNConfig):
+        model = _fit_recurrent(cfg, again, episode_batch(tr), None, gen, device)
+    else:
+        model = train_world_model(cfg, again, _transitions(tr), None, gen, device=device)[0]
+    episodes = len(np.unique(tr["episode"]))
+    return model, {"epochs": epochs, "episodes": episodes, "transitions": len(tr["episode"])}
 
 
 def _hidden_view(task: Task, state: np.ndarray) -> np.ndarray:
@@ -120,21 +169,29 @@ def _fidelity(model, tr, is_val, centroids, task: Task, gen) -> dict | None:
 def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
     """The recurrent M on whole episodes: its fit, curve and held-out report."""
     train, val = episode_batch(tr, ~is_val), episode_batch(tr, is_val)
-    model = build_recurrent(cfg).to(device)
-    if cfg.members > 1:  # each member on its bootstrap (or all) episodes, scored on all of val
-        columns = ensemble_columns(train, val, cfg.members, gen, cfg.resample)
-        loss = lambda b: ensemble_recurrent_loss(model, b)  # noqa: E731
-        what = f"train-mdn (rnn, {cfg.members} members)"
-        curve = fit(model, loss, *columns, fit_cfg, gen, what, keep_best=True)
-    else:
-        loss = lambda b: recurrent_loss(model, b)  # noqa: E731
-        curve = fit(model, loss, train, val, fit_cfg, gen, "train-mdn (rnn)", keep_best=True)
+    model, curve = _fit_recurrent(cfg, fit_cfg, train, val, gen, device, with_curve=True)
     report = recurrent_heldout_metrics(model, val)
     held = val | {"mask": val["mask"] & pad(tr, hidden, is_val)}  # views several states share
     if held["mask"].any():
         report["reward_accuracy_hidden"] = recurrent_heldout_metrics(model, held)["reward_accuracy"]
     report["fidelity"] = None  # the TV diagnostic is the MLP M's, over pickplace's states
     return model, curve, report
+
+
+def _fit_recurrent(cfg: RNNConfig, fit_cfg, train, val, gen, device, with_curve=False):
+    """A new recurrent M fitted on padded episodes (keeping its best epoch on `val`, if
+    any); an ensemble's members each on their bootstrap (or all) episodes."""
+    model = build_recurrent(cfg).to(device)
+    if cfg.members > 1:  # each member on its bootstrap (or all) episodes, scored on all of val
+        columns = ensemble_columns(train, val, cfg.members, gen, cfg.resample)
+        loss = lambda b: ensemble_recurrent_loss(model, b)  # noqa: E731
+        what = f"train-mdn (rnn, {cfg.members} members)"
+    else:
+        columns = (train, val)
+        loss = lambda b: recurrent_loss(model, b)  # noqa: E731
+        what = "train-mdn (rnn)"
+    curve = fit(model, loss, *columns, fit_cfg, gen, what, keep_best=True)
+    return (model, curve) if with_curve else model
 
 
 @torch.no_grad()

@@ -76,6 +76,7 @@ SCHEMA: dict[str, Any] = {
         "batch_size": (int, 1, None),
         "lr": (float, 0.0, None, OPEN),
         "val_fraction": (float, 0.0, 0.9, OPEN),
+        "fit_on": (str, ("train", "all")),
         "ensemble": (int, 1, 64),
         "uncertainty": (str, ("ensemble", "dropout")),
         "dropout": (float, 0.0, 1.0, OPEN),
