@@ -125,3 +125,11 @@ def test_members_differ_and_each_learns_what_the_frame_hides(resample):
     assert not torch.allclose(weights[0], weights[1])
     report = recurrent_heldout_metrics(model, batch)
     assert report["reward_accuracy"] > 0.95 and np.isfinite(report["nll_per_dim"])
+
+
+def test_the_benchmark_counts_every_members_gru_and_heads():
+    """bench.rnn's matmul limit for the ensemble's step counts all E members' stacked GRU
+    gates and head layers: E times one member's (else its share of the limit is inflated)."""
+    from bench.rnn import flops
+
+    assert flops(_ensemble()) == 3 * flops(recurrent_member(_ensemble(), 0))
