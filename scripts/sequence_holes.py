@@ -3,11 +3,13 @@ what M's reward head says there, and how often M's data showed it. The true stat
 read here only to score and to count (a diagnostic; no learner sees them).
 
     .venv/bin/python scripts/sequence_holes.py DIR C.h5 TRANSITIONS.h5
+    .venv/bin/python scripts/sequence_holes.py DIR - TRANSITIONS.h5    # M alone, no C
 
 DIR holds vae.h5, test-images.h5 and the rnn M m4.h5 (scripts/sequence_iterate.sh's
 names); TRANSITIONS.h5 is what that M learnt from (a variant's data/iterate/N/
 transitions.h5). Prints three tables, evaluation seed 5000:
-- C's failed test episodes (600, greedy), by order and by the give that first went wrong;
+- C's failed test episodes (600, greedy), by order and by the give that first went wrong
+  (left out with `-` for C: then M is judged before any C is trained in it);
 - playing optimally (1,200 episodes), at each ask of each order: how often M, on the real
   [z, h], names +5 / 0 / -5 as the reward of the right give;
 - in TRANSITIONS, per order: the last asks after the two right gives, and the rewarded
@@ -25,8 +27,11 @@ import numpy as np
 import torch
 from sequence_orders import recurrent_run
 
+from stages._mdn import load_mdn_for
+from stages._shared import load_vae_and_bank
+from wmhri.env import HRIEnv
 from wmhri.model import REWARDS
-from wmhri.rollout import run_episodes
+from wmhri.rollout import Observer, RecurrentObserver, run_episodes
 from wmhri.tasks import get_task
 from wmhri.tasks.sequence import STATES, _key
 
@@ -75,6 +80,14 @@ def reward_of_right_give(run, episodes: int = 1200) -> Counter:
     return out
 
 
+def m_alone_run(d: Path):
+    """`recurrent_run`'s (env, observer, q, model) with no C: enough to play optimally."""
+    v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
+    model = load_mdn_for(d / "m4.h5", d / "vae.h5", v)[0]
+    observer = RecurrentObserver(Observer(v, bank.images), model)
+    return HRIEnv(task="sequence", image_bank=bank), observer, None, model
+
+
 def data_counts(path: Path) -> tuple[Counter, Counter]:
     """Per order: last asks after the two right gives, and rewarded last gives."""
     with h5py.File(path, "r") as f:
@@ -89,11 +102,14 @@ def data_counts(path: Path) -> tuple[Counter, Counter]:
 
 
 if __name__ == "__main__":
-    folder, ctrl, transitions = Path(sys.argv[1]), Path(sys.argv[2]), Path(sys.argv[3])
-    print(f"{ctrl.name}: failed test episodes by (order, first wrong give):")
-    run = recurrent_run(folder, ctrl)  # V, the bank, C and M, loaded once
-    for (order, give), n in sorted(first_mistakes(run).items()):
-        print(f"  {order} give {give}: {n}")
+    folder, ctrl, transitions = Path(sys.argv[1]), sys.argv[2], Path(sys.argv[3])
+    if ctrl == "-":
+        run = m_alone_run(folder)
+    else:
+        print(f"{Path(ctrl).name}: failed test episodes by (order, first wrong give):")
+        run = recurrent_run(folder, Path(ctrl))  # V, the bank, C and M, loaded once
+        for (order, give), n in sorted(first_mistakes(run).items()):
+            print(f"  {order} give {give}: {n}")
     print("playing optimally: M's reward for the right give, by (order, ask):")
     said = reward_of_right_give(run)
     for order in sorted({k[0] for k in said}):

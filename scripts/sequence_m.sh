@@ -9,7 +9,8 @@
 # DIR/params.yaml) is its params file, as for scripts/sequence_optimism.sh, which ends by
 # calling this on its rounds' data (TRANSITIONS: OUT/iterate/transitions.h5). RESAMPLE is
 # what the E members fit (train-mdn --resample; default bootstrap); FIT_ON is train-mdn's
-# --fit-on (default train; all: refit on every episode). Every command runs from
+# --fit-on (default train; all: refit on every episode); REUSE_M=1 keeps an OUT/mdn.h5 that
+# is there (its C's again, say with another budget). Every command runs from
 # OUT. One torch thread, as measured.
 set -euo pipefail
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}  # as measured
@@ -20,10 +21,12 @@ SEED=$3; E=$4; OUT=$5
 mkdir -p "$OUT"; OUT="$(cd "$OUT" && pwd)"; cd "$OUT"
 common=(--images "$D/images.h5" --vae "$D/vae.h5")
 "$W" check-params "$P"  # an older params file fails here, not after M's training
-"$W" train-mdn --components 48 --hidden 128 --epochs 80 --batch-size 64 --lr 0.002 \
-  --val-fraction 0.2 --fit-on "${FIT_ON:-train}" --arch rnn --rnn-state 32 --ensemble "$E" \
-  --resample "${RESAMPLE:-bootstrap}" --transitions "$TR" --seed "$SEED" "${common[@]}" \
-  --out "$OUT/mdn.h5" --metrics "$OUT/mdn.json" --plots "$OUT/plots" 2> "$OUT/mdn.log"
+if [[ -z "${REUSE_M:-}" || ! -f "$OUT/mdn.h5" ]]; then
+  "$W" train-mdn --components 48 --hidden 128 --epochs 80 --batch-size 64 --lr 0.002 \
+    --val-fraction 0.2 --fit-on "${FIT_ON:-train}" --arch rnn --rnn-state 32 --ensemble "$E" \
+    --resample "${RESAMPLE:-bootstrap}" --transitions "$TR" --seed "$SEED" "${common[@]}" \
+    --out "$OUT/mdn.h5" --metrics "$OUT/mdn.json" --plots "$OUT/plots" 2> "$OUT/mdn.log"
+fi
 for s in 10 11 12 13 14; do
   "$W" train-controller --params "$P" --source dream --seed "$s" --mdn "$OUT/mdn.h5" \
     "${common[@]}" --out "$OUT/dream-$s.h5" --metrics "$OUT/dream-$s.json" \
