@@ -233,6 +233,7 @@ stages:
         - mdn.batch_size
         - mdn.lr
         - mdn.val_fraction
+        - mdn.fit_on
         - mdn.ensemble
         - mdn.uncertainty
         - mdn.dropout

@@ -36,7 +36,8 @@ def rnn_vs_limit(rounds: int = 10, members: int = 5) -> dict:
     ens = RecurrentEnsemble(RNNConfig(latent=4, members=members))
     gen = torch.Generator().manual_seed(0)
     z, a = torch.randn(ROWS, 4, generator=gen), torch.randint(0, 4, (ROWS,), generator=gen)
-    h, h_e = torch.randn(ROWS, rnn.memory, generator=gen), torch.randn(ROWS, ens.memory)
+    h = torch.randn(ROWS, rnn.memory, generator=gen)
+    h_e = torch.randn(ROWS, ens.memory, generator=gen)
     steps = {
         "mlp": (lambda: mlp.step(z, a, 1.0, gen), flops(mlp)),
         "rnn": (lambda: rnn.step(z, a, h, 1.0, gen), flops(rnn)),

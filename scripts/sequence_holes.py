@@ -84,6 +84,8 @@ def m_alone_run(d: Path):
     """`recurrent_run`'s (env, observer, q, model) with no C: enough to play optimally."""
     v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
     model = load_mdn_for(d / "m4.h5", d / "vae.h5", v)[0]
+    if not hasattr(model, "advance"):
+        raise SystemExit(f"error: {d / 'm4.h5'} is an mlp M; this script reads an rnn M's h")
     observer = RecurrentObserver(Observer(v, bank.images), model)
     return HRIEnv(task="sequence", image_bank=bank), observer, None, model
 

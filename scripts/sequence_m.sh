@@ -3,14 +3,15 @@
 # "Why the held-out draw missed"): train-mdn --arch rnn with seed SEED and E members (1: the
 # single M) on TRANSITIONS, the dream C's seeds 10-14, each evaluated on the draw's test bank
 # (seed 5000, 10 x 100), the per-order and hole diagnostics, and summary.json.
-#   [PARAMS=FILE] [RESAMPLE=bootstrap|none] [FIT_ON=train|all] \
+#   [PARAMS=FILE] [RESAMPLE=bootstrap|none] [FIT_ON=train|all] [REUSE_M=1] \
 #     bash scripts/sequence_m.sh DIR TRANSITIONS SEED E OUT
 # DIR holds the draw's data/ (images.h5, test-images.h5, vae.h5); PARAMS (default
 # DIR/params.yaml) is its params file, as for scripts/sequence_optimism.sh, which ends by
 # calling this on its rounds' data (TRANSITIONS: OUT/iterate/transitions.h5). RESAMPLE is
 # what the E members fit (train-mdn --resample; default bootstrap); FIT_ON is train-mdn's
 # --fit-on (default train; all: refit on every episode); REUSE_M=1 keeps an OUT/mdn.h5 that
-# is there (its C's again, say with another budget). Every command runs from
+# is there (its C's again, say with another budget; summary.json then records that M's own
+# seed, members, resample and fit_on, not SEED, E and the variables). Every command runs from
 # OUT. One torch thread, as measured.
 set -euo pipefail
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MKL_NUM_THREADS=${MKL_NUM_THREADS:-1}  # as measured
@@ -21,7 +22,7 @@ SEED=$3; E=$4; OUT=$5
 mkdir -p "$OUT"; OUT="$(cd "$OUT" && pwd)"; cd "$OUT"
 common=(--images "$D/images.h5" --vae "$D/vae.h5")
 "$W" check-params "$P"  # an older params file fails here, not after M's training
-if [[ -z "${REUSE_M:-}" || ! -f "$OUT/mdn.h5" ]]; then
+if [[ "${REUSE_M:-0}" != 1 || ! -f "$OUT/mdn.h5" ]]; then
   "$W" train-mdn --components 48 --hidden 128 --epochs 80 --batch-size 64 --lr 0.002 \
     --val-fraction 0.2 --fit-on "${FIT_ON:-train}" --arch rnn --rnn-state 32 --ensemble "$E" \
     --resample "${RESAMPLE:-bootstrap}" --transitions "$TR" --seed "$SEED" "${common[@]}" \
@@ -39,8 +40,7 @@ ln -sf "$D/vae.h5" "$OUT/diag/vae.h5"; ln -sf "$D/test-images.h5" "$OUT/diag/tes
 ln -sf "$OUT/mdn.h5" "$OUT/diag/m4.h5"
 "$PY" "$ROOT/scripts/sequence_orders.py" "$OUT/diag" "$OUT"/dream-1[0-4].h5 > "$OUT/orders.txt"
 "$PY" "$ROOT/scripts/sequence_holes.py" "$OUT/diag" "$OUT/dream-10.h5" "$TR" > "$OUT/holes.txt"
-"$PY" - "$ROOT/scripts" "$OUT" "$SEED" "$E" "${RESAMPLE:-bootstrap}" "${FIT_ON:-train}" \
-  > "$OUT/summary.json" <<'PY'
+"$PY" - "$ROOT/scripts" "$OUT" > "$OUT/summary.json" <<'PY'
 import json
 import sys
 from pathlib import Path
@@ -48,8 +48,12 @@ from pathlib import Path
 sys.path.insert(0, sys.argv[1])
 from optimism_summary import dream_summary
 
-out, seed, members = Path(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-summary = {"mdn_seed": seed, "members": members, "resample": sys.argv[5], "fit_on": sys.argv[6]}
+from wmhri.model import load_mdn
+
+out = Path(sys.argv[2])
+p = load_mdn(out / "mdn.h5")[1].params  # what the M in OUT was trained with
+summary = {"mdn_seed": p["seed"], "members": p["ensemble"], "resample": p["resample"]}
+summary["fit_on"] = p.get("fit_on", "train")  # an M from before fit_on fitted its split
 print(json.dumps(summary | {"dream": dream_summary(out)}, indent=2))
 PY
 echo "wrote $OUT: eval-dream-1[0-4].json, orders.txt, holes.txt, summary.json"

@@ -53,7 +53,8 @@ def command(
             help="train: write the M fitted on the training episodes at its best held-out "
             "epoch; all: then fit M again, from new weights, on every episode (held-out ones "
             "too) for that many epochs and write that one, so a rare episode is not lost to "
-            "the split (about twice the training; the metrics stay the held-out fit's)."
+            "the split (about twice the training; the metrics, the stored diagnostics and the "
+            "health check stay the held-out fit's)."
         ),
     ] = "train",
     ensemble: Annotated[
@@ -131,9 +132,8 @@ def command(
     centroids = latent_landmarks(bank, v)[0]  # for the diagnostic only
     fit_cfg, task = FitConfig(epochs, batch_size, lr), get_task(bank.task)
     fit = dict(epochs=epochs, lr=lr, val_fraction=val_fraction, fit_on=fit_on, seed=seed)
-    m = learn_world_model(
-        tr.data, cfg, fit_cfg, val_fraction, centroids, gen, rng, dev, task, fit_on
-    )
+    split = (val_fraction, centroids, gen, rng, dev, task)
+    m = learn_world_model(tr.data, cfg, fit_cfg, *split, fit_on=fit_on)
     params = sizes | fit | kind | dict(arch=arch, rnn_state=rnn_state)
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}
     inputs = {"transitions": transitions, "vae": vae, "images": images}

@@ -120,3 +120,6 @@ def test_every_mdn_setting_reaches_each_rounds_train_mdn():
 
     # min_any_action: a health-check threshold; transitions: iterate passes its own
     assert set(MDN_OPTIONS) == set(SCHEMA["mdn"]) - {"min_any_action", "transitions"}
+    # and DVC reruns the rounds when one of them changes
+    stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    assert {f"mdn.{k}" for k in MDN_OPTIONS} <= set(stages["iterate"]["do"]["params"])

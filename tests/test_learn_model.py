@@ -56,11 +56,23 @@ def _says_five_at_the_marked_first_steps(model, data, held) -> float:
     return (model.outputs(x)[1].argmax(-1) == five).float().mean().item()
 
 
-def test_fit_on_all_learns_what_only_the_held_out_episodes_show():
+def test_fit_on_all_learns_what_only_the_held_out_episodes_show(monkeypatch):
     """The split fit never sees the marked episodes; the refit does, for the epochs the split
     chose, and its report stays the split fit's (the only one on unseen episodes)."""
-    data, held = _marked(7)
-    split, every = _learn(data, "train", 7), _learn(data, "all", 7)
+    import wmhri.learn_model
+
+    data, held, calls, real_fit = *_marked(7), [], wmhri.learn_model.fit
+
+    def spy(module, loss, train, val, cfg, *args, **kwargs):
+        calls.append((cfg.epochs, None if val is None else len(val["mask"]), len(train["mask"])))
+        return real_fit(module, loss, train, val, cfg, *args, **kwargs)
+
+    split = _learn(data, "train", 7)
+    monkeypatch.setattr(wmhri.learn_model, "fit", spy)
+    every = _learn(data, "all", 7)
+    # the split fit (25 epochs, 40 episodes held out), then all 160 for the epochs it chose
+    assert calls == [(25, 40, 120), (best_epoch(split.curve), None, 160)]
+    assert best_epoch(split.curve) < 25  # so a refit for every epoch would fail the line above
     assert _says_five_at_the_marked_first_steps(split.model, data, held) < 0.2
     assert _says_five_at_the_marked_first_steps(every.model, data, held) > 0.9
     refit = every.report.pop("refit")

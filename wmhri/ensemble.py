@@ -164,7 +164,7 @@ def member(model: EnsembleWorldModel, e: int):
     return single.to(model.reward[0].weight.device).eval()
 
 
-def member_data(cfg: MDNConfig, train: Batch, val: Batch, gen: torch.Generator):
+def member_data(cfg: MDNConfig, train: Batch, val: Batch | None, gen: torch.Generator):
     """(N, E, ...) training and held-out columns: an ensemble's members each fit their own
     bootstrap resample of `train` (all of it with resample "none") and are all scored on the
     whole of `val`; MC dropout's one network fits all of `train` (one column of each)."""

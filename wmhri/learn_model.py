@@ -51,7 +51,8 @@ def held_out_episodes(episode: np.ndarray, fraction: float, rng: np.random.Gener
 
 @dataclass
 class LearntModel:
-    """A trained M, its loss curve, its held-out report and its dream start latents."""
+    """A trained M, its loss curve, its held-out report and its dream start latents (with
+    `fit_on` "all" the curve and report are those of the fit that chose the epochs)."""
 
     model: WorldModel
     curve: np.ndarray  # (epochs, 3): epoch, train loss, held-out loss
@@ -123,11 +124,12 @@ def _transitions(tr: dict[str, np.ndarray]):
 
 def best_epoch(curve: np.ndarray) -> int:
     """The epoch (1-based) `fit(keep_best=True)` kept: the last with the lowest finite
-    held-out loss (the last epoch where none is finite)."""
+    held-out loss (the last epoch where none is finite: nothing was held out)."""
     val = curve[:, 2]
-    if not np.isfinite(val).any():
+    finite = np.isfinite(val)
+    if not finite.any():
         return len(curve)
-    return int(np.flatnonzero(val <= np.nanmin(val))[-1]) + 1
+    return int(np.flatnonzero(finite & (val <= val[finite].min()))[-1]) + 1
 
 
 def refit_on_all(tr, cfg, fit_cfg: FitConfig, curve: np.ndarray, gen, device):
@@ -137,7 +139,7 @@ def refit_on_all(tr, cfg, fit_cfg: FitConfig, curve: np.ndarray, gen, device):
     epochs = best_epoch(curve)
     again = replace(fit_cfg, epochs=epochs)
     if isinstance(cfg, RNNConfig):
-        model = _fit_recurrent(cfg, again, episode_batch(tr), None, gen, device)
+        model = _fit_recurrent(cfg, again, episode_batch(tr), None, gen, device)[0]
     else:
         model = train_world_model(cfg, again, _transitions(tr), None, gen, device=device)[0]
     episodes = len(np.unique(tr["episode"]))
@@ -169,7 +171,7 @@ def _fidelity(model, tr, is_val, centroids, task: Task, gen) -> dict | None:
 def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
     """The recurrent M on whole episodes: its fit, curve and held-out report."""
     train, val = episode_batch(tr, ~is_val), episode_batch(tr, is_val)
-    model, curve = _fit_recurrent(cfg, fit_cfg, train, val, gen, device, with_curve=True)
+    model, curve = _fit_recurrent(cfg, fit_cfg, train, val, gen, device)
     report = recurrent_heldout_metrics(model, val)
     held = val | {"mask": val["mask"] & pad(tr, hidden, is_val)}  # views several states share
     if held["mask"].any():
@@ -178,9 +180,9 @@ def _learn_recurrent(tr, cfg: RNNConfig, fit_cfg, is_val, hidden, gen, device):
     return model, curve, report
 
 
-def _fit_recurrent(cfg: RNNConfig, fit_cfg, train, val, gen, device, with_curve=False):
+def _fit_recurrent(cfg: RNNConfig, fit_cfg, train, val, gen, device):
     """A new recurrent M fitted on padded episodes (keeping its best epoch on `val`, if
-    any); an ensemble's members each on their bootstrap (or all) episodes."""
+    any) and its curve; an ensemble's members each on their bootstrap (or all) episodes."""
     model = build_recurrent(cfg).to(device)
     if cfg.members > 1:  # each member on its bootstrap (or all) episodes, scored on all of val
         columns = ensemble_columns(train, val, cfg.members, gen, cfg.resample)
@@ -191,7 +193,7 @@ def _fit_recurrent(cfg: RNNConfig, fit_cfg, train, val, gen, device, with_curve=
         loss = lambda b: recurrent_loss(model, b)  # noqa: E731
         what = "train-mdn (rnn)"
     curve = fit(model, loss, *columns, fit_cfg, gen, what, keep_best=True)
-    return (model, curve) if with_curve else model
+    return model, curve
 
 
 @torch.no_grad()

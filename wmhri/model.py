@@ -223,7 +223,7 @@ def train_world_model(
     cfg: MDNConfig,
     fit_cfg: FitConfig,
     train: Batch,
-    val: Batch,
+    val: Batch | None,
     gen: torch.Generator,
     model: WorldModel | None = None,
     show_progress: bool = True,
