@@ -22,6 +22,15 @@ SEED=$3; E=$4; OUT=$5
 mkdir -p "$OUT"; OUT="$(cd "$OUT" && pwd)"; cd "$OUT"
 common=(--images "$D/images.h5" --vae "$D/vae.h5")
 "$W" check-params "$P"  # an older params file fails here, not after M's training
+"$PY" - "$P" <<'BUDGET'  # a params file without the variant's budgets trains 1,000-episode C's
+import sys
+
+import yaml
+
+dream = yaml.safe_load(open(sys.argv[1]))["controller"]["sources"]["dream"]
+episodes, decay = dream["episodes"], dream["epsilon_decay"]
+print(f"dream C's: {episodes} imagined episodes, epsilon over {decay} (the variant's: 10000, 5000)")
+BUDGET
 if [[ "${REUSE_M:-0}" != 1 || ! -f "$OUT/mdn.h5" ]]; then
   "$W" train-mdn --components 48 --hidden 128 --epochs 80 --batch-size 64 --lr 0.002 \
     --val-fraction 0.2 --fit-on "${FIT_ON:-train}" --arch rnn --rnn-state 32 --ensemble "$E" \
