@@ -14,23 +14,20 @@ import h5py
 import numpy as np
 import torch
 
+from wmhri.learn_model import episode_states
 from wmhri.model import REWARDS, load_mdn
-from wmhri.rnn import pad
 
 
 @torch.no_grad()
-def recorded_reward_probs(model, tr: dict[str, np.ndarray]) -> torch.Tensor:
+def recorded_reward_probs(model, tr: dict[str, np.ndarray]):
     """(T, 4) M's reward-class probabilities at every recorded step, h from M's own run over
-    the episode so far, rows in (episode, step) order."""
-    every = np.ones(len(tr["reward"]), bool)
-    h = model.states(pad(tr, tr["mu"], every), pad(tr, tr["action"], every))
-    h = h[pad(tr, every, every)]
-    order = np.lexsort((tr["step"], tr["episode"]))
+    the episode so far, and the order (T,) of their rows in `tr` (by episode and step)."""
+    h, order = episode_states(model, tr, np.ones(len(tr["reward"]), bool))
     z, a = torch.from_numpy(tr["mu"][order]), torch.from_numpy(tr["action"][order])
     rows = range(0, len(z), 8192)
     return torch.cat(
         [model.reward_probs(z[i : i + 8192], a[i : i + 8192], h[i : i + 8192]) for i in rows]
-    )
+    ), order
 
 
 if __name__ == "__main__":
@@ -39,8 +36,8 @@ if __name__ == "__main__":
         raise SystemExit(f"error: {sys.argv[1]} is an mlp M; this script reads an rnn M's h")
     with h5py.File(sys.argv[2], "r") as f:
         tr = {k: f[k][()] for k in ("mu", "action", "reward", "episode", "step")}
-    probs = recorded_reward_probs(model, tr)
-    reward = tr["reward"][np.lexsort((tr["step"], tr["episode"]))]
+    probs, order = recorded_reward_probs(model, tr)
+    reward = tr["reward"][order]
     said, five = REWARDS[probs.argmax(-1)].numpy(), np.isclose(reward, 5.0)
     p5 = probs[:, int(np.flatnonzero(np.isclose(REWARDS.numpy(), 5.0))[0])].numpy()[five]
     print(

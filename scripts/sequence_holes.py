@@ -27,11 +27,8 @@ import numpy as np
 import torch
 from sequence_orders import recurrent_run
 
-from stages._mdn import load_mdn_for
-from stages._shared import load_vae_and_bank
-from wmhri.env import HRIEnv
 from wmhri.model import REWARDS
-from wmhri.rollout import Observer, RecurrentObserver, run_episodes
+from wmhri.rollout import run_episodes
 from wmhri.tasks import get_task
 from wmhri.tasks.sequence import STATES, _key
 
@@ -80,16 +77,6 @@ def reward_of_right_give(run, episodes: int = 1200) -> Counter:
     return out
 
 
-def m_alone_run(d: Path):
-    """`recurrent_run`'s (env, observer, q, model) with no C: enough to play optimally."""
-    v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
-    model = load_mdn_for(d / "m4.h5", d / "vae.h5", v)[0]
-    if not hasattr(model, "advance"):
-        raise SystemExit(f"error: {d / 'm4.h5'} is an mlp M; this script reads an rnn M's h")
-    observer = RecurrentObserver(Observer(v, bank.images), model)
-    return HRIEnv(task="sequence", image_bank=bank), observer, None, model
-
-
 def data_counts(path: Path) -> tuple[Counter, Counter]:
     """Per order: last asks after the two right gives, and rewarded last gives."""
     with h5py.File(path, "r") as f:
@@ -106,7 +93,7 @@ def data_counts(path: Path) -> tuple[Counter, Counter]:
 if __name__ == "__main__":
     folder, ctrl, transitions = Path(sys.argv[1]), sys.argv[2], Path(sys.argv[3])
     if ctrl == "-":
-        run = m_alone_run(folder)
+        run = recurrent_run(folder, None)  # M alone
     else:
         print(f"{Path(ctrl).name}: failed test episodes by (order, first wrong give):")
         run = recurrent_run(folder, Path(ctrl))  # V, the bank, C and M, loaded once

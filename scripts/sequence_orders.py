@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from stages._mdn import memory_model_for
+from stages._mdn import load_mdn_for, memory_model_for
 from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri.env import HRIEnv
 from wmhri.errors import WmhriError
@@ -38,11 +38,17 @@ def recurrent_controller(d: Path, controller: Path, v):
     return q, model
 
 
-def recurrent_run(d: Path, controller: Path):
+def recurrent_run(d: Path, controller: Path | None):
     """What a test-bank run of a C on [z, h] needs: the env, the observer (V and M's h),
-    C's Q-network and the rnn M."""
+    C's Q-network and the rnn M (without a controller: no Q-network, M alone, enough to
+    play by the true state)."""
     v, bank = load_vae_and_bank(d / "vae.h5", d / "test-images.h5", test_bank_ok=True)
-    q, model = recurrent_controller(d, controller, v)
+    if controller is None:
+        q, model = None, load_mdn_for(d / "m4.h5", d / "vae.h5", v)[0]
+        if not hasattr(model, "advance"):
+            raise SystemExit(f"error: {d / 'm4.h5'} is an mlp M; this script reads an rnn M's h")
+    else:
+        q, model = recurrent_controller(d, controller, v)
     observer = RecurrentObserver(Observer(v, bank.images), model)
     return HRIEnv(task="sequence", image_bank=bank), observer, q, model
 

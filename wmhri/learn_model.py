@@ -197,6 +197,18 @@ def _fit_recurrent(cfg: RNNConfig, fit_cfg, train, val, gen, device):
 
 
 @torch.no_grad()
+def episode_states(model, tr: dict[str, np.ndarray], keep: np.ndarray):
+    """A recurrent M's h before each kept step (N, H), from its own run over each kept
+    episode so far, and the order (N,) that sorts the kept rows of `tr` like h: by
+    (episode, step), as `pad` lays the episodes out."""
+    device = next(model.parameters()).device
+    z_e, a_e = pad(tr, tr["mu"], keep), pad(tr, tr["action"], keep)
+    mask = pad(tr, np.ones(len(keep), bool), keep)
+    h = model.states(z_e.to(device), a_e.to(device))[mask.to(device)]
+    return h, np.lexsort((tr["step"][keep], tr["episode"][keep]))
+
+
+@torch.no_grad()
 def reward_any_action(model, tr: dict[str, np.ndarray], is_val: np.ndarray, task: Task) -> dict:
     """M's reward head on every action, not only the recorded one (a diagnostic: the true
     states say what each action would have paid).
@@ -217,12 +229,7 @@ def reward_any_action(model, tr: dict[str, np.ndarray], is_val: np.ndarray, task
     device = next(model.parameters()).device
     z_t = torch.from_numpy(z).to(device)
     if isinstance(model, RECURRENT):
-        z_e, a_e = pad(tr, tr["mu"], is_val), pad(tr, tr["action"], is_val)
-        mask = pad(tr, np.ones(len(is_val), bool), is_val)
-        h = model.states(z_e.to(device), a_e.to(device))[mask.to(device)]
-        # h comes out in (episode, step) order, as `pad` lays the episodes out: sort the
-        # held-out rows the same way
-        order = np.lexsort((tr["step"][is_val], tr["episode"][is_val]))
+        h, order = episode_states(model, tr, is_val)
         state, z_t = state[order], z_t[torch.from_numpy(order).to(device)]
     for a in range(len(acts)):
         act = torch.full((len(z_t),), a, device=device)
