@@ -234,6 +234,7 @@ stages:
         - mdn.lr
         - mdn.val_fraction
         - mdn.fit_on
+        - mdn.balance
         - mdn.ensemble
         - mdn.uncertainty
         - mdn.dropout
@@ -248,7 +249,8 @@ stages:
     cmd: >-
       wmhri train-mdn --components ${mdn.components} --hidden ${mdn.hidden}
       --epochs ${mdn.epochs} --batch-size ${mdn.batch_size} --lr ${mdn.lr}
-      --val-fraction ${mdn.val_fraction} --fit-on ${mdn.fit_on} --ensemble ${mdn.ensemble}
+      --val-fraction ${mdn.val_fraction} --fit-on ${mdn.fit_on}
+      --balance ${mdn.balance} --ensemble ${mdn.ensemble}
       --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --resample ${mdn.resample}
       --arch ${mdn.arch} --rnn-state ${mdn.rnn_state} --min-any-action ${mdn.min_any_action}
       --transitions ${mdn.transitions} --seed ${seed}

@@ -45,6 +45,7 @@ mdn:  # train-mdn
   lr: 0.002
   val_fraction: 0.2
   fit_on: train  # train: M at its best held-out epoch; all: then refit on every episode
+  balance: 0.0  # reward classes weighted by frequency ** -balance in M's loss (0: as observed)
   ensemble: 1  # members; > 1 trains an ensemble (on bootstrap resamples: resample)
   uncertainty: ensemble  # ensemble > 1: separate members, or dropout (E MC-dropout masks)
   dropout: 0.1  # uncertainty dropout: probability a hidden unit is dropped

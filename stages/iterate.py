@@ -29,8 +29,8 @@ from wmhri.plots import save_json
 
 WMHRI = [sys.executable, "-c", "from wmhri.cli import main; main()"]
 MDN_OPTIONS = (
-    "components", "hidden", "epochs", "batch_size", "lr", "val_fraction", "fit_on", "ensemble",
-    "uncertainty", "dropout", "resample", "arch", "rnn_state",
+    "components", "hidden", "epochs", "batch_size", "lr", "val_fraction", "fit_on", "balance",
+    "ensemble", "uncertainty", "dropout", "resample", "arch", "rnn_state",
 )  # fmt: skip
 
 

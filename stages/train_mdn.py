@@ -57,6 +57,14 @@ def command(
             "health check stay the held-out fit's)."
         ),
     ] = "train",
+    balance: Annotated[
+        float,
+        typer.Option(
+            help="Weigh the reward head's classes by frequency ** -BALANCE among the steps "
+            "fitted (0: every step alike, the paper's loss; 1: each reward class alike), so "
+            "the rare +5 of a finished task is not drowned by the steps that pay nothing."
+        ),
+    ] = 0.0,
     ensemble: Annotated[
         int,
         typer.Option(
@@ -114,7 +122,7 @@ def command(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
     _check_kind(arch, rnn_state, uncertainty, dropout, ensemble, resample)
-    check_options("mdn", min_any_action=min_any_action, fit_on=fit_on)
+    check_options("mdn", min_any_action=min_any_action, fit_on=fit_on, balance=balance)
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
@@ -132,8 +140,9 @@ def command(
     centroids = latent_landmarks(bank, v)[0]  # for the diagnostic only
     fit_cfg, task = FitConfig(epochs, batch_size, lr), get_task(bank.task)
     fit = dict(epochs=epochs, lr=lr, val_fraction=val_fraction, fit_on=fit_on, seed=seed)
+    fit |= dict(balance=balance)
     split = (val_fraction, centroids, gen, rng, dev, task)
-    m = learn_world_model(tr.data, cfg, fit_cfg, *split, fit_on=fit_on)
+    m = learn_world_model(tr.data, cfg, fit_cfg, *split, fit_on=fit_on, balance=balance)
     params = sizes | fit | kind | dict(arch=arch, rnn_state=rnn_state)
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}
     inputs = {"transitions": transitions, "vae": vae, "images": images}
@@ -145,7 +154,7 @@ def command(
     warning = any_action_warning(m.report["reward_any_action"], min_any_action, task, arch, floor)
     _write_reports(m.report, {"min_any_action": min_any_action, "warning": warning}, metrics,
                    plots, m.curve, {"task": bank.task, "arch": arch})  # fmt: skip
-    err.print(_summary(out, cfg, m.report))
+    err.print(_summary(out, cfg, m.report, balance))
     if warning:
         err.print(f"[yellow]warning: {warning}", soft_wrap=True)
 
@@ -200,7 +209,7 @@ def any_action_warning(
     )
 
 
-def _summary(out: Path, cfg, report: dict) -> str:
+def _summary(out: Path, cfg, report: dict, balance: float = 0.0) -> str:
     """The line train-mdn ends with: held-out figures, and the TV where it is measured (and
     for an ensemble or MC-dropout M, how well its disagreement ranks the pairs by it)."""
     f, hidden = report["fidelity"], report.get("reward_accuracy_hidden")
@@ -215,6 +224,8 @@ def _summary(out: Path, cfg, report: dict) -> str:
     if report.get("refit"):
         r = report["refit"]
         kind += f", refit on all {r['episodes']} episodes for {r['epochs']} epochs"
+    if balance:
+        kind += f", reward classes weighted by frequency ** -{balance:g}"
     line = (
         f"wrote {out} ({kind}): held-out NLL/dim {report['nll_per_dim']:.3f}, reward acc "
         f"{report['reward_accuracy']:.1%}"

@@ -131,6 +131,7 @@ def test_options_out_of_range(cli, chain, tmp_path):
         (("train-vae", "--latent", "-1"), "--latent"),
         (("collect", "--episodes", "-1"), "--episodes"),
         (("train-mdn", "--dropout", "1.5"), "--dropout"),
+        (("train-mdn", "--balance", "1.5"), "--balance"),
     ]:
         r = cli(*args, "--out", tmp_path / "x.h5")
         assert r.exit_code == 2 and r.stderr.startswith(f"error: {needle}"), r.stderr
@@ -416,4 +417,28 @@ def test_an_mlp_m_refit_on_all_episodes_keeps_its_held_out_report(
     assert art.params["fit_on"] == "all" and 1 <= report.pop("refit")["epochs"] <= 2
     assert held.pop("refit") is None and report == held
     pairs = zip(model.state_dict().values(), split.state_dict().values(), strict=True)
+    assert any(not torch.equal(a, b) for a, b in pairs)
+
+
+def test_a_balanced_m_records_its_weighting(cli, chain, tmp_path):
+    """--balance trains the reward head on weighted steps: the M differs from the unweighted
+    one of the same seed, its artefact and summary line say so, its held-out report keeps
+    the same keys."""
+    args = (
+        "train-mdn",
+        *("--transitions", chain["transitions"], "--vae", chain["vae"]),
+        *("--images", chain["images"], "--components", "4", "--hidden", "16"),
+        *("--epochs", "2", "--plots", tmp_path),
+    )
+    runs = {}
+    for balance in ("0", "0.5"):
+        out, metrics = tmp_path / f"{balance}.h5", tmp_path / f"{balance}.json"
+        r = cli(*args, "--balance", balance, "--out", out, "--metrics", metrics)
+        assert r.exit_code == 0, r.stderr
+        runs[balance] = (r.stderr, load_mdn(out), json.loads(metrics.read_text()))
+    (said, (model, art), report), (plain, (flat, _), held) = runs["0.5"], runs["0"]
+    assert "weighted by frequency ** -0.5" in " ".join(said.split())
+    assert "weighted by" not in plain and art.params["balance"] == 0.5
+    assert report.keys() == held.keys()
+    pairs = zip(model.state_dict().values(), flat.state_dict().values(), strict=True)
     assert any(not torch.equal(a, b) for a, b in pairs)

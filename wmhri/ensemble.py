@@ -218,6 +218,8 @@ def ensemble_loss(model: EnsembleWorldModel, batch: Batch) -> torch.Tensor:
     bce = F.binary_cross_entropy_with_logits(
         done_logit, cols["terminated"].float(), reduction="none"
     )
+    if "reward_weight" in cols:  # the reward classes balanced (`learn_model.weighted`)
+        ce = ce * cols["reward_weight"]
     live_nll = (nll * live).sum(-1) / live.sum(-1).clamp(min=1) / model.cfg.latent
     return (ce.mean(-1) + bce.mean(-1) + live_nll).mean()
 

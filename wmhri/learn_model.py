@@ -32,9 +32,9 @@ from wmhri.rnn import (
     recurrent_heldout_metrics,
     recurrent_loss,
 )
-from wmhri.task import TaskConfig, transition_table
+from wmhri.task import REWARD_VALUES, TaskConfig, transition_table
 from wmhri.tasks import Task, pickplace_task
-from wmhri.training import FitConfig, fit
+from wmhri.training import FitConfig, class_weights, fit
 
 # What the written M fits: the training episodes, keeping its best epoch on the held-out
 # ones; or then all the episodes, held-out ones too, afresh for that many epochs (a rare
@@ -71,6 +71,7 @@ def learn_world_model(
     device: torch.device | str = "cpu",
     task: Task | None = None,
     fit_on: str = "train",
+    balance: float = 0.0,
 ) -> LearntModel:
     """Fit M (the MLP, or with an `RNNConfig` the recurrent M on whole episodes) on the
     training episodes of `tr` (a transitions artefact's arrays), keeping the epoch best on
@@ -82,11 +83,17 @@ def learn_world_model(
 
     With `fit_on` "all" the M returned is trained again, from new initial weights, on every
     episode for the epochs the held-out split chose (`refit_on_all`); the report and curve
-    stay the held-out fit's, the only figures measured on episodes M had not seen."""
+    stay the held-out fit's, the only figures measured on episodes M had not seen.
+
+    With `balance` above 0 each step's reward cross-entropy is weighted by its class's
+    frequency ** -balance among the steps fitted (`weighted`), so the rare +5
+    of a finished task is not drowned by the steps that pay nothing."""
     task = task or pickplace_task()
     if fit_on not in FITS_ON:
         raise ValueError(f"fit_on must be one of {FITS_ON}, got {fit_on!r}")
     is_val = held_out_episodes(tr["episode"], val_fraction, rng)
+    full = tr
+    tr = weighted(tr, ~is_val, balance)
     hidden = _hidden_view(task, tr["state"])
     if isinstance(cfg, RNNConfig):
         model, curve, report = _learn_recurrent(tr, cfg, fit_cfg, is_val, hidden, gen, device)
@@ -96,7 +103,8 @@ def learn_world_model(
         model, curve, report = _learn_mlp(*args)
     report["refit"] = None
     if fit_on == "all":
-        model, report["refit"] = refit_on_all(tr, cfg, fit_cfg, curve, gen, device)
+        every = weighted(full, np.ones(len(is_val), bool), balance)
+        model, report["refit"] = refit_on_all(every, cfg, fit_cfg, curve, gen, device)
     # dreams start where recorded episodes started: no label picks the start latents
     return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
 
@@ -116,10 +124,25 @@ def _learn_mlp(tr, cfg: MDNConfig, fit_cfg, is_val, hidden, centroids, gen, task
     return model, curve, report
 
 
+def weighted(tr: dict[str, np.ndarray], fitted: np.ndarray, balance: float):
+    """`tr` with `reward_weight` (T,): each step's reward class weighted by its frequency **
+    -balance among the `fitted` steps (`class_weights`; held-out steps weighted alike, so
+    the epoch is chosen on the loss being fitted); `tr` itself at balance 0."""
+    if balance == 0:
+        return tr
+    classes = reward_class(torch.from_numpy(tr["reward"].astype(np.float32)))
+    per_class = class_weights(classes[torch.from_numpy(fitted)], len(REWARD_VALUES), balance)
+    return tr | {"reward_weight": per_class[classes].numpy()}
+
+
 def _transitions(tr: dict[str, np.ndarray]):
-    """The MLP M's training tensors from a transitions artefact's arrays."""
+    """The MLP M's training tensors from a transitions artefact's arrays (with the reward
+    weights, where there are some)."""
     names = ("mu", "action", "reward", "next_mu", "terminated", "logvar")
-    return transition_batch(*(tr[k] for k in names))
+    batch = transition_batch(*(tr[k] for k in names))
+    if "reward_weight" in tr:
+        batch["reward_weight"] = torch.from_numpy(tr["reward_weight"])
+    return batch
 
 
 def best_epoch(curve: np.ndarray) -> int:

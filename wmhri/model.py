@@ -172,6 +172,16 @@ def reward_class(reward: torch.Tensor) -> torch.Tensor:
     return (reward.unsqueeze(-1) - REWARDS.to(reward.device, reward.dtype)).abs().argmin(-1)
 
 
+def reward_loss(
+    logits: torch.Tensor, target: torch.Tensor, weight: torch.Tensor | None = None
+) -> torch.Tensor:
+    """Mean cross-entropy of the reward classes (B, 4) -> (); with `weight` (B,) (averaging
+    1 over the data: `learn_model.weighted`) the mean of weight * cross-entropy."""
+    if weight is None:
+        return F.cross_entropy(logits, target)
+    return (F.cross_entropy(logits, target, reduction="none") * weight).mean()
+
+
 def world_model_loss(model: WorldModel, batch: Batch) -> torch.Tensor:
     """NLL of non-terminal next latents + reward cross-entropy + termination BCE."""
     z, a, live = batch["z"], batch["a"], ~batch["terminated"]
@@ -179,7 +189,7 @@ def world_model_loss(model: WorldModel, batch: Batch) -> torch.Tensor:
         z = z + torch.randn_like(z) * (0.5 * batch["z_logvar"]).exp()
     nll = model.nll(z[live], a[live], batch["z_next"][live])
     reward_logits, done_logit = model.heads(z, a)
-    loss = F.cross_entropy(reward_logits, reward_class(batch["reward"]))
+    loss = reward_loss(reward_logits, reward_class(batch["reward"]), batch.get("reward_weight"))
     loss = loss + F.binary_cross_entropy_with_logits(done_logit, batch["terminated"].float())
     return loss + nll.sum() / max(1, int(live.sum())) / model.cfg.latent
 

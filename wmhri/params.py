@@ -77,6 +77,7 @@ SCHEMA: dict[str, Any] = {
         "lr": (float, 0.0, None, OPEN),
         "val_fraction": (float, 0.0, 0.9, OPEN),
         "fit_on": (str, ("train", "all")),
+        "balance": (float, 0.0, 1.0),
         "ensemble": (int, 1, 64),
         "uncertainty": (str, ("ensemble", "dropout")),
         "dropout": (float, 0.0, 1.0, OPEN),

@@ -29,7 +29,17 @@ from torch import nn
 from torch.nn import functional as F
 
 from wmhri.ensemble import member_nll, repeat_members, stacked_mlp
-from wmhri.model import REWARDS, Mixture, Step, draw, mixture_nll, mlp, reward_class, split_mixture
+from wmhri.model import (
+    REWARDS,
+    Mixture,
+    Step,
+    draw,
+    mixture_nll,
+    mlp,
+    reward_class,
+    reward_loss,
+    split_mixture,
+)
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch
 
@@ -284,6 +294,8 @@ def episode_batch(tr: dict[str, np.ndarray], keep: np.ndarray | None = None) -> 
     keep = np.ones(len(tr["action"]), bool) if keep is None else keep
     names = {"z": "mu", "z_logvar": "logvar", "a": "action", "reward": "reward"}
     names |= {"z_next": "next_mu", "terminated": "terminated"}
+    if "reward_weight" in tr:  # the reward classes balanced (`learn_model.weighted`)
+        names["reward_weight"] = "reward_weight"
     out = {k: pad(tr, tr[key], keep) for k, key in names.items()}
     return out | {"mask": pad(tr, np.ones(len(keep), bool), keep)}
 
@@ -326,14 +338,16 @@ def _terms(model: RecurrentWorldModel, batch: Batch):
 def recurrent_loss(model: RecurrentWorldModel, batch: Batch) -> torch.Tensor:
     """As the MLP M's loss, summed over every real step of the episodes in the batch."""
     nll, reward_logits, reward_target, done_logit, terminated = _terms(model, batch)
-    loss = F.cross_entropy(reward_logits, reward_target)
+    weight = batch["reward_weight"][batch["mask"]] if "reward_weight" in batch else None
+    loss = reward_loss(reward_logits, reward_target, weight)
     loss = loss + F.binary_cross_entropy_with_logits(done_logit, terminated.float())
     return loss + nll.sum() / max(1, len(nll)) / model.cfg.latent
 
 
 def _ensemble_terms(model: RecurrentEnsemble, batch: Batch):
     """Per member and padded step (E, N): NLL of the next latent, reward logits (E, N, 4)
-    and classes, done logit, terminated, and the masks of real and of live steps."""
+    and classes, done logit, terminated, the masks of real and of live steps, and the
+    reward weights (None: unweighted)."""
     cols = {k: v.transpose(0, 1) for k, v in batch.items()}  # (E, Ep, T, ...)
     z = cols["z"]
     if model.training:  # inputs drawn from V's posterior, as the single M's training does
@@ -354,17 +368,22 @@ def _ensemble_terms(model: RecurrentEnsemble, batch: Batch):
     mask, terminated = packed(cols["mask"]).float(), packed(cols["terminated"])
     nll = member_nll(mix, packed(cols["z_next"]))
     target = reward_class(packed(cols["reward"]))
-    return nll, reward_logits, target, done_logit, terminated, mask, mask * ~terminated
+    # each step's reward weight where the classes are balanced (`learn_model.weighted`), else None
+    weight = packed(cols["reward_weight"]) if "reward_weight" in cols else None
+    live = mask * ~terminated
+    return nll, reward_logits, target, done_logit, terminated, mask, live, weight
 
 
 def ensemble_recurrent_loss(model: RecurrentEnsemble, batch: Batch) -> torch.Tensor:
     """`recurrent_loss` of every member on its own column of (Ep, E, T, ...) episodes,
     averaged over members."""
-    nll, logits, target, done, terminated, mask, live = _ensemble_terms(model, batch)
+    nll, logits, target, done, terminated, mask, live, weight = _ensemble_terms(model, batch)
     e = len(nll)
     ce = F.cross_entropy(
         logits.reshape(-1, len(REWARD_VALUES)), target.reshape(-1), reduction="none"
     ).view(e, -1)
+    if weight is not None:
+        ce = ce * weight
     bce = F.binary_cross_entropy_with_logits(done, terminated.float(), reduction="none")
     heads = ((ce + bce) * mask).sum(-1) / mask.sum(-1).clamp(min=1)
     latent = (nll * live).sum(-1) / live.sum(-1).clamp(min=1) / model.cfg.latent
@@ -376,7 +395,7 @@ def _ensemble_heldout(model: RecurrentEnsemble, val: Batch) -> dict[str, float]:
     """As `recurrent_heldout_metrics`: NLL averaged over members, reward and end from the
     members' mean probabilities."""
     cols = repeat_members(val, model.cfg.members)
-    nll, logits, target, done, terminated, mask, live = _ensemble_terms(model, cols)
+    nll, logits, target, done, terminated, mask, live, _ = _ensemble_terms(model, cols)
     real, alive = mask[0] > 0, live[0] > 0  # every member's column holds the same steps
     reward = logits.softmax(-1).mean(0)[real].argmax(-1) == target[0][real]
     end = (done.sigmoid().mean(0)[real] > 0.5) == terminated[0][real]

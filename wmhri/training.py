@@ -105,3 +105,17 @@ def evaluate(
         m = len(next(iter(batch.values())))
         total, n = total + loss_fn(batch).item() * m, n + m
     return total / n
+
+
+def class_weights(classes: torch.Tensor, n: int, balance: float) -> torch.Tensor:
+    """Per-class weights (n,) of observed `classes`, proportional to frequency ** -balance
+    and scaled so the weights average 1 over the observations: 0 weighs every observation
+    alike; 1 gives every class that occurs the same total weight, so the rare outcomes that
+    tell states apart (a handover's +5, a put-back's 0) are not drowned by the commonest
+    one (random play's -5). A class never observed gets 0."""
+    counts = torch.bincount(classes, minlength=n).to(torch.float64)
+    seen = counts > 0
+    w = torch.zeros(n, dtype=torch.float64)
+    w[seen] = counts[seen] ** -balance
+    w *= counts.sum() / (w * counts).sum()
+    return w.to(torch.float32)

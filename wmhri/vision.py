@@ -14,7 +14,7 @@ from wmhri import checkpoints
 from wmhri.augment import augment
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS, REWARD_VALUES
-from wmhri.training import Batch, FitConfig, fit
+from wmhri.training import Batch, FitConfig, class_weights, fit
 
 OBJECTIVES = (
     "reconstruct", "augment", "predictive", "predictive-augment", "multistep", "multistep-free"
@@ -161,20 +161,6 @@ class VAE(nn.Module):
         end = F.binary_cross_entropy_with_logits(out[:, k], second_done, reduction="none")
         recall = F.cross_entropy(self.recall(self.draw(x_next)[0]), actions[:, 0], reduction="none")
         return ce + end + recall
-
-
-def class_weights(classes: torch.Tensor, n: int, balance: float) -> torch.Tensor:
-    """Per-class weights (n,) of observed `classes`, proportional to frequency ** -balance
-    and scaled so the weights average 1 over the observations: 0 weighs every observation
-    alike; 1 gives every class that occurs the same total weight, so the rare outcomes that
-    tell states apart (a handover's +5, a put-back's 0) are not drowned by the commonest
-    one (random play's -5). A class never observed gets 0."""
-    counts = torch.bincount(classes, minlength=n).to(torch.float64)
-    seen = counts > 0
-    w = torch.zeros(n, dtype=torch.float64)
-    w[seen] = counts[seen] ** -balance
-    w *= counts.sum() / (w * counts).sum()
-    return w.to(torch.float32)
 
 
 def to_tensor(images: np.ndarray) -> torch.Tensor:
