@@ -2,12 +2,15 @@
 which fits M again on every episode so that what only held-out episodes show is learnt, and
 `balance`, which weighs the reward head's classes so a rare one is not drowned."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
 from test_rnn import _memory_episodes
+from torch.nn import functional as F
 
-from wmhri.ensemble import EnsembleWorldModel, ensemble_loss, repeat_members
+from wmhri.ensemble import EnsembleWorldModel, bootstrap, ensemble_loss, repeat_members
 from wmhri.learn_model import (
     _transitions,
     best_epoch,
@@ -108,20 +111,25 @@ def test_an_unknown_fit_on_is_refused():
         _learn(data, "everything", 7)
 
 
-def _flat(n: int, seed: int = 0) -> dict[str, np.ndarray]:
-    """`n` one-step episodes of 2-d latents, rewards drawn from (-5, 0, 5) unequally."""
+def _flat(n: int, seed: int = 0, longest: int = 1) -> dict[str, np.ndarray]:
+    """About `n` steps of 2-d latents in episodes of 1 to `longest` steps, rewards drawn
+    from (-5, 0, 5) unequally, each episode ending at its last step."""
     rng = np.random.default_rng(seed)
-    mu = rng.normal(size=(n, 2)).astype(np.float32)
-    reward = rng.choice(np.array([-5.0, 0.0, 5.0], np.float32), n, p=[0.2, 0.75, 0.05])
+    lengths = rng.integers(1, longest + 1, n)
+    lengths = lengths[: int(np.searchsorted(np.cumsum(lengths), n)) + 1]
+    episode = np.repeat(np.arange(len(lengths)), lengths)
+    step = np.concatenate([np.arange(k) for k in lengths])
+    t = len(episode)
+    reward = rng.choice(np.array([-5.0, 0.0, 5.0], np.float32), t, p=[0.2, 0.75, 0.05])
     return {
-        "mu": mu,
-        "next_mu": rng.normal(size=(n, 2)).astype(np.float32),
-        "logvar": np.full((n, 2), -20.0, np.float32),
-        "action": rng.integers(0, 4, n),
+        "mu": rng.normal(size=(t, 2)).astype(np.float32),
+        "next_mu": rng.normal(size=(t, 2)).astype(np.float32),
+        "logvar": np.full((t, 2), -20.0, np.float32),
+        "action": rng.integers(0, 4, t),
         "reward": reward,
-        "terminated": reward != 0,
-        "episode": np.arange(n),
-        "step": np.zeros(n, np.int64),
+        "terminated": np.r_[episode[1:] != episode[:-1], True],
+        "episode": episode,
+        "step": step,
     }
 
 
@@ -138,16 +146,52 @@ def test_weighted_gives_each_fitted_class_its_share_and_held_out_steps_theirs():
     assert weighted(data, fitted, 0.0) is data  # the paper's loss, untouched
 
 
+def test_padded_episodes_carry_each_steps_weight():
+    data = weighted(_flat(60, longest=5), np.ones(60, bool), 1.0)
+    batch = episode_batch(data)
+    order = np.lexsort((data["step"], data["episode"]))
+    assert batch["reward_weight"].dtype == torch.float32
+    np.testing.assert_array_equal(
+        batch["reward_weight"][batch["mask"]].numpy(), data["reward_weight"][order]
+    )
+    assert not batch["reward_weight"][~batch["mask"]].any()
+
+
+def _reward_ce(model, batch) -> tuple[torch.Tensor, torch.Tensor]:
+    """Each member's (E, N) reward cross-entropy at every real step (E = 1 for a single M),
+    written out here from the heads, and the steps' weights (E, N)."""
+    if "mask" not in batch and batch["z"].dim() == 2:  # flat transitions (B, ...)
+        logits = model.heads(batch["z"], batch["a"])[0][None]
+        cols = {k: v[None] for k, v in batch.items()}
+    elif "mask" not in batch:  # with members (B, E, ...)
+        cols = {k: v.transpose(0, 1) for k, v in batch.items()}
+        logits = model(cols["z"], cols["a"])[1]
+    elif batch["z"].dim() == 3:  # padded episodes (Ep, T, ...)
+        real = batch["mask"]
+        logits = model.outputs(model.unroll(batch["z"], batch["a"])[real])[1][None]
+        cols = {k: v[real][None] for k, v in batch.items()}
+    else:  # padded episodes with members (Ep, E, T, ...)
+        cols = {k: v.transpose(0, 1) for k, v in batch.items()}
+        real = cols["mask"][0]
+        logits = model.outputs(model.unroll_members(cols["z"], cols["a"])[:, real])[1]
+        cols = {k: v[:, real] for k, v in cols.items()}
+    target = reward_class(cols["reward"])
+    ce = F.cross_entropy(logits.flatten(0, 1), target.flatten(), reduction="none")
+    return ce.view(target.shape), cols["reward_weight"]
+
+
 def _losses():
-    """Each reward-weighted loss with a model and a batch for it."""
+    """Each reward-weighted loss with a model and a batch for it (episodes of 1-5 steps)."""
     torch.manual_seed(0)
-    data = _flat(48)
+    data = _flat(48, longest=5)
+    data["reward_weight"] = np.random.default_rng(1).uniform(0.2, 3.0, len(data["episode"]))
+    data["reward_weight"] = data["reward_weight"].astype(np.float32)
     flat = _transitions(data)
     mlp_cfg, rnn_cfg = MDNConfig(latent=2, components=3, hidden=8), RNNConfig(2, 3, 8, 4)
     members = MDNConfig(latent=2, components=3, hidden=8, ensemble=2)
     return [
         (world_model_loss, WorldModel(mlp_cfg), flat),
-        (ensemble_loss, EnsembleWorldModel(members), repeat_members(flat, 2)),
+        (ensemble_loss, EnsembleWorldModel(members), bootstrap(flat, 2, torch.Generator())),
         (recurrent_loss, RecurrentWorldModel(rnn_cfg), episode_batch(data)),
         (
             ensemble_recurrent_loss,
@@ -158,25 +202,47 @@ def _losses():
 
 
 @pytest.mark.parametrize("case", range(4))
-def test_every_loss_weighs_each_steps_reward_cross_entropy_by_its_weight(case):
-    """Weights of 1 give the unweighted loss; the loss is linear in the weights, and at 0
-    the reward targets no longer count (MLP, ensemble, rnn, rnn ensemble)."""
+def test_every_loss_adds_each_steps_weighted_reward_cross_entropy(case):
+    """Per-step weights (uneven, over padded episodes and bootstrap members) enter the loss
+    as the mean of weight x reward cross-entropy at the real steps, and nowhere else: the
+    weighted loss less the loss at weights 0 is that mean (MLP, ensemble, rnn, rnn
+    ensemble), and at weights 1 the loss is the unweighted one."""
     loss_fn, model, batch = _losses()[case]
     model.eval()
-    like = batch["reward"].float()
-
-    def loss(scale: float, reward=None) -> float:
-        b = dict(batch) | {"reward_weight": torch.full_like(like, scale)}
-        if reward is not None:
-            b["reward"] = reward
-        return loss_fn(model, b).item()
-
     with torch.no_grad():
-        plain = loss_fn(model, batch).item()
-        assert loss(1.0) == pytest.approx(plain, rel=1e-6)
-        assert loss(2.0) - loss(0.0) == pytest.approx(2 * (loss(1.0) - loss(0.0)), rel=1e-5)
-        assert loss(1.0) > loss(0.0)
-        assert loss(0.0) == pytest.approx(loss(0.0, torch.zeros_like(batch["reward"])))
+        zero = batch | {"reward_weight": torch.zeros_like(batch["reward_weight"])}
+        one = batch | {"reward_weight": torch.ones_like(batch["reward_weight"])}
+        plain = {k: v for k, v in batch.items() if k != "reward_weight"}
+        ce, w = _reward_ce(model, batch)
+        expected = (ce * w).mean(-1).mean()
+        added = loss_fn(model, batch) - loss_fn(model, zero)
+        assert added.item() == pytest.approx(expected.item(), rel=1e-5)
+        assert loss_fn(model, one).item() == pytest.approx(loss_fn(model, plain).item(), rel=1e-6)
+
+
+@pytest.mark.parametrize("arch", ["mlp", "rnn"])
+def test_a_balanced_fit_and_its_refit_fit_weights_from_their_own_steps(monkeypatch, arch):
+    """learn_world_model(balance=1, fit_on="all"): the split fit's training batch and the
+    refit's each carry weights averaging 1 over the steps that fit trains on."""
+    import wmhri.learn_model
+    import wmhri.model
+
+    seen, real_fit = [], wmhri.learn_model.fit
+
+    def spy(module, loss, train, val, cfg, *args, **kwargs):
+        w = train["reward_weight"]
+        seen.append(float(w[train["mask"]].mean() if "mask" in train else w.mean()))
+        return real_fit(module, loss, train, val, replace(cfg, epochs=1), *args, **kwargs)
+
+    monkeypatch.setattr(wmhri.learn_model, "fit", spy)
+    monkeypatch.setattr(wmhri.model, "fit", spy)
+    data = _flat(300, longest=4)
+    data["state"] = np.zeros(len(data["episode"]), np.int64)
+    gen, rng = torch.Generator().manual_seed(0), np.random.default_rng(0)
+    cfg = RNNConfig(2, 3, 8, 4) if arch == "rnn" else MDNConfig(latent=2, components=3, hidden=8)
+    args = (data, cfg, FitConfig(1, 32, 1e-3), 0.25, None, gen, rng)
+    learn_world_model(*args, task=get_task("memory"), fit_on="all", balance=1.0)
+    assert seen == [pytest.approx(1.0, rel=1e-5)] * 2
 
 
 def test_a_balanced_head_names_a_rare_reward_where_it_is_a_large_minority():
@@ -191,6 +257,7 @@ def test_a_balanced_head_names_a_rare_reward_where_it_is_a_large_minority():
     data["reward"][spot] = np.tile(np.r_[np.full(6, 5.0), np.zeros(14)], 4)
     data["terminated"] = data["reward"] != 0
     said = {}
+    torch.manual_seed(0)  # the initial weights
     for balance in (0.0, 1.0):
         batch = _transitions(weighted(data, np.ones(600, bool), balance))
         gen = torch.Generator().manual_seed(0)
