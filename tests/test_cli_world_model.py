@@ -394,51 +394,50 @@ def test_learned_play_is_collects_play(cli, chain, tmp_path):
     assert np.array_equal(play["done"], rec["terminated"].astype(np.float32))
 
 
+def _train_mdn_runs(cli, chain, tmp_path, option: str, values, *extra) -> dict:
+    """train-mdn on the chain's transitions once per value of `option` (tiny M, 2 epochs):
+    {value: (stderr, (model, artefact), mdn.json)}."""
+    args = (
+        "train-mdn",
+        *("--transitions", chain["transitions"], "--vae", chain["vae"]),
+        *("--images", chain["images"], "--components", "4", "--hidden", "16"),
+        *("--epochs", "2", "--plots", tmp_path, *extra),
+    )
+    runs = {}
+    for value in values:
+        out, metrics = tmp_path / f"{value}.h5", tmp_path / f"{value}.json"
+        r = cli(*args, option, value, "--out", out, "--metrics", metrics)
+        assert r.exit_code == 0, r.stderr
+        runs[value] = (r.stderr, load_mdn(out), json.loads(metrics.read_text()))
+    return runs
+
+
+def _weights_differ(a: torch.nn.Module, b: torch.nn.Module) -> bool:
+    pairs = zip(a.state_dict().values(), b.state_dict().values(), strict=True)
+    return any(not torch.equal(x, y) for x, y in pairs)
+
+
 @pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
 def test_an_mlp_m_refit_on_all_episodes_keeps_its_held_out_report(
     cli, chain, tmp_path, uncertainty
 ):
     """--fit-on all on the MLP M (members, or MC dropout): the written M is a new fit on
     every episode, mdn.json keeps the held-out fit's figures and records the refit."""
-    args = (
-        "train-mdn",
-        *("--transitions", chain["transitions"], "--vae", chain["vae"]),
-        *("--images", chain["images"], "--components", "4", "--hidden", "16"),
-        *("--epochs", "2", "--ensemble", "2", "--uncertainty", uncertainty),
-        *("--plots", tmp_path),
-    )
-    runs = {}
-    for fit_on in ("train", "all"):
-        out, metrics = tmp_path / f"{fit_on}.h5", tmp_path / f"{fit_on}.json"
-        r = cli(*args, "--fit-on", fit_on, "--out", out, "--metrics", metrics)
-        assert r.exit_code == 0, r.stderr
-        runs[fit_on] = (load_mdn(out), json.loads(metrics.read_text()))
-    ((model, art), report), ((split, _), held) = runs["all"], runs["train"]
+    members = ("--ensemble", "2", "--uncertainty", uncertainty)
+    runs = _train_mdn_runs(cli, chain, tmp_path, "--fit-on", ("train", "all"), *members)
+    (_, (model, art), report), (_, (split, _), held) = runs["all"], runs["train"]
     assert art.params["fit_on"] == "all" and 1 <= report.pop("refit")["epochs"] <= 2
     assert held.pop("refit") is None and report == held
-    pairs = zip(model.state_dict().values(), split.state_dict().values(), strict=True)
-    assert any(not torch.equal(a, b) for a, b in pairs)
+    assert _weights_differ(model, split)
 
 
 def test_a_balanced_m_records_its_weighting(cli, chain, tmp_path):
     """--balance trains the reward head on weighted steps: the M differs from the unweighted
     one of the same seed, its artefact and summary line say so, its held-out report keeps
     the same keys."""
-    args = (
-        "train-mdn",
-        *("--transitions", chain["transitions"], "--vae", chain["vae"]),
-        *("--images", chain["images"], "--components", "4", "--hidden", "16"),
-        *("--epochs", "2", "--plots", tmp_path),
-    )
-    runs = {}
-    for balance in ("0", "0.5"):
-        out, metrics = tmp_path / f"{balance}.h5", tmp_path / f"{balance}.json"
-        r = cli(*args, "--balance", balance, "--out", out, "--metrics", metrics)
-        assert r.exit_code == 0, r.stderr
-        runs[balance] = (r.stderr, load_mdn(out), json.loads(metrics.read_text()))
+    runs = _train_mdn_runs(cli, chain, tmp_path, "--balance", ("0", "0.5"))
     (said, (model, art), report), (plain, (flat, _), held) = runs["0.5"], runs["0"]
     assert "weighted by frequency ** -0.5" in " ".join(said.split())
     assert "weighted by" not in plain and art.params["balance"] == 0.5
     assert report.keys() == held.keys()
-    pairs = zip(model.state_dict().values(), flat.state_dict().values(), strict=True)
-    assert any(not torch.equal(a, b) for a, b in pairs)
+    assert _weights_differ(model, flat)
