@@ -92,18 +92,17 @@ def learn_world_model(
     if fit_on not in FITS_ON:
         raise ValueError(f"fit_on must be one of {FITS_ON}, got {fit_on!r}")
     is_val = held_out_episodes(tr["episode"], val_fraction, rng)
-    full = tr
-    tr = weighted(tr, ~is_val, balance)
+    split = weighted(tr, ~is_val, balance)  # weights from the training episodes' steps
     hidden = _hidden_view(task, tr["state"])
     if isinstance(cfg, RNNConfig):
-        model, curve, report = _learn_recurrent(tr, cfg, fit_cfg, is_val, hidden, gen, device)
+        model, curve, report = _learn_recurrent(split, cfg, fit_cfg, is_val, hidden, gen, device)
         report["reward_any_action"] = reward_any_action(model, tr, is_val, task)
     else:
-        args = (tr, cfg, fit_cfg, is_val, hidden, centroids, gen, task, device)
+        args = (split, cfg, fit_cfg, is_val, hidden, centroids, gen, task, device)
         model, curve, report = _learn_mlp(*args)
     report["refit"] = None
     if fit_on == "all":
-        every = weighted(full, np.ones(len(is_val), bool), balance)
+        every = weighted(tr, np.ones(len(is_val), bool), balance)  # from every step
         model, report["refit"] = refit_on_all(every, cfg, fit_cfg, curve, gen, device)
     # dreams start where recorded episodes started: no label picks the start latents
     return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
