@@ -370,6 +370,7 @@ stages:
         - controller.act_plan
         - controller.act_plan_samples
         - controller.optimism
+        - controller.restarts
         - controller.probe_every
         - controller.sources.${item.source}
     outs:
@@ -446,6 +447,7 @@ stages:
         - controller.act_plan
         - controller.act_plan_samples
         - controller.optimism
+        - controller.restarts
         - controller.probe_every
         - controller.sources.real
     outs:
@@ -521,6 +523,7 @@ stages:
       - controller.act_plan
       - controller.act_plan_samples
       - controller.optimism
+      - controller.restarts
       - controller.probe_every
       - controller.sources.dream
     outs:

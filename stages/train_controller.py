@@ -25,6 +25,7 @@ from wmhri.learn import (
     check_recurrent_mixed,
     from_params,
     learn,
+    learn_best,
 )
 from wmhri.model import UNCERTAINTIES
 from wmhri.params import load_params
@@ -165,6 +166,13 @@ def command(
             "value)."
         ),
     ] = None,
+    restarts: Annotated[
+        int,
+        typer.Option(
+            help="Dream: train this many C's (seeds --seed, --seed + 1, ...) and keep the one "
+            "whose greedy success inside M is highest (label-free; ties to the lower seed)."
+        ),
+    ] = S.restarts,
     probe_every: Annotated[
         int,
         typer.Option(
@@ -209,9 +217,7 @@ def command(
         known = _known_pairs(transitions, art, mdn, model, vae, v)
         inputs["transitions"] = transitions
     set_threads()
-    gen = seed_everything(s.seed)
-    bar = lambda it, n: progress(it, n, f"train-controller ({s.source})")  # noqa: E731
-    run = learn(s, v, bank, gen, dev, model, initial, bar, known)
+    run = _learn(s, v, bank, dev, model, initial, known)
     if s.train_model:
         _save_online_model(run.online, v, bank, model_out, inputs, s.seed)
     summary = run.summary(s)
@@ -230,7 +236,33 @@ def command(
         f"wrote {out}: {s.source} seed {s.seed}, final success "
         f"{summary['final_success_rate']:.0%}, solved at episode {summary['episodes_to_solve']}, "
         f"{summary['real_steps']} real steps, {run.imagined} imagined transitions"
+        + _in_model_note(summary)
     )
+
+
+def _learn(s: Settings, v, bank, dev, model, initial, known):
+    """One C (torch seeded with its seed, as every stage seeds), or with restarts the best
+    of several in M (`learn_best`, which seeds each)."""
+
+    def bar(k: int):
+        what = f"train-controller ({s.source}" + (
+            f", C {k + 1}/{s.restarts})" if s.restarts > 1 else ")"
+        )
+        return lambda it, n: progress(it, n, what)
+
+    if s.restarts > 1:
+        return learn_best(s, v, bank, dev, model, initial, bar, known)
+    return learn(s, v, bank, seed_everything(s.seed), dev, model, initial, bar(0), known)
+
+
+def _in_model_note(summary: dict) -> str:
+    """', greedy success in M 97%' for a dream C; with restarts, which seed was kept."""
+    if "imagined_success" not in summary:
+        return ""
+    note = f", greedy success in M {summary['imagined_success']:.1%}"
+    if "restarts" in summary:
+        note += f" (kept seed {summary['kept_seed']} of {len(summary['restarts'])} C's)"
+    return note
 
 
 def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: Path):

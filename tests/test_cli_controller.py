@@ -2,6 +2,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from wmhri import artefacts, checkpoints
 from wmhri.controller import ControllerConfig, QNet, load_controller
@@ -48,6 +49,13 @@ def test_each_source_writes_controller_curve_and_metrics(controllers, source):
         assert art.attrs["summary"]["imagined_transitions"] > 0
     metrics = json.loads((d / f"controller-{source}.json").read_text())
     assert 0 <= metrics["final_success_rate"] <= 1
+    # a dream C's greedy success inside M, label-free; the others never learn in M alone
+    assert (
+        (0 <= metrics["imagined_success"] <= 1)
+        if source == "dream"
+        else ("imagined_success" not in metrics)
+    )
+    assert "restarts" not in metrics  # one C, no restarts
     csv = (d / "plots" / f"{source}-0.csv").read_text().splitlines()
     assert csv[0] == "episode,return,success,success_rate20,real_steps" and len(csv) == n + 1
 
@@ -268,3 +276,48 @@ def test_dream_optimism_needs_the_transitions_m_learnt_from(cli, controllers, tm
     art = artefacts.read(out, "controller")
     assert art.params["optimism"] == 1.0
     assert {i["role"] for i in art.inputs} >= {"mdn", "transitions"}
+
+
+def _dream(cli, c, tmp_path, name, *extra):
+    out = tmp_path / f"{name}.h5"
+    r = cli("train-controller", "--source", "dream", "--episodes", "40", "--vae", c["vae"],
+            "--mdn", c["mdn"], "--images", c["images"], "--out", out, "--metrics",
+            tmp_path / f"{name}.json", "--plots", tmp_path / "plots", *extra)  # fmt: skip
+    assert r.exit_code == 0, r.output
+    return load_controller(out)[0], json.loads((tmp_path / f"{name}.json").read_text()), r
+
+
+def test_restarts_train_each_c_as_its_own_seed_would(cli, controllers, tmp_path):
+    """--restarts 3 trains the C's of seeds 4, 5 and 6 exactly as three separate runs of
+    those seeds would (same training curves, same greedy success in M), records each, and
+    writes the one kept. The tiny M never pays a handover in the dream, so all three score
+    0 in M and the tie goes to the lowest seed (the choice itself, and each restart's
+    seeding: tests/test_controller.py)."""
+    alone = {s: _dream(cli, controllers, tmp_path, f"c{s}", "--seed", str(s)) for s in (4, 5, 6)}
+    q, m, r = _dream(cli, controllers, tmp_path, "best", "--seed", "4", "--restarts", "3")
+    tried = {row["seed"]: row for row in m["restarts"]}
+    assert sorted(tried) == [4, 5, 6]
+    for s, (_, one, _) in alone.items():
+        assert tried[s]["imagined_success"] == one["imagined_success"] == 0.0
+        assert tried[s]["final_success_rate"] == one["final_success_rate"]
+    assert m["kept_seed"] == 4 and m["seed"] == 4
+    assert m["final_success_rate"] == alone[4][1]["final_success_rate"]
+
+    def same(a, b) -> bool:
+        pairs = zip(a.state_dict().values(), b.state_dict().values(), strict=True)
+        return all(torch.equal(x, y) for x, y in pairs)
+
+    assert not same(alone[4][0], alone[5][0])  # the seeds' C's differ: matching one means something
+    assert same(q, alone[4][0])
+    assert "kept seed 4 of 3" in r.stderr
+
+
+def test_restarts_are_for_the_dream_source_and_at_least_one(cli, controllers, tmp_path):
+    out = tmp_path / "c.h5"
+    for args, message in (
+        (("--source", "real", "--restarts", "2"), "--restarts applies to --source dream only"),
+        (("--source", "dream", "--restarts", "0"), "--restarts must be >= 1"),
+    ):
+        r = cli("train-controller", *args, "--out", out)
+        assert r.exit_code == 2 and message in r.stderr, r.output
+        assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()

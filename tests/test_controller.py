@@ -13,6 +13,7 @@ from wmhri.imagination import (
     DreamConfig,
     Optimism,
     episodes_to_solve,
+    imagined_success,
     train_in_dream,
     untried_pairs,
 )
@@ -430,3 +431,91 @@ def test_negative_optimism_tries_the_untried_pair_at_the_end_of_a_failing_path(h
                    optimism=Optimism(known, took, hope))  # fmt: skip
     greedy = agent.greedy(np.eye(3, dtype=np.float32)).tolist()
     assert greedy == ([3, 3, 2] if hope < 0 else [2, 3, 2])
+
+
+def _success_from(state: int, wrong_at: int) -> float:
+    """Exact chance that the optimal policy, except for a handover in `wrong_at`, ends an
+    episode from `state` on the handover's +5: the task's outcomes, solved as a chain."""
+    p = np.zeros(N_STATES)
+    for _ in range(200):  # the chain ends within a few steps: this converges
+        for s in range(N_STATES):
+            o = outcome(s, HANDOVER if s == wrong_at else optimal_action(s), TaskConfig())
+            nxt = sum(q * p[t] for t, q in o.next_distribution.items())
+            p[s] = float(o.reward == 5.0) if o.terminated else nxt
+    return p[state]
+
+
+def _greedy_on_states(wrong_at: int | None = None):
+    """Actions for one-hot state inputs: the optimal one, or a handover in `wrong_at`."""
+
+    def greedy(x: np.ndarray) -> np.ndarray:
+        s = x.argmax(-1)
+        a = np.array([optimal_action(int(i)) for i in s])
+        return np.where(s == wrong_at, HANDOVER, a) if wrong_at is not None else a
+
+    return greedy
+
+
+def test_imagined_success_counts_handover_ends_in_m():
+    """C's greedy success inside an exact M: 1 for the optimal policy; for one that hands
+    over too early in a state the human reaches now and then, the exact chance of ending
+    on +5, within sampling error of 4,000 imagined episodes (the chain's chance has no
+    step limit, so the test's M lets every episode end)."""
+    initial = np.eye(N_STATES, dtype=np.float32)[list(INITIAL_STATES)]
+
+    def run(greedy, episodes=4000):
+        gen, rng = torch.Generator().manual_seed(0), np.random.default_rng(0)
+        cfg = DreamConfig(max_steps=200)  # long enough that every episode ends
+        return imagined_success(greedy, ExactModel(), initial, episodes, cfg, gen, rng)
+
+    assert run(_greedy_on_states()) == 1.0
+    wrong = STATE_NAMES.index("point1-empty")  # a start, and reached again after a put-back
+    exact = np.mean([_success_from(s, wrong) for s in INITIAL_STATES])
+    assert 0.3 < exact < 0.7  # the test means something: neither all nor none
+    assert abs(run(_greedy_on_states(wrong)) - exact) < 0.03  # 4 sigma of 4,000 draws
+
+
+def test_imagined_success_cuts_an_endless_episode_as_a_failure():
+    """An episode M never ends is cut after `max_steps` and is no success."""
+    calls = []
+
+    class Endless:
+        def step(self, z, a, temperature=1.0, generator=None) -> Step:
+            calls.append(len(z))
+            n = len(z)
+            return Step(z.clone(), torch.full((n,), 5.0), torch.zeros(n, dtype=torch.bool))
+
+    gen, rng = torch.Generator().manual_seed(0), np.random.default_rng(0)
+    cfg = DreamConfig(max_steps=7)
+    out = imagined_success(
+        _greedy_on_states(), Endless(), np.eye(3, dtype=np.float32), 50, cfg, gen, rng
+    )
+    assert out == 0.0 and calls == [50] * 7
+
+
+def test_learn_best_trains_each_seed_afresh_and_keeps_the_best_in_m(monkeypatch):
+    """Restarts: each C is trained with torch seeded by its own seed (as a lone run of that
+    seed would be), and the highest greedy success in M is kept, ties to the lower seed."""
+    import wmhri.learn as learn_mod
+    from wmhri.imagination import Curve
+
+    in_model = {4: 0.5, 5: 0.9, 6: 0.9, 7: 0.2}
+    draws = {}
+
+    def fake_learn(s, v, bank, gen, device, model, initial, bar=None, known=None):
+        assert s.restarts == 1 and bar == f"bar {s.seed - 4}" and gen.initial_seed() == s.seed
+        draws[s.seed] = torch.rand(1).item()  # what torch's seed gives this C first
+        curve = Curve(successes=[s.seed % 2] * 150)
+        return learn_mod.Learnt(None, curve, 0, None, in_model=in_model[s.seed])
+
+    monkeypatch.setattr(learn_mod, "learn", fake_learn)
+    s = learn_mod.Settings(source="dream", seed=4, restarts=4)
+    run = learn_mod.learn_best(s, None, None, None, None, None, lambda k: f"bar {k}")
+    for seed in in_model:
+        torch.manual_seed(seed)
+        assert draws[seed] == torch.rand(1).item()
+    assert run.in_model == 0.9 and run.curve.successes[0] == 1  # seed 5's run, not 6's
+    summary = run.dream_summary()
+    assert summary["kept_seed"] == 5 and summary["imagined_success"] == 0.9
+    assert [r["seed"] for r in summary["restarts"]] == [4, 5, 6, 7]
+    assert [r["final_success_rate"] for r in summary["restarts"]] == [0.0, 1.0, 0.0, 1.0]

@@ -175,6 +175,39 @@ def train_in_dream(
     return curve, imagined[0]
 
 
+def imagined_success(
+    greedy: Callable[[np.ndarray], np.ndarray],
+    model: Dynamics,
+    initial: np.ndarray,
+    episodes: int,
+    cfg: DreamConfig,
+    gen: torch.Generator,
+    rng: np.random.Generator,
+) -> float:
+    """C's greedy success inside M: `episodes` imagined episodes, all stepped in one batch,
+    each from a real initial-state input drawn from `initial` by `rng`, C acting greedily
+    (`greedy`: inputs (B, D) -> actions (B,)), until it ends or `cfg.max_steps` pass. A
+    success is an end on the handover's reward, as in dream training. No label is read:
+    a label-free estimate of how C does where M is right (where M is wrong, C can score
+    in M what it would not in the env)."""
+    z0 = initial[rng.integers(0, len(initial), episodes)]
+    live, won = np.ones(episodes, bool), np.zeros(episodes, bool)
+    t = [0]
+
+    def choose(z: torch.Tensor) -> torch.Tensor:
+        return torch.from_numpy(np.asarray(greedy(z.numpy()), np.int64))
+
+    def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> bool:
+        done, r = out.done.numpy(), out.reward.numpy()
+        won[:] |= live & done & (r == REWARD_HANDOVER)
+        live[:] &= ~done
+        t[0] += 1
+        return bool(live.any()) and t[0] < cfg.max_steps
+
+    rollout(model, torch.from_numpy(z0), choose, cfg.temperature, gen, on_step)
+    return float(won.mean())
+
+
 def untried_pairs(
     known: torch.Tensor,
     known_actions: torch.Tensor,

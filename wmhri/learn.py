@@ -26,12 +26,14 @@ from wmhri.imagination import (
     Optimism,
     episodes_to_solve,
     first_perfect,
+    imagined_success,
     train_in_dream,
 )
 from wmhri.model import MDNConfig, WorldModel
-from wmhri.params import check_options
+from wmhri.params import SEED_MAX, check_options
 from wmhri.rnn import RECURRENT, RecurrentM, WithState
 from wmhri.rollout import Observer, RecurrentObserver
+from wmhri.runtime import seed_everything
 from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
 from wmhri.tasks import get_task
 from wmhri.training import FitConfig
@@ -39,6 +41,9 @@ from wmhri.vision import VAE
 
 AGENT_STREAM = 1  # the agent's random stream is seeded apart from the env's (seed alone)
 ONLINE_EPOCHS_REAL = 4  # real with --train-model: the paper's 4 epochs of M per episode
+# A dream C's greedy success inside M: imagined episodes, and the seeds of their draws (the
+# same for every C, so C's of one M are compared on the same imagined humans)
+IMAGINED_CHECK, CHECK_SEED = 2000, 0
 
 
 @dataclass(frozen=True)
@@ -70,6 +75,7 @@ class Settings:
     act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
     optimism: float = DynaConfig.optimism  # mixed, dream: reward for an untried pair (0: off)
     train_model: bool = False  # real: also grow M online, as the paper did
+    restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
 
@@ -82,6 +88,11 @@ class Settings:
                 "--train-model applies to --source real only (mixed always trains "
                 "its own M; dream uses --mdn)"
             )
+        if self.restarts != 1 and self.source != "dream":
+            raise UsageError(
+                f"--restarts applies to --source dream only (it keeps the C that does best "
+                f"inside M); give --source dream or leave --restarts at 1, got {self.restarts}"
+            )
         d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
         s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
         per_source = ("episodes", "epsilon_decay", "replay_ratio", "epsilon_end")
@@ -90,6 +101,11 @@ class Settings:
         shared = [f.name for f in dataclasses.fields(s) if f.name not in skip]
         check_options("controller", **{k: getattr(s, k) for k in shared})
         check_options("", seed=s.seed)
+        if s.seed + s.restarts - 1 > SEED_MAX:
+            raise UsageError(
+                f"--seed {s.seed} with --restarts {s.restarts} runs past the last seed "
+                f"{SEED_MAX}; give a lower --seed"
+            )
         if s.source == "mixed":
             check_imagines(s)
         if s.source == "mixed" and s.gate_quantile > 0 and s.model_ensemble < 2:
@@ -117,8 +133,9 @@ def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     """The settings a params file gives for `source`: the shared `controller` keys and
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
     `controller.optimism` is mixed's: the dream source takes optimism on the command line
-    only (`iterate --optimism`), with the transitions M learnt from."""
-    skip = {"sources", "optimism"} if source == "dream" else {"sources"}
+    only (`iterate --optimism`), with the transitions M learnt from. `controller.restarts`
+    is the dream source's alone."""
+    skip = {"sources", "optimism"} if source == "dream" else {"sources", "restarts"}
     shared = {k: v for k, v in params["controller"].items() if k not in skip}
     own = {k: v for k, v in params["controller"]["sources"][source].items() if k != "needs"}
     return shared | own
@@ -133,6 +150,8 @@ class Learnt:
     imagined: int
     online: OnlineModel | None
     audit: np.ndarray | None = None  # mixed with a gate: [episode, *count per band] rows
+    in_model: float | None = None  # dream: C's greedy success inside M (`imagined_success`)
+    restarts: list[dict] | None = None  # dream with restarts: every C tried (`learn_best`)
 
     def summary(self, settings: Settings) -> dict[str, Any]:
         """The run's metrics: final training success, episodes (and real steps) to solve."""
@@ -152,7 +171,19 @@ class Learnt:
             "episodes_to_accurate": first_perfect(c),
             "final_policy_accuracy": c.probe_values[-1] if c.probe_values else None,
             **self.audit_summary(),
+            **self.dream_summary(),
         }
+
+    def dream_summary(self) -> dict[str, Any]:
+        """A dream C: its greedy success inside M; with restarts, every C tried and the
+        seed of the one kept."""
+        if self.in_model is None:
+            return {}
+        out: dict[str, Any] = {"imagined_success": self.in_model}
+        if self.restarts is not None:
+            best = max(self.restarts, key=lambda r: r["imagined_success"])  # first of ties
+            out |= {"kept_seed": best["seed"], "restarts": self.restarts}
+        return out
 
     def audit_summary(self) -> dict[str, Any]:
         """With a gate: imagined transitions per disagreement band over the whole run."""
@@ -221,7 +252,9 @@ def learn(
         curve, imagined = train_in_dream(
             agent, dynamics, start, s.episodes, dream, gen, bar, probe, s.probe_every, hope
         )
-        return Learnt(agent, curve, imagined, None)
+        draws = torch.Generator().manual_seed(CHECK_SEED), np.random.default_rng(CHECK_SEED)
+        check = imagined_success(agent.greedy, dynamics, start, IMAGINED_CHECK, dream, *draws)
+        return Learnt(agent, curve, imagined, None, in_model=check)
     online = fixed = None
     if s.source == "mixed" and recurrent:  # imagine in the trained recurrent M itself
         check_recurrent_mixed(s)
@@ -249,6 +282,37 @@ def learn(
         agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every, fixed
     )
     return Learnt(agent, curve, imagined, online, audit)
+
+
+def learn_best(
+    s: Settings,
+    v: VAE,
+    bank: ImageBank,
+    device: torch.device,
+    model: WorldModel | RecurrentM,
+    initial: np.ndarray,
+    bar: Callable[[int], Callable | None] = lambda k: None,
+    known: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Learnt:
+    """Dream with `s.restarts` K: K C's, of seeds s.seed .. s.seed + K - 1, each trained as
+    `train-controller --seed` that seed alone would train it (torch seeded afresh), and
+    the one with the highest greedy success inside M kept (ties: the lower seed). No label
+    is read. `bar(k)` is the progress bar of the k-th C. The kept run records every C."""
+    best, tried = None, []
+    for k in range(s.restarts):
+        one = dataclasses.replace(s, seed=s.seed + k, restarts=1)
+        run = learn(one, v, bank, seed_everything(one.seed), device, model, initial, bar(k), known)
+        tried.append(
+            {
+                "seed": one.seed,
+                "imagined_success": run.in_model,
+                "final_success_rate": float(np.mean(run.curve.successes[-100:])),
+            }
+        )
+        if best is None or run.in_model > best.in_model:
+            best = run
+    best.restarts = tried
+    return best
 
 
 def check_imagines(s: Settings) -> None:
