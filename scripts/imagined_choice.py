@@ -1,6 +1,8 @@
 """Choosing a dream C without labels: each C's greedy success inside its own M
 (`wmhri.imagination.imagined_success`) beside its real test-bank success, per M, and
-which C each signal keeps (README: "Choose C by its success inside M").
+which C each signal keeps (README: "Restarts against one longer C"). The greedy success
+is `train-controller`'s own check (the same imagined episodes and draws, M's default
+temperature 1); a C whose metrics record it must agree, else this stops.
 
     .venv/bin/python scripts/imagined_choice.py OUT.json DIR:SEEDS [DIR:SEEDS ...]
 
@@ -22,11 +24,9 @@ import torch
 
 from wmhri.controller import load_controller
 from wmhri.imagination import DreamConfig, imagined_success
+from wmhri.learn import CHECK_SEED, IMAGINED_CHECK
 from wmhri.model import load_mdn
 from wmhri.rnn import RECURRENT, WithState
-
-EPISODES = 2000  # imagined episodes per C
-
 
 def in_model(c_path: Path, model, initial: np.ndarray) -> float:
     q, _ = load_controller(c_path)
@@ -35,15 +35,16 @@ def in_model(c_path: Path, model, initial: np.ndarray) -> float:
     def greedy(x: np.ndarray) -> np.ndarray:
         return q(torch.from_numpy(x.astype(np.float32))).argmax(-1).numpy()
 
-    gen, rng = torch.Generator().manual_seed(0), np.random.default_rng(0)
-    return imagined_success(greedy, model, initial, EPISODES, DreamConfig(), gen, rng)
+    gen, rng = torch.Generator().manual_seed(CHECK_SEED), np.random.default_rng(CHECK_SEED)
+    return imagined_success(greedy, model, initial, IMAGINED_CHECK, DreamConfig(), gen, rng)
 
 
 def keep(rows: list[dict], key: str) -> dict:
     return max(rows, key=lambda r: (r[key], -r["seed"]))
 
 
-def main(out: Path, specs: list[str]) -> None:
+def choose(specs: list[str]) -> dict:
+    """Per M (DIR:SEEDS), every C's signals and real success, and the C each signal keeps."""
     torch.set_num_threads(1)
     per_m = {}
     for spec in specs:
@@ -59,10 +60,13 @@ def main(out: Path, specs: list[str]) -> None:
         for s in range(lo, hi + 1):
             train = json.loads((d / f"dream-{s}.json").read_text())
             real = json.loads((d / f"eval-dream-{s}.json").read_text())["success_rate"]
+            figure = in_model(d / f"dream-{s}.h5", dyn, initial)
+            if "imagined_success" in train and train["imagined_success"] != figure:
+                raise SystemExit(f"{d}/dream-{s}.json: the stage's figure differs from this")
             rows.append(
                 {
                     "seed": s,
-                    "imagined_success": in_model(d / f"dream-{s}.h5", dyn, initial),
+                    "imagined_success": figure,
                     "final_success_rate": train["final_success_rate"],
                     "real": real,
                 }
@@ -79,7 +83,11 @@ def main(out: Path, specs: list[str]) -> None:
             [(r["seed"], r["imagined_success"], r["final_success_rate"], r["real"]) for r in rows],
             flush=True,
         )
-    out.write_text(json.dumps(per_m, indent=1))
+    return per_m
+
+
+def main(out: Path, specs: list[str]) -> None:
+    out.write_text(json.dumps(choose(specs), indent=1))
 
 
 if __name__ == "__main__":

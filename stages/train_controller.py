@@ -23,6 +23,7 @@ from wmhri.learn import (
     check_matched_baseline,
     check_needs,
     check_recurrent_mixed,
+    check_restarts_apart,
     from_params,
     learn,
     learn_best,
@@ -233,7 +234,7 @@ def command(
     if run.audit is not None:  # the uncertainty audit, per episode (a DVC plot)
         save_csv(curve_csv.with_name(f"{curve_csv.stem}-gate.csv"), AUDIT_COLUMNS, run.audit)
     err.print(
-        f"wrote {out}: {s.source} seed {s.seed}, final success "
+        f"wrote {out}: {s.source} {_seeds(s, summary)}, final success "
         f"{summary['final_success_rate']:.0%}, solved at episode {summary['episodes_to_solve']}, "
         f"{summary['real_steps']} real steps, {run.imagined} imagined transitions"
         + _in_model_note(summary)
@@ -255,14 +256,18 @@ def _learn(s: Settings, v, bank, dev, model, initial, known):
     return learn(s, v, bank, seed_everything(s.seed), dev, model, initial, bar(0), known)
 
 
+def _seeds(s: Settings, summary: dict) -> str:
+    """'seed 4', or with restarts 'seeds 4-6, kept seed 5' (what the figures after it are)."""
+    if "restarts" not in summary:
+        return f"seed {s.seed}"
+    return f"seeds {s.seed}-{s.seed + s.restarts - 1}, kept seed {summary['kept_seed']}"
+
+
 def _in_model_note(summary: dict) -> str:
-    """', greedy success in M 97%' for a dream C; with restarts, which seed was kept."""
+    """', greedy success in M 97.0%' for a dream C (for the one kept, with restarts)."""
     if "imagined_success" not in summary:
         return ""
-    note = f", greedy success in M {summary['imagined_success']:.1%}"
-    if "restarts" in summary:
-        note += f" (kept seed {summary['kept_seed']} of {len(summary['restarts'])} C's)"
-    return note
+    return f", greedy success in M {summary['imagined_success']:.1%}"
 
 
 def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: Path):
@@ -279,6 +284,8 @@ def _settings(ctx, params: Path | None, given: dict, task: str, arch: str, mdn: 
         check_needs(params, p, source, arch, mdn)
         if source == "baseline":  # the pipeline's baseline must match its mixed run
             check_matched_baseline(params, p)
+        if source == "dream":  # the pipeline's seeds must not share restarts' C's
+            check_restarts_apart(params, p)
     s = Settings(**given)
     if arch == "rnn" and s.source == "mixed":  # before resolving: its errors would mislead
         check_recurrent_mixed(s)

@@ -309,7 +309,8 @@ def test_restarts_train_each_c_as_its_own_seed_would(cli, controllers, tmp_path)
 
     assert not same(alone[4][0], alone[5][0])  # the seeds' C's differ: matching one means something
     assert same(q, alone[4][0])
-    assert "kept seed 4 of 3" in r.stderr
+    assert "dream seeds 4-6, kept seed 4, final success" in r.stderr
+    assert "greedy success in M 0.0%" in r.stderr
 
 
 def test_restarts_are_for_the_dream_source_and_at_least_one(cli, controllers, tmp_path):
@@ -317,6 +318,7 @@ def test_restarts_are_for_the_dream_source_and_at_least_one(cli, controllers, tm
     for args, message in (
         (("--source", "real", "--restarts", "2"), "--restarts applies to --source dream only"),
         (("--source", "dream", "--restarts", "0"), "--restarts must be >= 1"),
+        (("--source", "dream", "--seed", "4294967295", "--restarts", "2"), "runs past the last"),
     ):
         r = cli("train-controller", *args, "--out", out)
         assert r.exit_code == 2 and message in r.stderr, r.output

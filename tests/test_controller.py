@@ -501,21 +501,28 @@ def test_learn_best_trains_each_seed_afresh_and_keeps_the_best_in_m(monkeypatch)
 
     in_model = {4: 0.5, 5: 0.9, 6: 0.9, 7: 0.2}
     draws = {}
+    passed = ("v", "bank", "device", "model", "initial", "known")
 
     def fake_learn(s, v, bank, gen, device, model, initial, bar=None, known=None):
         assert s.restarts == 1 and bar == f"bar {s.seed - 4}" and gen.initial_seed() == s.seed
+        assert (v, bank, device, model, initial, known) == passed  # each C sees the same M
         draws[s.seed] = torch.rand(1).item()  # what torch's seed gives this C first
-        curve = Curve(successes=[s.seed % 2] * 150)
-        return learn_mod.Learnt(None, curve, 0, None, in_model=in_model[s.seed])
+        # the last 100 episodes: 80 (seed 5) or 70 successes, the last 20 of them failures
+        curve = Curve(successes=[0] * 50 + [1] * (80 if s.seed == 5 else 70) + [0] * 20)
+        return learn_mod.Learnt(None, curve, 10 * s.seed, None, in_model=in_model[s.seed])
 
     monkeypatch.setattr(learn_mod, "learn", fake_learn)
     s = learn_mod.Settings(source="dream", seed=4, restarts=4)
-    run = learn_mod.learn_best(s, None, None, None, None, None, lambda k: f"bar {k}")
+    v, bank, device, model, initial, known = passed
+    bar = lambda k: f"bar {k}"  # noqa: E731
+    run = learn_mod.learn_best(s, v, bank, device, model, initial, bar, known)
     for seed in in_model:
         torch.manual_seed(seed)
         assert draws[seed] == torch.rand(1).item()
-    assert run.in_model == 0.9 and run.curve.successes[0] == 1  # seed 5's run, not 6's
+    assert run.in_model == 0.9 and run.imagined == 50  # seed 5's run, not 6's
     summary = run.dream_summary()
     assert summary["kept_seed"] == 5 and summary["imagined_success"] == 0.9
     assert [r["seed"] for r in summary["restarts"]] == [4, 5, 6, 7]
-    assert [r["final_success_rate"] for r in summary["restarts"]] == [0.0, 1.0, 0.0, 1.0]
+    rates = [r["final_success_rate"] for r in summary["restarts"]]
+    assert rates == pytest.approx([0.7, 0.8, 0.7, 0.7])
+    assert summary["imagined_all_restarts"] == 40 + 50 + 60 + 70

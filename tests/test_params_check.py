@@ -160,3 +160,21 @@ def test_controller_optimism_is_mixeds_and_never_reaches_dream_from_the_file():
     p["controller"]["optimism"] = 3.0
     assert from_params(p, "mixed")["optimism"] == 3.0
     assert "optimism" not in from_params(p, "dream")
+
+
+def test_restarts_need_the_pipeline_seeds_that_far_apart(cli, tmp_path):
+    """With controller.restarts K, pipeline seed S's dream C is the best of S..S+K-1:
+    seeds closer than K would share C's, and the report would count one C twice."""
+
+    def restarts(k, seeds):
+        return lambda p: (p["controller"].update(restarts=k), p.update(seeds=seeds))
+
+    close = _write(tmp_path, restarts(2, [10, 11, 13]))
+    for args in (("check-params", close),
+                 ("train-controller", "--params", close, "--source", "dream")):  # fmt: skip
+        r = cli(*args)
+        assert r.exit_code == 1 and "Traceback" not in r.output
+        assert "controller.restarts 2 trains dream seeds 10..11 for seed 10" in r.stderr
+        assert "overlapping seed 11's" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "data").exists()
+    assert cli("check-params", _write(tmp_path, restarts(2, [13, 10, 15]))).exit_code == 0

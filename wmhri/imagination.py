@@ -194,6 +194,7 @@ def imagined_success(
     live, won = np.ones(episodes, bool), np.zeros(episodes, bool)
     t = [0]
 
+    @torch.inference_mode()
     def choose(z: torch.Tensor) -> torch.Tensor:
         return torch.from_numpy(np.asarray(greedy(z.numpy()), np.int64))
 

@@ -18,7 +18,7 @@ import torch
 from wmhri.controller import DQN, ControllerConfig
 from wmhri.dyna import BAND_NAMES, DynaConfig, OnlineModel, train_in_env
 from wmhri.env import HRIEnv, ImageBank
-from wmhri.errors import UsageError
+from wmhri.errors import UsageError, WmhriError
 from wmhri.evaluation import policy_accuracy
 from wmhri.imagination import (
     Curve,
@@ -152,6 +152,12 @@ class Learnt:
     audit: np.ndarray | None = None  # mixed with a gate: [episode, *count per band] rows
     in_model: float | None = None  # dream: C's greedy success inside M (`imagined_success`)
     restarts: list[dict] | None = None  # dream with restarts: every C tried (`learn_best`)
+    kept_seed: int | None = None  # dream with restarts: the seed of the C kept
+
+    @property
+    def final_success_rate(self) -> float:
+        """Training success over the last 100 episodes (with the run's exploration)."""
+        return float(np.mean(self.curve.successes[-100:]))
 
     def summary(self, settings: Settings) -> dict[str, Any]:
         """The run's metrics: final training success, episodes (and real steps) to solve."""
@@ -161,7 +167,7 @@ class Learnt:
             "source": settings.source,
             "seed": settings.seed,
             "episodes": settings.episodes,
-            "final_success_rate": float(np.mean(c.successes[-100:])),
+            "final_success_rate": self.final_success_rate,
             "episodes_to_solve": solved,
             "real_steps_to_solve": c.real_steps[solved - 1] if solved else None,
             "real_steps": c.real_steps[-1],
@@ -181,8 +187,9 @@ class Learnt:
             return {}
         out: dict[str, Any] = {"imagined_success": self.in_model}
         if self.restarts is not None:
-            best = max(self.restarts, key=lambda r: r["imagined_success"])  # first of ties
-            out |= {"kept_seed": best["seed"], "restarts": self.restarts}
+            imagined = sum(r["imagined"] for r in self.restarts)
+            out |= {"kept_seed": self.kept_seed, "restarts": self.restarts}
+            out |= {"imagined_all_restarts": imagined}
         return out
 
     def audit_summary(self) -> dict[str, Any]:
@@ -295,9 +302,12 @@ def learn_best(
     known: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> Learnt:
     """Dream with `s.restarts` K: K C's, of seeds s.seed .. s.seed + K - 1, each trained as
-    `train-controller --seed` that seed alone would train it (torch seeded afresh), and
-    the one with the highest greedy success inside M kept (ties: the lower seed). No label
-    is read. `bar(k)` is the progress bar of the k-th C. The kept run records every C."""
+    `train-controller --seed` that seed alone would train it, and the one with the highest
+    greedy success inside M kept (ties: the lower seed). No label is read. Torch's global
+    generator is seeded here, before each C, because a lone run's C starts from the stage
+    seeding it (its initial weights are drawn from it). `bar(k)` is the progress bar of the
+    k-th C. The kept run records every C tried (seed, greedy success in M, training
+    success, imagined transitions) and its own seed."""
     best, tried = None, []
     for k in range(s.restarts):
         one = dataclasses.replace(s, seed=s.seed + k, restarts=1)
@@ -306,11 +316,13 @@ def learn_best(
             {
                 "seed": one.seed,
                 "imagined_success": run.in_model,
-                "final_success_rate": float(np.mean(run.curve.successes[-100:])),
+                "final_success_rate": run.final_success_rate,
+                "imagined": run.imagined,
             }
         )
-        if best is None or run.in_model > best.in_model:
+        if best is None or run.in_model > best.in_model:  # strict: ties keep the lower seed
             best = run
+            best.kept_seed = one.seed
     best.restarts = tried
     return best
 
@@ -396,6 +408,22 @@ def check_source_params(path, params: dict[str, Any], mdn) -> None:
         except UsageError as exc:
             raise UsageError(f"{path}: controller.sources.{source}: {exc}") from None
     check_matched_baseline(path, params)
+    check_restarts_apart(path, params)
+
+
+def check_restarts_apart(path, params: dict[str, Any]) -> None:
+    """With `controller.restarts` K, the dream C of pipeline seed S is the best of seeds
+    S .. S + K - 1, so `seeds` closer than K apart would train shared C's (and could keep
+    the same one twice): refused (the file's fault, exit 1), as the report takes the seeds
+    as independent."""
+    k, seeds = params["controller"]["restarts"], sorted(params["seeds"])
+    for a, b in zip(seeds, seeds[1:], strict=False):
+        if b - a < k:
+            raise WmhriError(
+                f"{path}: controller.restarts {k} trains dream seeds {a}..{a + k - 1} for "
+                f"seed {a}, overlapping seed {b}'s; space `seeds` at least {k} apart "
+                f"(e.g. {[seeds[0] + k * i for i in range(len(seeds))]})"
+            )
 
 
 def check_recurrent_mixed(s: Settings) -> None:
