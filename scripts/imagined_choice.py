@@ -28,6 +28,7 @@ from wmhri.learn import CHECK_SEED, IMAGINED_CHECK
 from wmhri.model import load_mdn
 from wmhri.rnn import RECURRENT, WithState
 
+
 def in_model(c_path: Path, model, initial: np.ndarray) -> float:
     q, _ = load_controller(c_path)
 
