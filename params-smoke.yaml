@@ -125,6 +125,8 @@ evaluate:  # evaluate (the paper's 10 x 100 protocol, on the test bank)
   seed: 5000  # tuning evaluated with seed 1000 on the training bank; reports use this one
   plan: 0  # expectimax depth in M per decision, C's values at the leaves (0: C alone)
   plan_samples: 8  # planning: next latents drawn from M per branch
+  plan_reward: class  # planning: M's likeliest reward class, or expected (its mean under M)
+  plan_temperature: 1.0  # planning: M's sampling temperature (near 0: each component's mean)
 
 report:  # the smoke's own targets: a tiny V cannot separate the states, so these check that
   # the protocol runs and reports every metric (a missing one fails), not how well C learns

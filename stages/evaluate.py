@@ -19,7 +19,7 @@ from wmhri.controller import greedy_policy
 from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_on_bank
 from wmhri.params import check_options, load_params
-from wmhri.planning import PlanConfig, planning_policy
+from wmhri.planning import REWARD_KINDS, PlanConfig, planning_policy
 from wmhri.plots import save_json
 from wmhri.rnn import WithState
 from wmhri.rollout import Observer, RecurrentObserver
@@ -86,15 +86,28 @@ def command(
     plan_samples: Annotated[
         int, typer.Option(help="Planning: next latents drawn from M per branch.")
     ] = 8,
+    plan_reward: Annotated[
+        choice(REWARD_KINDS),
+        typer.Option(
+            help="Planning: a branch's reward as M's likeliest reward class, or its expected "
+            "reward under M's reward head (tells apart branches of one class but other odds)."
+        ),
+    ] = "class",
+    plan_temperature: Annotated[
+        float,
+        typer.Option(help="Planning: M's sampling temperature (near 0: each likeliest mean)."),
+    ] = 1.0,
     mdn: Annotated[Path, typer.Option(help="Planning: the M to plan in.")] = Path("data/mdn.h5"),
     device: DeviceOption = "auto",
 ) -> None:
     """Run controllers greedily in the real env, as the paper did: success per run on the
     test bank (and on the training bank beside it), and the exact policy accuracy."""
     opts = {"runs": runs, "episodes": episodes, "split": split, "seed": seed}
-    opts |= {"plan": plan, "plan_samples": plan_samples}
+    opts |= {"plan": plan, "plan_samples": plan_samples, "plan_reward": plan_reward}
+    opts["plan_temperature"] = plan_temperature
     jobs, opts = _jobs(ctx, params, (source, train_seed), (controller, out_path), opts)
-    runs, episodes, split, seed, plan, plan_samples = _checked(jobs, min_success, **opts)
+    # plan_cfg: the planner's depth (0: C alone), samples, reward and temperature
+    runs, episodes, split, seed, *plan_cfg = _checked(jobs, min_success, **opts)
     paths = [
         (
             controller or Path(f"data/controllers/{src}-{s}.h5"),
@@ -109,18 +122,18 @@ def command(
     if own_images is not None:
         _, own = load_vae_and_bank(vae, own_images, None, dev, test_bank_ok=True)
         banks.append((own, Observer(v, own.images), own_images))
-    model = _planning_model(mdn, vae, v) if plan else None
+    model = _planning_model(mdn, vae, v) if plan_cfg[0] else None
     results, below, rnn = [], [], {}
     for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
         q, art = load_controller_for(ctrl, vae, v)
         shown = _shown(art, ctrl, banks, (mdn, vae, v), rnn)
         _check_plan(model, art, ctrl, mdn)
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
-        policy = _policy(q, model, plan, plan_samples, seed)
-        result = _evaluate(policy, shown, runs, episodes, seed, bar, deterministic=not plan)
+        policy = _policy(q, model, *plan_cfg, seed)
+        result = _evaluate(policy, shown, runs, episodes, seed, bar, deterministic=not plan_cfg[0])
         result |= {"split": split, "source": art.attrs.get("source")}
         result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
-        result |= _planned(plan, plan_samples, mdn)
+        result |= _planned(*plan_cfg, mdn)
         save_json(out_file, result)
         results.append(result)
         if min_success is not None and result["success_rate"] < min_success:
@@ -168,25 +181,32 @@ def _shown(art, ctrl: Path, banks: list, m: tuple, cache: dict) -> list:
     return banks if rnn is None else [(b, RecurrentObserver(o, rnn), p) for b, o, p in banks]
 
 
-def _policy(q, model, depth: int, samples: int, seed: int):
+def _policy(q, model, depth: int, samples: int, reward: str, temperature: float, seed: int):
     """C's greedy policy, or with `depth` an expectimax planner in `model` over C's values."""
     if not depth:
         return greedy_policy(q)
-    cfg = PlanConfig(depth=depth, samples=samples, gamma=q.cfg.gamma)
+    cfg = PlanConfig(depth, samples, q.cfg.gamma, temperature, reward)
     return planning_policy(model, q, cfg, torch.Generator().manual_seed(seed))
 
 
-def _planned(depth: int, samples: int, mdn: Path) -> dict:
-    return {"plan": {"depth": depth, "samples": samples, "mdn": str(mdn)}} if depth else {}
+def _planned(depth: int, samples: int, reward: str, temperature: float, mdn: Path) -> dict:
+    if not depth:
+        return {}
+    plan = {"depth": depth, "samples": samples, "reward": reward, "temperature": temperature}
+    return {"plan": plan | {"mdn": str(mdn)}}
 
 
-def _checked(jobs, min_success, runs, episodes, split, seed, plan, plan_samples):
+def _checked(
+    jobs, min_success, runs, episodes, split, seed, plan, plan_samples, plan_reward,
+    plan_temperature,
+):  # fmt: skip
     """The options' values, each checked (a `UsageError` names the first bad one)."""
     for src, _ in jobs:
         if src not in SOURCES:
             raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
     check_options("evaluate", split=split, runs=runs, episodes=episodes, seed=seed)
-    check_options("evaluate", plan=plan, plan_samples=plan_samples)
+    check_options("evaluate", plan=plan, plan_samples=plan_samples, plan_reward=plan_reward)
+    check_options("evaluate", plan_temperature=plan_temperature)
     if (4 * plan_samples) ** plan > MAX_PLAN_ROWS:
         raise UsageError(
             f"--plan {plan} --plan-samples {plan_samples} steps (4 x {plan_samples})^{plan} "
@@ -195,7 +215,7 @@ def _checked(jobs, min_success, runs, episodes, split, seed, plan, plan_samples)
     check_range("--seed", seed, 0, 2**32 - 1 - runs)  # run r is seeded seed + r
     if min_success is not None:
         check_range("--min-success", min_success, 0.0, 1.0)
-    return runs, episodes, split, seed, plan, plan_samples
+    return runs, episodes, split, seed, plan, plan_samples, plan_reward, plan_temperature
 
 
 def _evaluate(policy, banks, runs, episodes, seed, bar=None, deterministic=True) -> dict:

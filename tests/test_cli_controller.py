@@ -214,10 +214,27 @@ def test_evaluate_plans_in_m_when_asked(cli, controllers, tmp_path):
     )  # fmt: skip
     assert r.exit_code == 0, r.output
     result = json.loads(out.read_text())
-    assert result["plan"] == {"depth": 2, "samples": 2, "mdn": str(controllers["mdn"])}
+    plan = {"depth": 2, "samples": 2, "reward": "class", "temperature": 1.0}
+    assert result["plan"] == plan | {"mdn": str(controllers["mdn"])}
     assert len(result["per_run"]) == 2
     bad = _evaluate(cli, controllers, controllers["real"], tmp_path / "x.json", "--plan", "9")
     assert bad.exit_code == 2 and "--plan" in bad.stderr and not (tmp_path / "x.json").exists()
+
+
+def test_evaluate_plans_on_m_s_expected_reward_when_asked(cli, controllers, tmp_path):
+    """--plan-reward expected and --plan-temperature reach the planner and its record; bad
+    values are refused in one line, writing nothing."""
+    out, common = tmp_path / "e.json", ("--runs", "1", "--episodes", "5", "--plan", "1")
+    r = _evaluate(
+        cli, controllers, controllers["real"], out, *common, "--plan-reward", "expected",
+        *("--plan-temperature", "0.01", "--mdn", controllers["mdn"]),
+    )  # fmt: skip
+    assert r.exit_code == 0, r.output
+    plan = json.loads(out.read_text())["plan"]
+    assert (plan["reward"], plan["temperature"]) == ("expected", 0.01)
+    for opt, value in (("--plan-reward", "mean"), ("--plan-temperature", "0")):
+        bad = _evaluate(cli, controllers, controllers["real"], tmp_path / "y.json", opt, value)
+        assert bad.exit_code == 2 and opt in bad.stderr and not (tmp_path / "y.json").exists()
 
 
 def test_a_plan_too_big_for_memory_is_refused(cli, controllers, tmp_path):

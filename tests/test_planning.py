@@ -3,12 +3,21 @@ import pytest
 import torch
 
 from wmhri.controller import ControllerConfig, QNet
+from wmhri.ensemble import EnsembleWorldModel
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
 from wmhri.model import MDNConfig, Step, WorldModel
-from wmhri.planning import PlanConfig, expectimax_values, planning_policy
+from wmhri.planning import PlanConfig, expected_reward, expectimax_values, planning_policy
+from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState
 from wmhri.rollout import Observer
-from wmhri.task import N_STATES, TaskConfig, optimal_action, outcome, transition_table
+from wmhri.task import (
+    N_STATES,
+    REWARD_VALUES,
+    TaskConfig,
+    optimal_action,
+    outcome,
+    transition_table,
+)
 
 
 class ExactTask:
@@ -209,6 +218,75 @@ def test_values_with_a_real_world_model_are_finite_and_seeded():
 @pytest.mark.parametrize("bad", [{"depth": 0}, {"samples": 0}])
 def test_plan_config_refuses_an_empty_tree(bad):
     with pytest.raises(ValueError, match="must be >= 1"):
+        PlanConfig(**bad)
+
+
+class Odds:
+    """Every action ends at once; M's likeliest reward class is +5 for actions 0 and 1, at
+    0.6 and 0.99, and -5 for 2 and 3: the sequence task's tie between two handover orders
+    (README: "Who loses the order")."""
+
+    probs = torch.tensor(  # P(-5, 0, +1, +5) per action
+        [[0.4, 0.0, 0.0, 0.6], [0.01, 0.0, 0.0, 0.99], [0.9, 0.1, 0.0, 0.0], [1.0, 0, 0, 0]]
+    )
+
+    def step(self, z, a, temperature=1.0, generator=None) -> Step:
+        reward = torch.tensor(REWARD_VALUES, dtype=torch.float32)[self.probs[a].argmax(-1)]
+        return Step(z, reward, torch.ones(len(z), dtype=torch.bool))
+
+    def reward_probs(self, z, a):
+        return self.probs[a]
+
+
+def test_expected_reward_breaks_the_tie_that_the_likeliest_class_leaves():
+    z = np.zeros(2, np.float32)
+    by_class = expectimax_values(Odds(), torch.zeros(1, 2), None, PlanConfig(depth=1))
+    assert by_class.tolist() == [[5.0, 5.0, -5.0, -5.0]]
+    assert planning_policy(Odds(), None, PlanConfig(depth=1))(z) == 0  # the tie, to 0
+    cfg = PlanConfig(depth=1, reward="expected")
+    got = expectimax_values(Odds(), torch.zeros(1, 2), None, cfg)
+    assert torch.allclose(got, torch.tensor([[1.0, 4.9, -4.5, -5.0]]))  # sum_c p_c r_c
+    assert planning_policy(Odds(), None, cfg)(z) == 1
+
+
+@pytest.mark.parametrize("members", [1, 3])
+def test_expected_reward_of_a_real_world_model_is_its_heads_mean(members):
+    torch.manual_seed(0)
+    cfg = MDNConfig(latent=4, components=4, hidden=16, ensemble=members)
+    model = WorldModel(cfg) if members == 1 else EnsembleWorldModel(cfg)
+    z, a = torch.randn(5, 4, generator=_gen(6)), torch.tensor([0, 1, 2, 3, 1])
+    logits = model.heads(z, a)[0] if members == 1 else model.raw(model._input(z, a))[1]
+    probs = logits.softmax(-1) if members == 1 else logits.softmax(-1).mean(0)
+    want = probs @ torch.tensor(REWARD_VALUES, dtype=torch.float32)
+    assert torch.allclose(expected_reward(model, z, a), want, atol=1e-6)
+    plan = PlanConfig(depth=1, samples=1, gamma=0.5, reward="expected")
+    q_plan = expectimax_values(model, z[:1], None, plan, _gen(1))  # no leaves: r alone
+    assert torch.allclose(q_plan[0], expected_reward(model, z[:1].repeat(4, 1), torch.arange(4)))
+
+
+def test_expected_reward_of_an_rnn_m_reads_h():
+    torch.manual_seed(0)
+    model = RecurrentWorldModel(RNNConfig(latent=4, components=4, hidden=16, state=8))
+    dyn = WithState(model)
+    x, a = torch.randn(3, 12, generator=_gen(7)), torch.tensor([0, 2, 3])
+    want = model.reward_probs(x[:, :4], a, x[:, 4:]) @ torch.tensor(REWARD_VALUES).float()
+    assert torch.allclose(expected_reward(dyn, x, a), want)
+    other = x.clone()
+    other[:, 4:] = torch.randn(3, 8, generator=_gen(8))
+    assert not torch.allclose(expected_reward(dyn, other, a), want)  # h matters
+
+
+def test_expected_reward_needs_the_models_probabilities():
+    with pytest.raises(ValueError, match="no reward probabilities"):
+        expectimax_values(Linear(), torch.zeros(1, 2), None, PlanConfig(depth=1, reward="expected"))
+
+
+@pytest.mark.parametrize(
+    ("bad", "match"),
+    [({"reward": "mean"}, "reward must be one of class, expected"), ({"temperature": 0}, "> 0")],
+)
+def test_plan_config_refuses_an_unknown_reward_or_a_zero_temperature(bad, match):
+    with pytest.raises(ValueError, match=match):
         PlanConfig(**bad)
 
 

@@ -133,6 +133,12 @@ class EnsembleWorldModel(nn.Module):
         )
         return EnsembleStep(*(t.to(z.device) for t in out))
 
+    @torch.no_grad()
+    def reward_probs(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """The members' mean P(reward class) (B, 4) of action a at z (the planner's
+        expected reward; MC dropout: over fresh masks)."""
+        return self.raw(self._input(z, a))[1].softmax(-1).mean(0)
+
     def raw(
         self, x: torch.Tensor, generator: torch.Generator | None = None
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -98,6 +98,11 @@ class WorldModel(nn.Module):
         x = self._input(z, a)
         return self.reward(x), self.done(x).squeeze(-1)
 
+    @torch.no_grad()
+    def reward_probs(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        """P(reward class) (B, 4) of action a at z (the planner's expected reward)."""
+        return self.heads(z, a)[0].softmax(-1)
+
     @torch.inference_mode()
     def step(
         self,

@@ -133,6 +133,8 @@ SCHEMA: dict[str, Any] = {
         "seed": (int, 0, SEED_MAX),
         "plan": (int, 0, 4),
         "plan_samples": (int, 1, 64),
+        "plan_reward": (str, ("class", "expected")),
+        "plan_temperature": (float, 0.0, None, OPEN),
     },
     "report": {"targets": TARGETS},
 }

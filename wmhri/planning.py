@@ -10,6 +10,13 @@ The tree is expanded breadth-first: one batched `step` of M per depth level over
 decision therefore costs (4K)^depth leaf evaluations, and M steps 4K + (4K)^2 + ... +
 (4K)^depth rows (1,056 at the default depth 2, K = 8). Branches that M ends are still
 expanded, so that every level stays one rectangular batch; their values are masked out.
+
+r is M's most likely reward class (`reward="class"`, what imagination pays C), or its
+expected reward under the reward head's probabilities (`reward="expected"`). The second
+tells apart two branches whose likeliest class is the same but whose odds are not: on the
+sequence task M's head can name +5 for two handover orders after one showing, at 0.99 for
+the one shown and 0.6 for another, and the class alone then ties them (README: "Who loses
+the order"). A temperature near 0 makes each sample the likeliest component's mean.
 """
 
 from __future__ import annotations
@@ -22,6 +29,7 @@ import torch
 from torch import nn
 
 from wmhri.imagination import Dynamics
+from wmhri.model import REWARDS
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS
 
@@ -36,10 +44,20 @@ class PlanConfig:
     samples: int = 8  # K next latents drawn from M per (node, action) branch
     gamma: float = 0.9  # discount, as C's
     temperature: float = 1.0  # M's sampling temperature
+    reward: str = "class"  # class: M's likeliest reward class; expected: its mean under M
 
     def __post_init__(self) -> None:
         if self.depth < 1 or self.samples < 1:
             raise ValueError(f"depth and samples must be >= 1, got {self.depth}, {self.samples}")
+        if self.reward not in REWARD_KINDS:
+            raise ValueError(
+                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
+            )
+        if self.temperature <= 0:
+            raise ValueError(f"temperature must be > 0, got {self.temperature}")
+
+
+REWARD_KINDS = ("class", "expected")
 
 
 @torch.inference_mode()
@@ -57,8 +75,10 @@ def expectimax_values(
     for _ in range(cfg.depth):
         rows = nodes.repeat_interleave(N_ACTIONS * k, 0)  # (M 4 K, D): node-major, then action
         actions = torch.arange(N_ACTIONS, device=z.device).repeat_interleave(k)  # (4 K,)
-        out = model.step(rows, actions.repeat(len(nodes)), cfg.temperature, generator)
-        levels.append((out.reward, out.done))
+        acts = actions.repeat(len(nodes))
+        out = model.step(rows, acts, cfg.temperature, generator)
+        reward = out.reward if cfg.reward == "class" else expected_reward(model, rows, acts)
+        levels.append((reward, out.done))
         nodes = out.z  # (M 4 K, D)
     value = leaf_values(q, nodes)  # (N (4K)^depth,)
     for reward, done in reversed(levels):
@@ -68,6 +88,15 @@ def expectimax_values(
         q_plan = target.view(-1, N_ACTIONS, k).mean(-1)  # (M, 4)
         value = q_plan.max(-1).values  # (M,)
     return q_plan
+
+
+def expected_reward(model: Dynamics, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+    """M's expected reward (B,) of actions a at z: its reward classes' values weighted by
+    the reward head's probabilities (an ensemble's: the members' mean)."""
+    probs = getattr(model, "reward_probs", None)
+    if probs is None:
+        raise ValueError(f"{type(model).__name__} has no reward probabilities to plan on")
+    return probs(z, a) @ REWARDS.to(z.device, z.dtype)
 
 
 def leaf_values(q: QFunction | None, z: torch.Tensor) -> torch.Tensor:
