@@ -127,6 +127,7 @@ evaluate:  # evaluate (the paper's 10 x 100 protocol, on the test bank)
   plan_samples: 8  # planning: next latents drawn from M per branch
   plan_reward: class  # planning: M's likeliest reward class, or expected (its mean under M)
   plan_temperature: 1.0  # planning: M's sampling temperature (near 0: each component's mean)
+  plan_source: all  # planning: every controller plans, or only this source's (others: C alone)
 
 report:  # report: `wmhri report --check` exits 1 naming each target missed
   targets:

@@ -7,6 +7,9 @@ the episode reaches:
   *read clean* when every showing frame is read as the view it shows.
 - **M's memory**: the give M's reward head scores likeliest to be right there (to go on,
   reward 0, at the first two asks; +5 at the last), on the real [z, h] C reads.
+- **Ties by class**: how often more than one of the six handovers has +5 as its likeliest
+  reward class there (imagination pays C, and the default planner values a branch by, that
+  class: such handovers look alike to them, whatever the odds).
 - **Two interventions** on M's input, replaying the episode's frames and actions from
   h = 0: every frame's z replaced by the centroid of the view it truly shows (clean
   input: if M is then right where it was wrong, V's latents lost the order), or by the
@@ -42,9 +45,10 @@ from wmhri.tasks.sequence import ASK_VIEW, ORDERS, STATES, VIEWS, _key, _view
 from wmhri.vision import encode, nearest, state_centroids
 
 
-def _implied_orders(model, zs, actions, z_ask, gave_views: np.ndarray) -> tuple[int, float]:
+def _implied_orders(model, zs, actions, z_ask, gave_views: np.ndarray) -> tuple[int, float, int]:
     """M's order at the first ask: of the six ways to hand the objects over, the one whose
-    last give M's reward head scores likeliest to pay +5, and that probability. M's h is
+    last give M's reward head scores likeliest to pay +5, that probability, and how many of
+    the six have +5 as their likeliest reward class (above 1, the class alone ties them). M's h is
     stepped from 0 over the earlier frames' (z, action); the asks after each give show
     `gave_views[k]` (the view "object k just given", which the gives alone decide)."""
     h = model.initial_state(1)
@@ -56,8 +60,9 @@ def _implied_orders(model, zs, actions, z_ask, gave_views: np.ndarray) -> tuple[
     for i in range(2):
         h = model.advance(z, gives[:, i], h)[0]
         z = torch.from_numpy(gave_views[gives[:, i].numpy()])
-    p5 = model.reward_probs(z, gives[:, 2], h)[:, HANDOVER_PAYS]
-    return int(p5.argmax()), float(p5.max())
+    probs = model.reward_probs(z, gives[:, 2], h)
+    p5, tied = probs[:, HANDOVER_PAYS], int((probs.argmax(-1) == HANDOVER_PAYS).sum())
+    return int(p5.argmax()), float(p5.max()), tied
 
 
 HANDOVER_PAYS = REWARD_VALUES.index(5)
@@ -92,7 +97,7 @@ def trace(vae_path, train_path, test_path, mdn_path, c_path, episodes=600, seed=
             if s[0] == "ask":
                 gives.append(a)
                 if not s[2]:
-                    row["m_real"], row["m_real_p5"] = _implied_orders(
+                    row["m_real"], row["m_real_p5"], row["plus5_orders"] = _implied_orders(
                         model, real, acts, z, gave_views
                     )
                     row["m_clean"] = _implied_orders(
@@ -162,6 +167,7 @@ def summarise(rows: list[dict]) -> dict:
             "c_follows_m": share([r["c_gives"] == ORDERS[r["m_real"]] for r in asked]),
             "c_first_is_m_first": share([r["c_gives"][0] == ORDERS[r["m_real"]][0] for r in asked]),
             "m_real_p5": share([r["m_real_p5"] for r in asked]),
+            "plus5_tied": share([r["plus5_orders"] > 1 for r in asked]),
         }
 
     out = {"all": block(rows)}

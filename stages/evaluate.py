@@ -27,6 +27,7 @@ from wmhri.runtime import resolve_device
 from wmhri.sources import SOURCES
 
 SPLITS = {"all": None, "train": 0, "val": 1}
+PLAN_SOURCES = ("all", *SOURCES)
 MAX_PLAN_ROWS = 2**20  # model rows at the deepest planning level, per decision
 
 
@@ -97,6 +98,14 @@ def command(
         float,
         typer.Option(help="Planning: M's sampling temperature (near 0: each likeliest mean)."),
     ] = 1.0,
+    plan_source: Annotated[
+        choice(PLAN_SOURCES),
+        typer.Option(
+            help="Planning: plan for the controllers of this source only, the others act on "
+            "C alone (all: every one; e.g. dream, where the baseline reads z alone and "
+            "cannot plan in an rnn M)."
+        ),
+    ] = "all",
     mdn: Annotated[Path, typer.Option(help="Planning: the M to plan in.")] = Path("data/mdn.h5"),
     device: DeviceOption = "auto",
 ) -> None:
@@ -104,9 +113,9 @@ def command(
     test bank (and on the training bank beside it), and the exact policy accuracy."""
     opts = {"runs": runs, "episodes": episodes, "split": split, "seed": seed}
     opts |= {"plan": plan, "plan_samples": plan_samples, "plan_reward": plan_reward}
-    opts["plan_temperature"] = plan_temperature
+    opts |= {"plan_temperature": plan_temperature, "plan_source": plan_source}
     jobs, opts = _jobs(ctx, params, (source, train_seed), (controller, out_path), opts)
-    # plan_cfg: the planner's depth (0: C alone), samples, reward and temperature
+    # plan_cfg: the planner's depth (0: C alone), samples, reward, temperature and source
     runs, episodes, split, seed, *plan_cfg = _checked(jobs, min_success, **opts)
     paths = [
         (
@@ -127,13 +136,13 @@ def command(
     for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
         q, art = load_controller_for(ctrl, vae, v)
         shown = _shown(art, ctrl, banks, (mdn, vae, v), rnn)
-        _check_plan(model, art, ctrl, mdn)
+        plans = _plans_for(art, *plan_cfg)  # the planner's settings for this C, or None
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
-        policy = _policy(q, model, *plan_cfg, seed)
-        result = _evaluate(policy, shown, runs, episodes, seed, bar, deterministic=not plan_cfg[0])
+        policy = _policy(q, model, plans, seed, art, ctrl, mdn)
+        result = _evaluate(policy, shown, runs, episodes, seed, bar, deterministic=not plans)
         result |= {"split": split, "source": art.attrs.get("source")}
         result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
-        result |= _planned(*plan_cfg, mdn)
+        result |= _planned(plans, mdn)
         save_json(out_file, result)
         results.append(result)
         if min_success is not None and result["success_rate"] < min_success:
@@ -181,24 +190,34 @@ def _shown(art, ctrl: Path, banks: list, m: tuple, cache: dict) -> list:
     return banks if rnn is None else [(b, RecurrentObserver(o, rnn), p) for b, o, p in banks]
 
 
-def _policy(q, model, depth: int, samples: int, reward: str, temperature: float, seed: int):
-    """C's greedy policy, or with `depth` an expectimax planner in `model` over C's values."""
-    if not depth:
+def _plans_for(art, depth: int, samples: int, reward: str, temperature: float, source: str):
+    """(depth, samples, reward, temperature) when this C plans, None when it acts alone: no
+    --plan, or --plan-source names another source."""
+    if not depth or source not in ("all", art.attrs.get("source")):
+        return None
+    return depth, samples, reward, temperature
+
+
+def _policy(q, model, plans: tuple | None, seed: int, art, ctrl: Path, mdn: Path):
+    """C's greedy policy, or with `plans` an expectimax planner in `model` over C's values."""
+    if plans is None:
         return greedy_policy(q)
+    _check_plan(model, art, ctrl, mdn)
+    depth, samples, reward, temperature = plans
     cfg = PlanConfig(depth, samples, q.cfg.gamma, temperature, reward)
     return planning_policy(model, q, cfg, torch.Generator().manual_seed(seed))
 
 
-def _planned(depth: int, samples: int, reward: str, temperature: float, mdn: Path) -> dict:
-    if not depth:
+def _planned(plans: tuple | None, mdn: Path) -> dict:
+    if plans is None:
         return {}
-    plan = {"depth": depth, "samples": samples, "reward": reward, "temperature": temperature}
-    return {"plan": plan | {"mdn": str(mdn)}}
+    keys = ("depth", "samples", "reward", "temperature")
+    return {"plan": dict(zip(keys, plans, strict=True)) | {"mdn": str(mdn)}}
 
 
 def _checked(
     jobs, min_success, runs, episodes, split, seed, plan, plan_samples, plan_reward,
-    plan_temperature,
+    plan_temperature, plan_source,
 ):  # fmt: skip
     """The options' values, each checked (a `UsageError` names the first bad one)."""
     for src, _ in jobs:
@@ -206,7 +225,7 @@ def _checked(
             raise UsageError(f"--source must be one of {', '.join(SOURCES)}, got {src!r}")
     check_options("evaluate", split=split, runs=runs, episodes=episodes, seed=seed)
     check_options("evaluate", plan=plan, plan_samples=plan_samples, plan_reward=plan_reward)
-    check_options("evaluate", plan_temperature=plan_temperature)
+    check_options("evaluate", plan_temperature=plan_temperature, plan_source=plan_source)
     if (4 * plan_samples) ** plan > MAX_PLAN_ROWS:
         raise UsageError(
             f"--plan {plan} --plan-samples {plan_samples} steps (4 x {plan_samples})^{plan} "
@@ -215,7 +234,17 @@ def _checked(
     check_range("--seed", seed, 0, 2**32 - 1 - runs)  # run r is seeded seed + r
     if min_success is not None:
         check_range("--min-success", min_success, 0.0, 1.0)
-    return runs, episodes, split, seed, plan, plan_samples, plan_reward, plan_temperature
+    return (
+        runs,
+        episodes,
+        split,
+        seed,
+        plan,
+        plan_samples,
+        plan_reward,
+        plan_temperature,
+        plan_source,
+    )
 
 
 def _evaluate(policy, banks, runs, episodes, seed, bar=None, deterministic=True) -> dict:

@@ -222,17 +222,29 @@ def test_evaluate_plans_in_m_when_asked(cli, controllers, tmp_path):
 
 
 def test_evaluate_plans_on_m_s_expected_reward_when_asked(cli, controllers, tmp_path):
-    """--plan-reward expected and --plan-temperature reach the planner and its record; bad
-    values are refused in one line, writing nothing."""
-    out, common = tmp_path / "e.json", ("--runs", "1", "--episodes", "5", "--plan", "1")
+    """--plan-reward expected and --plan-temperature reach the planner and its record;
+    --plan-source leaves other sources' C's to act alone; bad values are refused in one
+    line, writing nothing."""
+    out, mdn = tmp_path / "e.json", ("--mdn", controllers["mdn"])
+    common = ("--runs", "1", "--episodes", "5", "--plan", "1", *mdn)
     r = _evaluate(
         cli, controllers, controllers["real"], out, *common, "--plan-reward", "expected",
-        *("--plan-temperature", "0.01", "--mdn", controllers["mdn"]),
+        "--plan-temperature", "0.01",
     )  # fmt: skip
     assert r.exit_code == 0, r.output
     plan = json.loads(out.read_text())["plan"]
     assert (plan["reward"], plan["temperature"]) == ("expected", 0.01)
-    for opt, value in (("--plan-reward", "mean"), ("--plan-temperature", "0")):
+    greedy, other = tmp_path / "g.json", tmp_path / "o.json"
+    assert _evaluate(cli, controllers, controllers["real"], greedy, *common[:4]).exit_code == 0
+    r = _evaluate(cli, controllers, controllers["real"], other, *common, "--plan-source", "dream")
+    assert r.exit_code == 0, r.output  # a real C, planning for dream's only: C alone
+    alone, skipped = (json.loads(p.read_text()) for p in (greedy, other))
+    assert "plan" not in skipped and skipped["per_run"] == alone["per_run"]
+    r = _evaluate(cli, controllers, controllers["real"], other, *common, "--plan-source", "real")
+    assert r.exit_code == 0 and json.loads(other.read_text())["plan"]["depth"] == 1
+    for opt, value in (
+        ("--plan-reward", "mean"), ("--plan-temperature", "0"), ("--plan-source", "oracle"),
+    ):  # fmt: skip
         bad = _evaluate(cli, controllers, controllers["real"], tmp_path / "y.json", opt, value)
         assert bad.exit_code == 2 and opt in bad.stderr and not (tmp_path / "y.json").exists()
 

@@ -135,6 +135,7 @@ SCHEMA: dict[str, Any] = {
         "plan_samples": (int, 1, 64),
         "plan_reward": (str, ("class", "expected")),
         "plan_temperature": (float, 0.0, None, OPEN),
+        "plan_source": (str, ("all", "real", "dream", "mixed", "baseline")),
     },
     "report": {"targets": TARGETS},
 }
