@@ -17,21 +17,9 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-from wmhri.report import t_interval
+from restarts_arms import stats
 
 SEEDS = range(10, 15)
-
-
-def stats(values) -> dict:
-    v = np.asarray(values, float)
-    return {
-        "per_m": [round(float(x), 4) for x in v],
-        "mean": float(v.mean()),
-        "std": float(v.std(ddof=1)) if len(v) > 1 else None,
-        "ci95_t": t_interval(v) if len(v) > 1 else None,
-        "worst": float(v.min()),
-    }
 
 
 def success(path: Path) -> float:
