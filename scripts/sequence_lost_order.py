@@ -1,6 +1,6 @@
-"""Who loses the shown order on the sequence task, V or M's memory (README: "Who loses the
-order")? Along a dream C's greedy test-bank episodes (evaluation seed 5000), at every ask
-the episode reaches:
+"""Who loses the shown order on the sequence task: V, M's memory or C (README: "Who loses
+the order")? Along a dream C's greedy test-bank episodes (evaluation seed 5000), at the
+first ask:
 
 - **V's reading**: each showing frame's latent mapped to its nearest view centroid (the
   centroids of V's training bank's training split, as train-vae's probe). An episode is
@@ -20,10 +20,12 @@ The true states score and pick the centroids only (a diagnostic; no learner sees
     OMP_NUM_THREADS=1 .venv/bin/python scripts/sequence_lost_order.py \
         VAE.h5 TRAIN_BANK.h5 TEST_BANK.h5 MDN.h5 C.h5 [EPISODES [OUT.json]]
 
-Prints, over all episodes, split by read clean or not, and per order (split the same way):
-the episodes, C's success, the read-clean share, and per ask the episodes that reached it
-and the shares right for C's give and M's implied give on each input; then V's misreads of
-the showing frames. OUT.json gets the same figures.
+Prints, over all episodes, split by read clean or not and by C's failures, and per order
+(split the same way): the episodes, C's success, the read-clean share, of those that reached
+the ask the shares where M's order is the shown one on each input, where C handed over in
+M's order, and where two or more handovers tie at +5; then V's misreads of the showing
+frames. OUT.json gets the same figures. (On C's failed episodes, "M right" and "C followed
+M" add to at most 1: they are not separate evidence.)
 """
 
 from __future__ import annotations

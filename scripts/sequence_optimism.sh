@@ -10,8 +10,9 @@
 # DIR holds the variant's data/ (images.h5, test-images.h5, vae.h5 and collect's
 # transitions.h5: `dvc repro collect generate-test-images` of the README's variant command
 # with `-S seed=SEED`); PARAMS (default DIR/params.yaml) is that run's params file (one that
-# predates `iterate.optimism`, `mdn.resample`, `mdn.fit_on` or `mdn.balance` needs the key
-# added: 0, bootstrap, train and 0 were the behaviour before them). The rounds' M's follow
+# predates `iterate.optimism`, `mdn.resample`, `mdn.fit_on`, `mdn.balance`,
+# `controller.restarts` or `evaluate.plan_reward`/`plan_temperature`/`plan_source` needs the
+# key added: 0, bootstrap, train, 0, 1 and class/1.0/all were the behaviour before them). The rounds' M's follow
 # the file's mdn section; the last M follows sequence_m.sh's FIT_ON and BALANCE (defaults
 # train and 0, whatever the file says). Every command runs from OUT, so a DIR
 # that is a clone of another commit lends data, not code. One torch thread, as measured.

@@ -3,8 +3,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from wmhri.errors import WmhriError
-from wmhri.params import load_params
+from wmhri.errors import UsageError, WmhriError
+from wmhri.params import check_options, load_params
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -178,3 +178,10 @@ def test_restarts_need_the_pipeline_seeds_that_far_apart(cli, tmp_path):
         assert "overlapping seed 11's" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "data").exists()
     assert cli("check-params", _write(tmp_path, restarts(2, [13, 10, 15]))).exit_code == 0
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf")])
+def test_a_float_option_that_is_not_finite_is_refused(value):
+    """NaN passes every comparison, so a range check alone would let it through."""
+    with pytest.raises(UsageError, match="--plan-temperature must be a finite number"):
+        check_options("evaluate", plan_temperature=value)

@@ -3,6 +3,7 @@ import pytest
 import torch
 
 from wmhri.controller import ControllerConfig, QNet
+from wmhri.dropout import DropoutWorldModel
 from wmhri.ensemble import EnsembleWorldModel
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
@@ -234,7 +235,7 @@ class Odds:
         reward = torch.tensor(REWARD_VALUES, dtype=torch.float32)[self.probs[a].argmax(-1)]
         return Step(z, reward, torch.ones(len(z), dtype=torch.bool))
 
-    def reward_probs(self, z, a):
+    def reward_probs(self, z, a, generator=None):
         return self.probs[a]
 
 
@@ -283,7 +284,11 @@ def test_expected_reward_needs_the_models_probabilities():
 
 @pytest.mark.parametrize(
     ("bad", "match"),
-    [({"reward": "mean"}, "reward must be one of class, expected"), ({"temperature": 0}, "> 0")],
+    [
+        ({"reward": "mean"}, "reward must be one of class, expected"),
+        ({"temperature": 0}, "> 0"),
+        ({"temperature": float("nan")}, "finite"),
+    ],
 )
 def test_plan_config_refuses_an_unknown_reward_or_a_zero_temperature(bad, match):
     with pytest.raises(ValueError, match=match):
@@ -292,3 +297,13 @@ def test_plan_config_refuses_an_unknown_reward_or_a_zero_temperature(bad, match)
 
 def _gen(seed: int) -> torch.Generator:
     return torch.Generator().manual_seed(seed)
+
+
+def test_expected_reward_of_mc_dropout_is_seeded_by_the_planners_generator():
+    torch.manual_seed(0)
+    cfg = MDNConfig(latent=4, components=4, hidden=16, ensemble=3, uncertainty="dropout")
+    model = DropoutWorldModel(cfg)
+    z, a = torch.randn(5, 4, generator=_gen(9)), torch.tensor([0, 1, 2, 3, 0])
+    first = expected_reward(model, z, a, _gen(3))
+    assert first.shape == (5,) and torch.equal(first, expected_reward(model, z, a, _gen(3)))
+    assert not torch.equal(first, expected_reward(model, z, a, _gen(4)))  # other masks

@@ -134,10 +134,13 @@ class EnsembleWorldModel(nn.Module):
         return EnsembleStep(*(t.to(z.device) for t in out))
 
     @torch.no_grad()
-    def reward_probs(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+    def reward_probs(
+        self, z: torch.Tensor, a: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
         """The members' mean P(reward class) (B, 4) of action a at z (the planner's
-        expected reward; MC dropout: over fresh masks)."""
-        return self.raw(self._input(z, a))[1].softmax(-1).mean(0)
+        expected reward; MC dropout: over masks drawn from `generator`, as `step`'s)."""
+        device = self.reward[0].weight.device
+        return self.raw(self._input(z.to(device), a.to(device)), generator)[1].softmax(-1).mean(0)
 
     def raw(
         self, x: torch.Tensor, generator: torch.Generator | None = None

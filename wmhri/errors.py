@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 
 class WmhriError(Exception):
     """A problem the user can fix: bad input (exit code 1) or bad usage (exit code 2)."""
@@ -31,7 +33,10 @@ def check_range(
     *,
     low_open: bool = False,
 ) -> None:
-    """Raise a `UsageError` naming option `name` unless `low <= value <= high`."""
+    """Raise a `UsageError` naming option `name` unless `low <= value <= high` (and, for
+    a float, unless it is finite: NaN passes every comparison)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UsageError(f"{name} must be a finite number, got {value}")
     if low is not None and (value <= low if low_open else value < low):
         bound = f"> {low}" if low_open else f">= {low}"
         raise UsageError(f"{name} must be {bound}, got {value}")

@@ -99,9 +99,13 @@ class WorldModel(nn.Module):
         return self.reward(x), self.done(x).squeeze(-1)
 
     @torch.no_grad()
-    def reward_probs(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        """P(reward class) (B, 4) of action a at z (the planner's expected reward)."""
-        return self.heads(z, a)[0].softmax(-1)
+    def reward_probs(
+        self, z: torch.Tensor, a: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """P(reward class) (B, 4) of action a at z (the planner's expected reward; one M
+        draws nothing, so `generator` is unused)."""
+        device = self.reward[0].weight.device
+        return self.heads(z.to(device), a.to(device))[0].softmax(-1)
 
     @torch.inference_mode()
     def step(

@@ -21,6 +21,7 @@ the order"). A temperature near 0 makes each sample the likeliest component's me
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -53,8 +54,8 @@ class PlanConfig:
             raise ValueError(
                 f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
             )
-        if self.temperature <= 0:
-            raise ValueError(f"temperature must be > 0, got {self.temperature}")
+        if not math.isfinite(self.temperature) or self.temperature <= 0:
+            raise ValueError(f"temperature must be finite and > 0, got {self.temperature}")
 
 
 REWARD_KINDS = ("class", "expected")
@@ -77,7 +78,9 @@ def expectimax_values(
         actions = torch.arange(N_ACTIONS, device=z.device).repeat_interleave(k)  # (4 K,)
         acts = actions.repeat(len(nodes))
         out = model.step(rows, acts, cfg.temperature, generator)
-        reward = out.reward if cfg.reward == "class" else expected_reward(model, rows, acts)
+        reward = (
+            out.reward if cfg.reward == "class" else expected_reward(model, rows, acts, generator)
+        )
         levels.append((reward, out.done))
         nodes = out.z  # (M 4 K, D)
     value = leaf_values(q, nodes)  # (N (4K)^depth,)
@@ -90,13 +93,16 @@ def expectimax_values(
     return q_plan
 
 
-def expected_reward(model: Dynamics, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+def expected_reward(
+    model: Dynamics, z: torch.Tensor, a: torch.Tensor, generator: torch.Generator | None = None
+) -> torch.Tensor:
     """M's expected reward (B,) of actions a at z: its reward classes' values weighted by
-    the reward head's probabilities (an ensemble's: the members' mean)."""
+    the reward head's probabilities (an ensemble's: the members' mean; MC dropout's: over
+    masks drawn from `generator`, as its `step` draws them)."""
     probs = getattr(model, "reward_probs", None)
     if probs is None:
         raise ValueError(f"{type(model).__name__} has no reward probabilities to plan on")
-    return probs(z, a) @ REWARDS.to(z.device, z.dtype)
+    return probs(z, a, generator).to(z.device, z.dtype) @ REWARDS.to(z.device, z.dtype)
 
 
 def leaf_values(q: QFunction | None, z: torch.Tensor) -> torch.Tensor:

@@ -433,8 +433,13 @@ class WithState:
         """C's inputs at the start of episodes from latents z (B, D): h = 0."""
         return np.concatenate([z, np.zeros((len(z), self.model.memory), z.dtype)], 1)
 
-    def reward_probs(self, x: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
-        """M's P(reward class) (B, 4) of action a at C's input x = [z, h]."""
+    def reward_probs(
+        self, x: torch.Tensor, a: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
+        """M's P(reward class) (B, 4) of action a at C's input x = [z, h] (an rnn M draws
+        nothing here, so `generator` is unused)."""
+        device = self.model.cell.weight_ih.device if hasattr(self.model, "cell") else x.device
+        x, a = x.to(device), a.to(device)
         return self.model.reward_probs(x[:, : self.latent], a, x[:, self.latent :])
 
     def step(
