@@ -14,9 +14,9 @@ expanded, so that every level stays one rectangular batch; their values are mask
 r is M's most likely reward class (`reward="class"`, what imagination pays C), or its
 expected reward under the reward head's probabilities (`reward="expected"`). The second
 tells apart two branches whose likeliest class is the same but whose odds are not: on the
-sequence task M's head can name +5 for two handover orders after one showing, at 0.99 for
-the one shown and 0.6 for another, and the class alone then ties them (README: "Who loses
-the order"). A temperature near 0 makes each sample the likeliest component's mean.
+sequence task M's head can name +5 as the likeliest class of two handover orders after one
+showing, at 0.99 for the one shown and less for another, and the class alone then ties
+them (README: "Who loses the order"). A temperature near 0 makes each sample the likeliest component's mean.
 """
 
 from __future__ import annotations
