@@ -165,6 +165,19 @@ def test_planning_in_an_rnn_m_carries_h_and_needs_a_c_that_reads_it(cli, memory_
     result = cli("evaluate", "--controller", z_only, *plan, "--out", tmp_path / "f.json")
     _refused(result, "--plan", "rnn M", "reads z alone", code=2)
     assert not (tmp_path / "f.json").exists()
+    # planning for the dream source only: the z-only (real) C acts alone, as without --plan
+    alone, skipped = tmp_path / "a.json", tmp_path / "s.json"
+    result = cli("evaluate", "--controller", z_only, *plan[:6], *plan[10:], "--out", alone)
+    assert result.exit_code == 0, result.output
+    result = cli("evaluate", "--controller", z_only, *plan, "--plan-source", "dream",
+                 "--out", skipped)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    alone, skipped = (json.loads(p.read_text()) for p in (alone, skipped))
+    assert "plan" not in skipped and skipped["per_run"] == alone["per_run"]
+    result = cli("evaluate", "--controller", memory_chain["dream"], *plan, "--plan-source",
+                 "dream", "--plan-reward", "expected", "--out", out)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert json.loads(out.read_text())["plan"]["reward"] == "expected"  # dream's C plans
 
 
 def test_a_controller_of_another_task_is_refused(cli, memory_chain, chain, tmp_path):
