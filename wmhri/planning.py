@@ -16,7 +16,8 @@ expected reward under the reward head's probabilities (`reward="expected"`). The
 tells apart two branches whose likeliest class is the same but whose odds are not: on the
 sequence task M's head can name +5 as the likeliest class of two handover orders after one
 showing, at 0.99 for the one shown and less for another, and the class alone then ties
-them (README: "Who loses the order"). A temperature near 0 makes each sample the likeliest component's mean.
+them (README: "Who loses the order"). A temperature near 0 makes each sample the
+likeliest component's mean.
 """
 
 from __future__ import annotations
