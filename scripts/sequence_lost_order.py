@@ -47,15 +47,20 @@ from wmhri.tasks.sequence import ASK_VIEW, ORDERS, STATES, VIEWS, _key, _view
 from wmhri.vision import encode, nearest, state_centroids
 
 
-def _implied_orders(model, zs, actions, z_ask, gave_views: np.ndarray) -> tuple[int, float, int]:
-    """M's order at the first ask: of the six ways to hand the objects over, the one whose
-    last give M's reward head scores likeliest to pay +5, that probability, and how many of
-    the six have +5 as their likeliest reward class (above 1, the class alone ties them). M's h is
-    stepped from 0 over the earlier frames' (z, action); the asks after each give show
-    `gave_views[k]` (the view "object k just given", which the gives alone decide)."""
+def _replayed(model, zs: list[np.ndarray], actions: list[int]) -> torch.Tensor:
+    """M's h (1, H) stepped from 0 over frames' (z, action): an intervention's input."""
     h = model.initial_state(1)
     for z, a in zip(zs, actions, strict=True):
         h = model.advance(torch.from_numpy(z[None]), torch.tensor([a]), h)[0]
+    return h
+
+
+def _implied_orders(model, h, z_ask, gave_views: np.ndarray) -> tuple[int, float, int]:
+    """M's order at the first ask, from its h (1, H) there: of the six ways to hand the
+    objects over, the one whose last give M's reward head scores likeliest to pay +5, that
+    probability, and how many of the six have +5 as their likeliest reward class (above 1,
+    the class alone ties them). The asks after each give show `gave_views[k]` (the view
+    "object k just given", which the gives alone decide)."""
     h, n = h.expand(len(ORDERS), -1), len(ORDERS)
     gives = torch.tensor(ORDERS)  # (6, 3)
     z = torch.from_numpy(np.repeat(z_ask[None], n, 0))
@@ -79,7 +84,9 @@ def trace(vae_path, train_path, test_path, mdn_path, c_path, episodes=600, seed=
     train = ImageBank.load(train_path, split=0)
     centroids = state_centroids(encode(v, train.images)[0], train.states, len(VIEWS))
     gave_views = centroids[ASK_VIEW + 1 : ASK_VIEW + 1 + len(ORDERS[0])]
-    q, model = recurrent_controller_paths(c_path, mdn_path, vae_path, v)
+    q, model = recurrent_controller(
+        Path(c_path).parent, Path(c_path), v, Path(mdn_path), Path(vae_path)
+    )
     test_mu = Observer(v, bank.images).latents
     env = HRIEnv(task="sequence", image_bank=bank)
     env.reset(seed=seed)
@@ -87,7 +94,7 @@ def trace(vae_path, train_path, test_path, mdn_path, c_path, episodes=600, seed=
     for _ in range(episodes):
         _, info = env.reset()
         h = model.initial_state(1)
-        real, clean_in, read_in, acts, gives = [], [], [], [], []
+        clean_in, read_in, acts, gives = [], [], [], []
         row = {"clean": True, "m_real": None, "m_clean": None, "m_read": None}
         while True:
             s = STATES[info["state"]]
@@ -100,18 +107,17 @@ def trace(vae_path, train_path, test_path, mdn_path, c_path, episodes=600, seed=
                 gives.append(a)
                 if not s[2]:
                     row["m_real"], row["m_real_p5"], row["plus5_orders"] = _implied_orders(
-                        model, real, acts, z, gave_views
+                        model, h, z, gave_views
                     )
-                    row["m_clean"] = _implied_orders(
-                        model, clean_in, acts, centroids[true], gave_views
-                    )[0]
-                    row["m_read"] = _implied_orders(
-                        model, read_in, acts, centroids[read], gave_views
-                    )[0]
+                    for key, zs, z_ask in (
+                        ("m_clean", clean_in, centroids[true]),
+                        ("m_read", read_in, centroids[read]),
+                    ):
+                        h_in = _replayed(model, zs, acts)
+                        row[key] = _implied_orders(model, h_in, z_ask, gave_views)[0]
             else:
                 confusion[(VIEWS_NAMES[true], VIEWS_NAMES[read])] += 1
                 row["clean"] &= read == true
-            real.append(z)
             clean_in.append(centroids[true])
             read_in.append(centroids[read])
             acts.append(a)
@@ -135,16 +141,6 @@ VIEWS_NAMES = (
     "ask-gave2",
     "ask-gave3",
 )
-
-
-def recurrent_controller_paths(c_path, mdn_path, vae_path, v):
-    """`recurrent_controller` for explicit paths (it reads DIR/m4.h5 and DIR/vae.h5)."""
-    import tempfile
-
-    with tempfile.TemporaryDirectory() as d:
-        Path(d, "m4.h5").symlink_to(Path(mdn_path).resolve())
-        Path(d, "vae.h5").symlink_to(Path(vae_path).resolve())
-        return recurrent_controller(Path(d), Path(c_path), v)
 
 
 def summarise(rows: list[dict]) -> dict:

@@ -25,12 +25,14 @@ from wmhri.rollout import Observer, RecurrentObserver, run_episodes
 from wmhri.tasks.sequence import STATES, _key
 
 
-def recurrent_controller(d: Path, controller: Path, v):
+def recurrent_controller(d: Path, controller: Path, v, mdn: Path | None = None, vae=None):
     """C and the rnn M whose h it reads, with evaluate's checks (C reads [z, h] of an rnn M,
-    and that M is the one it was trained with); a one-line exit otherwise."""
-    q, art = load_controller_for(controller, d / "vae.h5", v)
+    and that M is the one it was trained with); a one-line exit otherwise. M and V are
+    DIR's m4.h5 and vae.h5 unless `mdn` and `vae` name them."""
+    mdn, vae = mdn or d / "m4.h5", vae or d / "vae.h5"
+    q, art = load_controller_for(controller, vae, v)
     try:
-        model = memory_model_for(art, controller, d / "m4.h5", d / "vae.h5", v, {})
+        model = memory_model_for(art, controller, mdn, vae, v, {})
     except WmhriError as exc:
         raise SystemExit(f"error: {exc}") from None
     if model is None:
