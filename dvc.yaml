@@ -371,6 +371,7 @@ stages:
         - controller.act_plan_samples
         - controller.optimism
         - controller.restarts
+        - controller.dream_reward
         - controller.probe_every
         - controller.sources.${item.source}
     outs:
@@ -448,6 +449,7 @@ stages:
         - controller.act_plan_samples
         - controller.optimism
         - controller.restarts
+        - controller.dream_reward
         - controller.probe_every
         - controller.sources.real
     outs:
@@ -524,6 +526,7 @@ stages:
       - controller.act_plan_samples
       - controller.optimism
       - controller.restarts
+      - controller.dream_reward
       - controller.probe_every
       - controller.sources.dream
     outs:

@@ -352,3 +352,29 @@ def test_restarts_are_for_the_dream_source_and_at_least_one(cli, controllers, tm
         r = cli("train-controller", *args, "--out", out)
         assert r.exit_code == 2 and message in r.stderr, r.output
         assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_dream_reward_expected_trains_another_c_and_is_recorded(cli, controllers, tmp_path):
+    """--dream-reward expected pays C M's expected reward: the same seed learns another C
+    than on M's likeliest class, the artefact records which, and the dream's successes
+    still count the class (the tiny M never pays a handover: 0 in M for both)."""
+    q_class, m_class, _ = _dream(cli, controllers, tmp_path, "class", "--seed", "3")
+    q_exp, m_exp, r = _dream(cli, controllers, tmp_path, "exp", "--seed", "3",
+                             "--dream-reward", "expected")  # fmt: skip
+    assert artefacts.read(tmp_path / "exp.h5", "controller").params["dream_reward"] == "expected"
+    assert artefacts.read(tmp_path / "class.h5", "controller").params["dream_reward"] == "class"
+    pairs = zip(q_class.state_dict().values(), q_exp.state_dict().values(), strict=True)
+    assert not all(torch.equal(x, y) for x, y in pairs)
+    assert m_exp["imagined_success"] == m_class["imagined_success"] == 0.0
+    assert m_exp["imagined_transitions"] > 0
+
+
+def test_dream_reward_is_for_the_dream_source_and_a_known_kind(cli, controllers, tmp_path):
+    out = tmp_path / "c.h5"
+    for args, message in (
+        (("--source", "real", "--dream-reward", "expected"), "--dream-reward applies to"),
+        (("--source", "dream", "--dream-reward", "mean"), "--dream-reward must be one of"),
+    ):
+        r = cli("train-controller", *args, "--out", out)
+        assert r.exit_code == 2 and message in r.stderr, r.output
+        assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()

@@ -17,7 +17,7 @@ from wmhri.imagination import (
     train_in_dream,
     untried_pairs,
 )
-from wmhri.model import Step
+from wmhri.model import REWARDS, Step
 from wmhri.rollout import Observer
 from wmhri.task import (
     HANDOVER,
@@ -402,6 +402,62 @@ def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():
                               optimism=hope._replace(reward=2.0))  # fmt: skip
     assert set(curve.returns) == {5.0, 2.0}
     assert curve.successes == [r == 5.0 for r in curve.returns]
+
+
+class _TwoHandovers:
+    """One state; M's reward head for actions 0-3: P(+5) 0.9, 0.55, 0, 0 (the rest -5),
+    every action ends the episode. Its likeliest class pays +5 for both of the first two
+    (the tie a sequence M's head left between two handovers), its mean 4.0 and 0.5."""
+
+    P5 = torch.tensor([0.9, 0.55, 0.0, 0.0])
+
+    def reward_probs(self, z, a, generator=None):
+        probs = torch.zeros(len(a), len(REWARDS))
+        probs[:, REWARDS.tolist().index(5.0)] = self.P5[a]
+        probs[:, REWARDS.tolist().index(-5.0)] = 1 - self.P5[a]
+        return probs
+
+    def step(self, z, a, temperature=1.0, generator=None):
+        r = REWARDS[self.reward_probs(z, a).argmax(-1)]
+        return Step(z.clone(), r, torch.ones(len(a), dtype=torch.bool))
+
+
+@pytest.mark.parametrize("reward", ["class", "expected"])
+def test_dream_reward_pays_c_the_class_or_the_heads_mean_and_counts_successes_by_class(reward):
+    """C learns M's likeliest class (+5 for both near handovers: nothing tells them apart)
+    or its expected reward (4.0 against 0.5: C prefers the likelier); either way the curve
+    counts an end on the +5 class as the success and records the class's return."""
+    agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=1), np.random.default_rng(0))
+    seen, observe = [], agent.observe
+    agent.observe = lambda *args: seen.append(args) or observe(*args)
+    cfg = DreamConfig(parallel=8, reward=reward)
+    curve, _ = train_in_dream(agent, _TwoHandovers(), np.ones((1, 1), np.float32), 400, cfg,
+                              torch.Generator().manual_seed(0))  # fmt: skip
+    _, a, r, _, _ = map(np.concatenate, zip(*seen, strict=True))
+    paid = {0: 5.0, 1: 5.0, 2: -5.0, 3: -5.0} if reward == "class" else {
+        0: 4.0, 1: 0.5, 2: -5.0, 3: -5.0}  # fmt: skip
+    assert set(a.tolist()) == {0, 1, 2, 3}
+    assert all(np.allclose(r[a == k], v) for k, v in paid.items())
+    assert set(curve.returns) == {5.0, -5.0}  # the class's return, whatever C learns
+    assert curve.successes == [ret == 5.0 for ret in curve.returns]
+    if reward == "expected":
+        assert agent.greedy(np.ones((1, 1), np.float32)).tolist() == [0]
+
+
+def test_dream_reward_must_be_a_known_kind():
+    with pytest.raises(ValueError, match="reward must be one of class, expected"):
+        DreamConfig(reward="mean")
+
+
+def test_an_expected_reward_needs_ms_reward_probabilities():
+    class NoHead:
+        def step(self, z, a, temperature=1.0, generator=None):
+            return Step(z, torch.zeros(len(z)), torch.ones(len(z), dtype=torch.bool))
+
+    agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=1), np.random.default_rng(0))
+    with pytest.raises(ValueError, match="NoHead has no reward probabilities"):
+        train_in_dream(agent, NoHead(), np.ones((1, 1), np.float32), 5,
+                       DreamConfig(parallel=2, reward="expected"), torch.Generator())  # fmt: skip
 
 
 class _Corridor:

@@ -14,7 +14,7 @@ import numpy as np
 import torch
 
 from wmhri.controller import DQN
-from wmhri.model import Step
+from wmhri.model import REWARDS, Step
 from wmhri.task import REWARD_HANDOVER
 
 # Optimism: an imagined (z, a) is untried when no real latent this close to z took a (on
@@ -22,6 +22,10 @@ from wmhri.task import REWARD_HANDOVER
 # on the sequence task's [z, h] it flags the right give M's data never held on 98% of its
 # visits, and the optimal action elsewhere on 0.7%: scripts/known_pairs.py).
 KNOWN_RADIUS = 1.0
+# What an imagined step pays C: the value of M's likeliest reward class (the paper's), or
+# the classes' values weighted by M's reward head (where two classes are near even, C
+# learns the odds, not the tie-break)
+REWARD_KINDS = ("class", "expected")
 
 
 def episodes_to_solve(successes: list[bool], window: int = 20) -> int | None:
@@ -90,6 +94,13 @@ class DreamConfig:
     parallel: int = 32  # imagined episodes stepped together in one batch
     max_steps: int = 30  # an imagined episode is cut after this many steps
     temperature: float = 1.0  # M's sampling temperature
+    reward: str = "class"  # what an imagined step pays C (REWARD_KINDS)
+
+    def __post_init__(self) -> None:
+        if self.reward not in REWARD_KINDS:
+            raise ValueError(
+                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
+            )
 
 
 def rollout(
@@ -136,7 +147,10 @@ def train_in_dream(
 
     `parallel` imagined episodes advance together; each finished one is replaced by a new
     episode seeded from a real initial-state latent, until `episodes` have finished. With
-    `optimism`, an untried pair pays its reward and ends the episode (`Optimism`).
+    `optimism`, an untried pair pays its reward and ends the episode (`Optimism`). With
+    `cfg.reward` "expected", C learns each step's expected reward under M's reward head;
+    the curve's returns and successes stay M's likeliest class (a success: an end on the
+    handover's +5), so both kinds are scored alike.
     """
     rng, b = agent.rng, cfg.parallel
     z0 = initial[rng.integers(0, len(initial), b)]  # (B, D)
@@ -150,10 +164,14 @@ def train_in_dream(
     def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> bool:
         z_next, r, done = out.z.numpy(), out.reward.numpy(), out.done.numpy()
         won = done & (r == REWARD_HANDOVER)  # an optimistic end is no success
+        paid = r if cfg.reward == "class" else expected_reward(model, z, a, gen).numpy()
         if optimism is not None:
             new = untried_pairs(optimism.known, optimism.known_actions, z, a).numpy()
-            r, done, won = np.where(new, np.float32(optimism.reward), r), done | new, won & ~new
-        agent.observe(z.numpy(), a.numpy(), r, z_next, done.astype(np.float32))
+            hope = np.float32(optimism.reward)
+            r, paid = np.where(new, hope, r), np.where(new, hope, paid)
+            done, won = done | new, won & ~new
+        paid, ended = paid.astype(np.float32), done.astype(np.float32)
+        agent.observe(z.numpy(), a.numpy(), paid, z_next, ended)
         imagined[0] += b
         ret[:], t[:] = ret + r, t + 1
         finished[:] = done | (t >= cfg.max_steps)
@@ -173,6 +191,18 @@ def train_in_dream(
 
     rollout(model, torch.from_numpy(z0), choose, cfg.temperature, gen, on_step, restart)
     return curve, imagined[0]
+
+
+def expected_reward(
+    model: Dynamics, z: torch.Tensor, a: torch.Tensor, generator: torch.Generator | None = None
+) -> torch.Tensor:
+    """M's expected reward (B,) of actions a at z: its reward classes' values weighted by
+    the reward head's probabilities (an ensemble's: the members' mean; MC dropout's: over
+    masks drawn from `generator`, as its `step` draws them)."""
+    probs = getattr(model, "reward_probs", None)
+    if probs is None:
+        raise ValueError(f"{type(model).__name__} has no reward probabilities to weigh")
+    return probs(z, a, generator).to(z.device, z.dtype) @ REWARDS.to(z.device, z.dtype)
 
 
 def imagined_success(

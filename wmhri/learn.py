@@ -76,6 +76,7 @@ class Settings:
     optimism: float = DynaConfig.optimism  # mixed, dream: reward for an untried pair (0: off)
     train_model: bool = False  # real: also grow M online, as the paper did
     restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
+    dream_reward: str = DreamConfig.reward  # dream: M's likeliest reward class, or its mean
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
 
@@ -92,6 +93,12 @@ class Settings:
             raise UsageError(
                 f"--restarts applies to --source dream only (it keeps the C that does best "
                 f"inside M); give --source dream or leave --restarts at 1, got {self.restarts}"
+            )
+        if self.dream_reward != "class" and self.source != "dream":
+            raise UsageError(
+                f"--dream-reward applies to --source dream only (what an imagined step pays "
+                f"C); give --source dream or leave --dream-reward at class, "
+                f"got {self.dream_reward!r}"
             )
         d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
         s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
@@ -134,8 +141,9 @@ def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
     `controller.optimism` is mixed's: the dream source takes optimism on the command line
     only (`iterate --optimism`), with the transitions M learnt from. `controller.restarts`
-    is the dream source's alone."""
-    skip = {"sources", "optimism"} if source == "dream" else {"sources", "restarts"}
+    and `controller.dream_reward` are the dream source's alone."""
+    dream_only = {"restarts", "dream_reward"}
+    skip = {"sources", "optimism"} if source == "dream" else {"sources", *dream_only}
     shared = {k: v for k, v in params["controller"].items() if k not in skip}
     own = {k: v for k, v in params["controller"]["sources"][source].items() if k != "needs"}
     return shared | own
@@ -248,7 +256,7 @@ def learn(
 
     probe = accuracy if get_task(bank.task).observable and not recurrent else None
     if s.source == "dream":
-        dream = DreamConfig(parallel=s.parallel, temperature=s.temperature)
+        dream = DreamConfig(parallel=s.parallel, temperature=s.temperature, reward=s.dream_reward)
         dynamics = WithState(model) if recurrent else model
         start = dynamics.start(initial) if recurrent else initial
         hope = None

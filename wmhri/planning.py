@@ -30,8 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from wmhri.imagination import Dynamics
-from wmhri.model import REWARDS
+from wmhri.imagination import REWARD_KINDS, Dynamics, expected_reward
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS
 
@@ -57,9 +56,6 @@ class PlanConfig:
             )
         if not math.isfinite(self.temperature) or self.temperature <= 0:
             raise ValueError(f"temperature must be finite and > 0, got {self.temperature}")
-
-
-REWARD_KINDS = ("class", "expected")
 
 
 @torch.inference_mode()
@@ -92,18 +88,6 @@ def expectimax_values(
         q_plan = target.view(-1, N_ACTIONS, k).mean(-1)  # (M, 4)
         value = q_plan.max(-1).values  # (M,)
     return q_plan
-
-
-def expected_reward(
-    model: Dynamics, z: torch.Tensor, a: torch.Tensor, generator: torch.Generator | None = None
-) -> torch.Tensor:
-    """M's expected reward (B,) of actions a at z: its reward classes' values weighted by
-    the reward head's probabilities (an ensemble's: the members' mean; MC dropout's: over
-    masks drawn from `generator`, as its `step` draws them)."""
-    probs = getattr(model, "reward_probs", None)
-    if probs is None:
-        raise ValueError(f"{type(model).__name__} has no reward probabilities to plan on")
-    return probs(z, a, generator).to(z.device, z.dtype) @ REWARDS.to(z.device, z.dtype)
 
 
 def leaf_values(q: QFunction | None, z: torch.Tensor) -> torch.Tensor:
