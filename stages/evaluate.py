@@ -131,14 +131,20 @@ def command(
     if own_images is not None:
         _, own = load_vae_and_bank(vae, own_images, None, dev, test_bank_ok=True)
         banks.append((own, Observer(v, own.images), own_images))
-    model = _planning_model(mdn, vae, v) if plan_cfg[0] else None
+    # every C and its planner's settings (or None) first, so a C that cannot plan is
+    # refused before any is evaluated, and M is loaded only when some C plans in it
+    loaded = [load_controller_for(ctrl, vae, v) for ctrl, _ in paths]
+    plans_of = [_plans_for(art, *plan_cfg) for _, art in loaded]
+    model = _planning_model(mdn, vae, v) if any(plans_of) else None
+    for (ctrl, _), (_, art), plans in zip(paths, loaded, plans_of, strict=True):
+        if plans:
+            _check_plan(model, art, ctrl, mdn)
     results, below, rnn = [], [], {}
-    for ctrl, out_file in progress(paths, len(paths), "evaluate") if params else paths:
-        q, art = load_controller_for(ctrl, vae, v)
+    todo = progress(paths, len(paths), "evaluate") if params else paths
+    for (ctrl, out_file), (q, art), plans in zip(todo, loaded, plans_of, strict=True):
         shown = _shown(art, ctrl, banks, (mdn, vae, v), rnn)
-        plans = _plans_for(art, *plan_cfg)  # the planner's settings for this C, or None
         bar = None if params else (lambda it, n: progress(it, n, "evaluate"))
-        policy = _policy(q, model, plans, seed, art, ctrl, mdn)
+        policy = _policy(q, model, plans, seed)
         result = _evaluate(policy, shown, runs, episodes, seed, bar, deterministic=not plans)
         result |= {"split": split, "source": art.attrs.get("source")}
         result |= {"train_seed": art.params.get("seed"), "controller": str(ctrl)}
@@ -198,11 +204,10 @@ def _plans_for(art, depth: int, samples: int, reward: str, temperature: float, s
     return depth, samples, reward, temperature
 
 
-def _policy(q, model, plans: tuple | None, seed: int, art, ctrl: Path, mdn: Path):
+def _policy(q, model, plans: tuple | None, seed: int):
     """C's greedy policy, or with `plans` an expectimax planner in `model` over C's values."""
     if plans is None:
         return greedy_policy(q)
-    _check_plan(model, art, ctrl, mdn)
     depth, samples, reward, temperature = plans
     cfg = PlanConfig(depth, samples, q.cfg.gamma, temperature, reward)
     return planning_policy(model, q, cfg, torch.Generator().manual_seed(seed))

@@ -348,3 +348,57 @@ def test_a_params_files_dream_reward_reaches_a_dream_c_in_an_rnn_m(cli, memory_c
         qs[kind] = load_controller(out)[0]
     pairs = zip(*(q.state_dict().values() for q in qs.values()), strict=True)
     assert not all(torch.equal(x, y) for x, y in pairs)
+
+
+def test_evaluate_refuses_a_c_that_cannot_plan_before_evaluating_any(
+    cli, memory_chain, tmp_path, monkeypatch
+):
+    """evaluate --params with --plan in an rnn M and plan_source all: the z-only baseline C
+    cannot plan there, so the run is refused before any C is evaluated (no figures
+    written); with plan_source dream the others act alone and all four are evaluated."""
+    d = memory_chain
+    z_only = tmp_path / "z.h5"
+    result = cli("train-controller", "--task", "memory", "--source", "baseline", "--episodes",
+                 "2", "--images", d["images"], "--vae", d["vae"], "--out", z_only, "--metrics",
+                 tmp_path / "z.json", "--plots", tmp_path)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "data" / "controllers").mkdir(parents=True)
+    for src, path in (("real", d["real"]), ("dream", d["dream"]), ("mixed", d["mixed"]),
+                      ("baseline", z_only)):  # fmt: skip
+        (tmp_path / "data" / "controllers" / f"{src}-10.h5").symlink_to(path)
+    p = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
+    p["task"], p["mdn"]["arch"], p["seeds"] = "memory", "rnn", [10]
+    for src in ("real", "mixed"):
+        p["controller"]["sources"][src]["needs"] = "data/mdn.h5"
+    p["evaluate"] |= {"runs": 1, "episodes": 2, "plan": 1, "plan_samples": 2}
+    args = ("evaluate", "--params", "p.yaml", "--vae", d["vae"], "--images", d["test"],
+            "--mdn", d["mdn"])  # fmt: skip
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(p))
+    result = cli(*args)
+    _refused(result, "--plan", "baseline-10.h5 reads z alone", code=2)
+    assert not [f for f in tmp_path.glob("data/metrics/**/*") if f.is_file()]
+    p["evaluate"]["plan_source"] = "dream"
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(p))
+    result = cli(*args)
+    assert result.exit_code == 0, result.output
+    figures = {f.stem: json.loads(f.read_text()) for f in tmp_path.glob("data/metrics/evaluate/*")}
+    assert sorted(figures) == ["baseline-10", "dream-10", "mixed-10", "real-10"]
+    assert [k for k, f in sorted(figures.items()) if "plan" in f] == ["dream-10"]
+
+
+def test_evaluate_loads_no_m_to_plan_in_when_no_c_plans(cli, memory_chain, tmp_path, monkeypatch):
+    """--plan with --plan-source naming another source: this C acts alone and M is never
+    loaded as a planner (an unreadable --mdn does not matter to a z-only C)."""
+    import stages.evaluate as ev
+
+    def refuse(*args):
+        raise AssertionError("M loaded to plan, but no C plans")
+
+    monkeypatch.setattr(ev, "_planning_model", refuse)
+    d, out = memory_chain, tmp_path / "e.json"
+    result = cli("evaluate", "--controller", d["dream"], "--vae", d["vae"], "--images", d["test"],
+                 "--mdn", d["mdn"], "--plan", "1", "--plan-source", "real", "--runs", "1",
+                 "--episodes", "2", "--out", out)  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "plan" not in json.loads(out.read_text())
