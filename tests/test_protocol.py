@@ -13,7 +13,15 @@ from wmhri import artefacts
 from wmhri.controller import load_controller
 from wmhri.env import HRIPickPlaceEnv, ImageBank
 from wmhri.evaluation import policy_accuracy
-from wmhri.report import SeedRun, bootstrap_ci, check_targets, missed, summarize, t_interval
+from wmhri.report import (
+    SeedRun,
+    bootstrap_ci,
+    check_targets,
+    markdown,
+    missed,
+    summarize,
+    t_interval,
+)
 from wmhri.task import N_STATES, optimal_action
 from wmhri.vision import encode, load_vae
 
@@ -188,6 +196,25 @@ def test_summary_counts_an_unsolved_seed_at_its_budget():
     assert r["success_std"] == pytest.approx(np.std([1.0, 0.9, 0.95], ddof=1))
     lo, hi = r["success_ci95"]
     assert 0.9 <= lo < 0.95 < hi <= 1.0
+
+
+def test_report_shows_a_dream_cs_greedy_success_inside_m():
+    """A dream C's label-free success in M is summed up beside its test-bank success (a
+    gap between them is where M is wrong), and absent for sources that never learn in M."""
+    dream = [_run(s, x, 50) for s, x in ((0, 1.0), (1, 0.8))]
+    for run, in_m in zip(dream, (0.99, 0.97), strict=True):
+        run.train["imagined_success"] = in_m
+    r = summarize(dream, np.random.default_rng(0))
+    assert r["imagined_success_mean"] == pytest.approx(0.98)
+    assert r["imagined_success_per_seed"] == [0.99, 0.97]
+    real = summarize([_run(0, 1.0, 50)], np.random.default_rng(0))
+    assert real["imagined_success_mean"] is None
+    results = {"task": "pickplace", "arch": "mlp", "seeds": [0, 1], "protocol": "1 x 1",
+               "bank": "test", "collect_policy": "random", "collect_real_steps": 1,
+               "sources": {"real": real, "dream": r}, "comparisons": {}, "targets": []}  # fmt: skip
+    lines = [line for line in markdown(results).splitlines() if "inside M" in line]
+    assert lines == ["dream: greedy success inside M (label-free; only as good as M) 98.0% "
+                     "(per seed 99.0, 97.0)"]  # fmt: skip
 
 
 def test_bootstrap_interval_is_seeded_and_shrinks_with_more_seeds():

@@ -94,6 +94,7 @@ def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
     ]
     accuracy = [r.evaluation["policy_accuracy"] for r in runs]
     own = [r.evaluation.get("own_bank", {}).get("success_rate") for r in runs]
+    in_m = [r.train.get("imagined_success") for r in runs]  # a dream C's, label-free
     return {
         "success_mean": float(success.mean()),
         "success_std": float(success.std(ddof=1)) if len(runs) > 1 else 0.0,
@@ -110,6 +111,9 @@ def summarize(runs: list[SeedRun], rng: np.random.Generator) -> dict[str, Any]:
         "policy_accuracy_per_seed": [None if a is None else float(a) for a in accuracy],
         "episodes_to_accurate_per_seed": [r.train.get("episodes_to_accurate") for r in runs],
         "own_bank_success_mean": float(np.mean(own)) if None not in own else None,
+        # a dream C's greedy success inside its M (no label read; as good as M is)
+        "imagined_success_mean": float(np.mean(in_m)) if None not in in_m else None,
+        "imagined_success_per_seed": in_m,
         "bank": runs[0].evaluation.get("bank"),
         "seeds": [r.seed for r in runs],
     }
@@ -272,6 +276,12 @@ def markdown(results: dict[str, Any]) -> str:
             else "."
         ),
     ]
+    for name, r in results["sources"].items():
+        in_m = r.get("imagined_success_per_seed") or []
+        if in_m and None not in in_m:
+            seeds = ", ".join(f"{100 * x:.1f}" for x in in_m)
+            lines += ["", f"{name}: greedy success inside M (label-free; only as good as M) "
+                      f"{_pct(r['imagined_success_mean'])} (per seed {seeds})"]  # fmt: skip
     for name, c in results["comparisons"].items():
         for metric, value in c.items():
             lines += ["", f"{name}: {metric} = {value:.3f}"]
