@@ -131,14 +131,7 @@ def command(
     if own_images is not None:
         _, own = load_vae_and_bank(vae, own_images, None, dev, test_bank_ok=True)
         banks.append((own, Observer(v, own.images), own_images))
-    # every C and its planner's settings (or None) first, so a C that cannot plan is
-    # refused before any is evaluated, and M is loaded only when some C plans in it
-    loaded = [load_controller_for(ctrl, vae, v) for ctrl, _ in paths]
-    plans_of = [_plans_for(art, *plan_cfg) for _, art in loaded]
-    model = _planning_model(mdn, vae, v) if any(plans_of) else None
-    for (ctrl, _), (_, art), plans in zip(paths, loaded, plans_of, strict=True):
-        if plans:
-            _check_plan(model, art, ctrl, mdn)
+    loaded, plans_of, model = _planned_jobs(paths, vae, v, mdn, plan_cfg)
     results, below, rnn = [], [], {}
     todo = progress(paths, len(paths), "evaluate") if params else paths
     for (ctrl, out_file), (q, art), plans in zip(todo, loaded, plans_of, strict=True):
@@ -169,6 +162,19 @@ def _jobs(ctx, params: Path | None, one: tuple, paths: tuple, opts: dict):
     p = load_params(params)
     opts |= {k: v for k, v in p["evaluate"].items() if not on_command_line(ctx, k)}
     return [(src, s) for src in p["controller"]["sources"] for s in p["seeds"]], opts
+
+
+def _planned_jobs(paths: list, vae: Path, v, mdn: Path, plan_cfg: tuple):
+    """Every C, its planner's settings (or None) and M to plan in (None when no C plans),
+    all before any C is evaluated, so a C that cannot plan is refused with nothing written
+    and M is loaded only when some C plans in it."""
+    loaded = [load_controller_for(ctrl, vae, v) for ctrl, _ in paths]
+    plans_of = [_plans_for(art, *plan_cfg) for _, art in loaded]
+    model = _planning_model(mdn, vae, v) if any(plans_of) else None
+    for (ctrl, _), (_, art), plans in zip(paths, loaded, plans_of, strict=True):
+        if plans:
+            _check_plan(model, art, ctrl, mdn)
+    return loaded, plans_of, model
 
 
 def _planning_model(mdn: Path, vae: Path, v):
