@@ -371,7 +371,7 @@ stages:
         - controller.act_plan_samples
         - controller.optimism
         - controller.restarts
-        - controller.dream_reward
+        - controller.imagined_reward
         - controller.probe_every
         - controller.sources.${item.source}
     outs:
@@ -449,7 +449,7 @@ stages:
         - controller.act_plan_samples
         - controller.optimism
         - controller.restarts
-        - controller.dream_reward
+        - controller.imagined_reward
         - controller.probe_every
         - controller.sources.real
     outs:
@@ -526,7 +526,7 @@ stages:
       - controller.act_plan_samples
       - controller.optimism
       - controller.restarts
-      - controller.dream_reward
+      - controller.imagined_reward
       - controller.probe_every
       - controller.sources.dream
     outs:

@@ -86,7 +86,7 @@ controller:  # train-controller (C), shared by the sources
   act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
   optimism: 0.0  # mixed: reward imagined for an action no nearby real step took (0: off)
   restarts: 1  # dream: C's trained (seeds seed, seed + 1, ...); the best inside M is kept
-  dream_reward: class  # dream: pay C M's likeliest reward class, or expected: its mean
+  imagined_reward: class  # dream, mixed: pay C M's likeliest reward class, or expected: its mean
   probe_every: 5
   sources:  # what differs by source; `needs` is the stage's extra dependency
     real:

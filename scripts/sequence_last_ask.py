@@ -2,7 +2,7 @@
 optimally on the test bank, at each order's third ask, M's likeliest reward class for each
 of the four actions, and whether its expected reward ranks the right give first. Shows
 where paying C the class leaves a tie (all gives -5, or two at +5) that the expected reward
-breaks (train-controller --dream-reward expected). True states score only.
+breaks (train-controller --imagined-reward expected). True states score only.
 
     .venv/bin/python scripts/sequence_last_ask.py DIR [EPISODES]
 

@@ -174,15 +174,15 @@ def command(
             "whose greedy success inside M is highest (label-free; ties to the lower seed)."
         ),
     ] = S.restarts,
-    dream_reward: Annotated[
+    imagined_reward: Annotated[
         str,
         typer.Option(
-            help="Dream: what an imagined step pays C: class (the value of M's likeliest "
-            "reward class, as the paper's M) or expected (the classes' values weighted by "
-            "M's reward head, so a near-even guess is learnt as odds). Successes in M "
-            "count the class either way."
+            help="Dream and mixed: what an imagined step pays C: class (the value of M's "
+            "likeliest reward class, as the paper's M) or expected (the classes' values "
+            "weighted by M's reward head, so a near-even guess is learnt as odds). Successes "
+            "in M count the class either way."
         ),
-    ] = S.dream_reward,
+    ] = S.imagined_reward,
     probe_every: Annotated[
         int,
         typer.Option(

@@ -354,26 +354,45 @@ def test_restarts_are_for_the_dream_source_and_at_least_one(cli, controllers, tm
         assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
 
 
-def test_dream_reward_expected_trains_another_c_and_is_recorded(cli, controllers, tmp_path):
-    """--dream-reward expected pays C M's expected reward: the same seed learns another C
+def test_imagined_reward_expected_trains_another_c_and_is_recorded(cli, controllers, tmp_path):
+    """--imagined-reward expected pays C M's expected reward: the same seed learns another C
     than on M's likeliest class, the artefact records which, and the dream's successes
     still count the class (the tiny M never pays a handover: 0 in M for both)."""
     q_class, m_class, _ = _dream(cli, controllers, tmp_path, "class", "--seed", "3")
     q_exp, m_exp, r = _dream(cli, controllers, tmp_path, "exp", "--seed", "3",
-                             "--dream-reward", "expected")  # fmt: skip
-    assert artefacts.read(tmp_path / "exp.h5", "controller").params["dream_reward"] == "expected"
-    assert artefacts.read(tmp_path / "class.h5", "controller").params["dream_reward"] == "class"
+                             "--imagined-reward", "expected")  # fmt: skip
+    assert artefacts.read(tmp_path / "exp.h5", "controller").params["imagined_reward"] == "expected"
+    assert artefacts.read(tmp_path / "class.h5", "controller").params["imagined_reward"] == "class"
     pairs = zip(q_class.state_dict().values(), q_exp.state_dict().values(), strict=True)
     assert not all(torch.equal(x, y) for x, y in pairs)
     assert m_exp["imagined_success"] == m_class["imagined_success"] == 0.0
     assert m_exp["imagined_transitions"] > 0
 
 
-def test_dream_reward_is_for_the_dream_source_and_a_known_kind(cli, controllers, tmp_path):
+def test_mixed_imagination_can_pay_the_expected_reward(cli, controllers, tmp_path):
+    """--source mixed --imagined-reward expected: the online M's expected reward pays the
+    imagined updates, so the same seed learns another C; the artefact records it."""
+    qs = {}
+    for kind in ("class", "expected"):
+        out = tmp_path / f"{kind}.h5"
+        r = cli("train-controller", "--source", "mixed", "--episodes", "8", "--images",
+                controllers["images"], "--vae", controllers["vae"], "--imagined-per-real", "2",
+                "--model-epochs", "1", "--imagine-until", "1.0", "--imagined-reward", kind,
+                "--out", out, "--metrics", tmp_path / f"{kind}.json",
+                "--plots", tmp_path)  # fmt: skip
+        assert r.exit_code == 0, r.output
+        assert artefacts.read(out, "controller").params["imagined_reward"] == kind
+        qs[kind] = load_controller(out)[0]
+    pairs = zip(*(q.state_dict().values() for q in qs.values()), strict=True)
+    assert not all(torch.equal(x, y) for x, y in pairs)
+
+
+def test_imagined_reward_is_for_the_sources_that_imagine(cli, controllers, tmp_path):
     out = tmp_path / "c.h5"
     for args, message in (
-        (("--source", "real", "--dream-reward", "expected"), "--dream-reward applies to"),
-        (("--source", "dream", "--dream-reward", "mean"), "--dream-reward must be one of"),
+        (("--source", "real", "--imagined-reward", "expected"), "--imagined-reward applies to"),
+        (("--source", "baseline", "--imagined-reward", "expected"), "dream and mixed only"),
+        (("--source", "dream", "--imagined-reward", "mean"), "--imagined-reward must be one of"),
     ):
         r = cli("train-controller", *args, "--out", out)
         assert r.exit_code == 2 and message in r.stderr, r.output

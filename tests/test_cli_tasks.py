@@ -329,14 +329,14 @@ def test_an_rnn_m_refit_on_all_episodes_is_recorded_and_its_report_kept(
     assert not torch.equal(model.cell.weight_ih, split.cell.weight_ih)
 
 
-def test_a_params_files_dream_reward_reaches_a_dream_c_in_an_rnn_m(cli, memory_chain, tmp_path):
-    """controller.dream_reward from the params file: the rnn M's expected reward (read at
+def test_a_params_files_imagined_reward_reaches_a_dream_c_in_an_rnn_m(cli, memory_chain, tmp_path):
+    """controller.imagined_reward from the params file: the rnn M's expected reward (read at
     [z, h]) pays the dream C, which then differs from the class-paid C of the same seed."""
     p = yaml.safe_load((ROOT / "params-smoke.yaml").read_text())
     p["task"], p["mdn"]["arch"] = "memory", "rnn"
     d, qs = memory_chain, {}
     for kind in ("class", "expected"):
-        p["controller"]["dream_reward"] = kind
+        p["controller"]["imagined_reward"] = kind
         (tmp_path / f"{kind}.yaml").write_text(yaml.safe_dump(p))
         out = tmp_path / f"{kind}.h5"
         result = cli("train-controller", "--params", tmp_path / f"{kind}.yaml", "--source",
@@ -344,7 +344,7 @@ def test_a_params_files_dream_reward_reaches_a_dream_c_in_an_rnn_m(cli, memory_c
                      "--mdn", d["mdn"], "--out", out, "--metrics", tmp_path / f"{kind}.json",
                      "--plots", tmp_path)  # fmt: skip
         assert result.exit_code == 0, result.output
-        assert artefacts.read(out, "controller").params["dream_reward"] == kind
+        assert artefacts.read(out, "controller").params["imagined_reward"] == kind
         qs[kind] = load_controller(out)[0]
     pairs = zip(*(q.state_dict().values() for q in qs.values()), strict=True)
     assert not all(torch.equal(x, y) for x, y in pairs)

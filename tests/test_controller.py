@@ -423,7 +423,7 @@ class _TwoHandovers:
 
 
 @pytest.mark.parametrize("reward", ["class", "expected"])
-def test_dream_reward_pays_c_the_class_or_the_heads_mean_and_counts_successes_by_class(reward):
+def test_imagined_reward_pays_c_the_class_or_the_heads_mean_and_counts_successes_by_class(reward):
     """C learns M's likeliest class (+5 for both near handovers: nothing tells them apart)
     or its expected reward (4.0 against 0.5: C prefers the likelier); either way the curve
     counts an end on the +5 class as the success and records the class's return."""
@@ -444,7 +444,7 @@ def test_dream_reward_pays_c_the_class_or_the_heads_mean_and_counts_successes_by
         assert agent.greedy(np.ones((1, 1), np.float32)).tolist() == [0]
 
 
-def test_dream_reward_must_be_a_known_kind():
+def test_imagined_reward_must_be_a_known_kind():
     with pytest.raises(ValueError, match="reward must be one of class, expected"):
         DreamConfig(reward="mean")
 

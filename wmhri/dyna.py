@@ -18,7 +18,15 @@ import torch
 
 from wmhri.controller import DQN, ReplayBuffer, Transitions
 from wmhri.env import HRIPickPlaceEnv
-from wmhri.imagination import Curve, Dynamics, Probe, rollout, untried_pairs
+from wmhri.imagination import (
+    REWARD_KINDS,
+    Curve,
+    Dynamics,
+    Probe,
+    expected_reward,
+    rollout,
+    untried_pairs,
+)
 from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
 from wmhri.optim import Adam
 from wmhri.planning import PlanConfig, planning_policy
@@ -63,6 +71,15 @@ class DynaConfig:
     # tries it for real (0: off; measured to hurt on pickplace). With a gate, rows out of
     # the gate are dropped, optimistic or not.
     optimism: float = 0.0
+    # What an imagined step pays C: M's likeliest reward class, or its expected reward
+    # under M's reward head (`wmhri.imagination.REWARD_KINDS`)
+    reward: str = "class"
+
+    def __post_init__(self) -> None:
+        if self.reward not in REWARD_KINDS:
+            raise ValueError(
+                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
+            )
 
 
 class OnlineModel:
@@ -277,7 +294,9 @@ def imagine(
     buffer, each step one DQN update. Rolling on past the first step reaches states that
     real experience rarely shows (those after rarer gestures). Actions are random at
     `epsilon` 1, else epsilon-greedy in C. With a `gate`, only the rows it passes are learnt
-    from, and the others restart from real latents. Returns the transitions learnt from.
+    from, and the others restart from real latents. `dyna.reward` "expected" pays each
+    imagined step M's expected reward in place of its likeliest class. Returns the
+    transitions learnt from.
     """
     n, k = agent.cfg.batch_size, dyna.imagined_per_real
     used = 0
@@ -292,7 +311,8 @@ def imagine(
     def on_step(z: torch.Tensor, a: torch.Tensor, out: Step) -> None:
         nonlocal used
         # clone: tensors made under inference mode cannot enter autograd
-        reward, done = out.reward.clone(), out.done
+        paid = out.reward if dyna.reward == "class" else expected_reward(model, z, a)
+        reward, done = paid.clone(), out.done
         if dyna.optimism:
             new[:] = untried(agent.buffer, z, a)
             reward[new], done = dyna.optimism, done | new

@@ -44,6 +44,7 @@ ONLINE_EPOCHS_REAL = 4  # real with --train-model: the paper's 4 epochs of M per
 # A dream C's greedy success inside M: imagined episodes, and the seeds of their draws (the
 # same for every C, so C's of one M are compared on the same imagined humans)
 IMAGINED_CHECK, CHECK_SEED = 2000, 0
+IMAGINES = ("dream", "mixed")  # the sources that learn from imagined steps
 
 
 @dataclass(frozen=True)
@@ -76,7 +77,7 @@ class Settings:
     optimism: float = DynaConfig.optimism  # mixed, dream: reward for an untried pair (0: off)
     train_model: bool = False  # real: also grow M online, as the paper did
     restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
-    dream_reward: str = DreamConfig.reward  # dream: M's likeliest reward class, or its mean
+    imagined_reward: str = DreamConfig.reward  # dream, mixed: M's likeliest class, or its mean
     probe_every: int = 5  # episodes between policy-accuracy checks on the bank
     seed: int = 0  # C's initialisation, its exploration and the env
 
@@ -94,11 +95,11 @@ class Settings:
                 f"--restarts applies to --source dream only (it keeps the C that does best "
                 f"inside M); give --source dream or leave --restarts at 1, got {self.restarts}"
             )
-        if self.dream_reward != "class" and self.source != "dream":
+        if self.imagined_reward != "class" and self.source not in IMAGINES:
             raise UsageError(
-                f"--dream-reward applies to --source dream only (what an imagined step pays "
-                f"C); give --source dream or leave --dream-reward at class, "
-                f"got {self.dream_reward!r}"
+                f"--imagined-reward applies to --source dream and mixed only (what an "
+                f"imagined step pays C); give one of them or leave --imagined-reward at "
+                f"class, got {self.imagined_reward!r}"
             )
         d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
         s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
@@ -141,9 +142,10 @@ def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
     `controller.optimism` is mixed's: the dream source takes optimism on the command line
     only (`iterate --optimism`), with the transitions M learnt from. `controller.restarts`
-    and `controller.dream_reward` are the dream source's alone."""
-    dream_only = {"restarts", "dream_reward"}
-    skip = {"sources", "optimism"} if source == "dream" else {"sources", *dream_only}
+    is the dream source's alone, `controller.imagined_reward` the sources' that imagine."""
+    skip = {"sources", "optimism"} if source == "dream" else {"sources", "restarts"}
+    if source not in IMAGINES:
+        skip.add("imagined_reward")
     shared = {k: v for k, v in params["controller"].items() if k not in skip}
     own = {k: v for k, v in params["controller"]["sources"][source].items() if k != "needs"}
     return shared | own
@@ -256,7 +258,9 @@ def learn(
 
     probe = accuracy if get_task(bank.task).observable and not recurrent else None
     if s.source == "dream":
-        dream = DreamConfig(parallel=s.parallel, temperature=s.temperature, reward=s.dream_reward)
+        dream = DreamConfig(
+            parallel=s.parallel, temperature=s.temperature, reward=s.imagined_reward
+        )
         dynamics = WithState(model) if recurrent else model
         start = dynamics.start(initial) if recurrent else initial
         hope = None
@@ -291,6 +295,7 @@ def learn(
             act_depth=s.act_plan,
             act_samples=s.act_plan_samples,
             optimism=s.optimism,
+            reward=s.imagined_reward,
         )
     env = HRIEnv(task=bank.task, image_bank=bank)
     curve, imagined, audit = train_in_env(

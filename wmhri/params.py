@@ -118,7 +118,7 @@ SCHEMA: dict[str, Any] = {
         "act_plan_samples": (int, 1, 64),
         "optimism": (float, -5.0, 100.0, OPEN),  # above a wrong action's -5 (0: off)
         "restarts": (int, 1, 64),
-        "dream_reward": (str, ("class", "expected")),
+        "imagined_reward": (str, ("class", "expected")),
         "probe_every": (int, 1, None),
         "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
     },
