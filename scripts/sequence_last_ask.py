@@ -8,9 +8,10 @@ breaks (train-controller --imagined-reward expected). True states score only.
 
 DIR holds vae.h5, test-images.h5 and the rnn M m4.h5 (scripts/sequence_m.sh's OUT/diag).
 Prints, per order: visits of the last ask; how often the right give's class is +5; how
-often no action's class is +5 while the right one's is tied at the best class (the -5 tie);
+often every action's class is -5 (the -5 tie);
 how often two or more actions are +5 (the +5 tie); how often the expected reward ranks the
-right give first; and the mean P(+5) of the right give and of the best wrong action.
+right give first; and P(+5) of the right give and of the likeliest wrong action, each
+averaged over the visits.
 """
 
 from __future__ import annotations
@@ -65,7 +66,7 @@ if __name__ == "__main__":
             k, cls = r["right"], r["cls"]
             wrong = [a for a in range(4) if a != k]
             right_plus += cls[k] == 5
-            minus_tie += cls.max() < 5 and cls[k] == cls.max()
+            minus_tie += (cls == -5).all()
             plus_tie += (cls == 5).sum() >= 2
             ranked += int(np.argmax(r["mean"])) == k
             p_right.append(r["p5"][k])

@@ -11,8 +11,9 @@
 # transitions.h5: `dvc repro collect generate-test-images` of the README's variant command
 # with `-S seed=SEED`); PARAMS (default DIR/params.yaml) is that run's params file (one that
 # predates `iterate.optimism`, `mdn.resample`, `mdn.fit_on`, `mdn.balance`,
-# `controller.restarts` or `evaluate.plan_reward`/`plan_temperature`/`plan_source` needs the
-# key added: 0, bootstrap, train, 0, 1 and class/1.0/all were the behaviour before them). The rounds' M's follow
+# `controller.restarts`, `evaluate.plan_reward`/`plan_temperature`/`plan_source` or
+# `controller.imagined_reward` needs the key added: 0, bootstrap, train, 0, 1, class/1.0/all
+# and class were the behaviour before them). The rounds' M's follow
 # the file's mdn section; the last M follows sequence_m.sh's FIT_ON and BALANCE (defaults
 # train and 0, whatever the file says). Every command runs from OUT, so a DIR
 # that is a clone of another commit lends data, not code. One torch thread, as measured.

@@ -16,7 +16,7 @@ from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.dyna import BAND_NAMES
 from wmhri.errors import UsageError, WmhriError
-from wmhri.imagination import KNOWN_RADIUS
+from wmhri.imagination import KNOWN_RADIUS, REWARD_KINDS
 from wmhri.learn import (
     ONLINE_EPOCHS_REAL,
     Settings,
@@ -175,7 +175,7 @@ def command(
         ),
     ] = S.restarts,
     imagined_reward: Annotated[
-        str,
+        choice(REWARD_KINDS),
         typer.Option(
             help="Dream and mixed: what an imagined step pays C: class (the value of M's "
             "likeliest reward class, as the paper's M) or expected (the classes' values "

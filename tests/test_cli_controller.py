@@ -392,7 +392,7 @@ def test_imagined_reward_is_for_the_sources_that_imagine(cli, controllers, tmp_p
     for args, message in (
         (("--source", "real", "--imagined-reward", "expected"), "--imagined-reward applies to"),
         (("--source", "baseline", "--imagined-reward", "expected"), "dream and mixed only"),
-        (("--source", "dream", "--imagined-reward", "mean"), "--imagined-reward must be one of"),
+        (("--source", "dream", "--imagined-reward", "mean"), "'mean' is not one of"),
     ):
         r = cli("train-controller", *args, "--out", out)
         assert r.exit_code == 2 and message in r.stderr, r.output

@@ -1,4 +1,5 @@
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -405,21 +406,24 @@ def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():
 
 
 class _TwoHandovers:
-    """One state; M's reward head for actions 0-3: P(+5) 0.9, 0.55, 0, 0 (the rest -5),
-    every action ends the episode. Its likeliest class pays +5 for both of the first two
-    (the tie a sequence M's head left between two handovers), its mean 4.0 and 0.5."""
+    """M's reward head for actions 0-3 at a start latent (|z| < 10): P(+5) 0.9, 0.55, 0, 0
+    (the rest -5); every action ends the episode, at a latent 100 further on, where every
+    action is a sure -5 (so a reward read at the next latent is caught). Its likeliest
+    class pays +5 for both of the first two (the tie a sequence M's head left between two
+    handovers), its mean 4.0 and 0.5."""
 
     P5 = torch.tensor([0.9, 0.55, 0.0, 0.0])
 
     def reward_probs(self, z, a, generator=None):
         probs = torch.zeros(len(a), len(REWARDS))
-        probs[:, REWARDS.tolist().index(5.0)] = self.P5[a]
-        probs[:, REWARDS.tolist().index(-5.0)] = 1 - self.P5[a]
+        p5 = self.P5[a] * (z.abs().max(1).values < 10)
+        probs[:, REWARDS.tolist().index(5.0)] = p5
+        probs[:, REWARDS.tolist().index(-5.0)] = 1 - p5
         return probs
 
     def step(self, z, a, temperature=1.0, generator=None):
         r = REWARDS[self.reward_probs(z, a).argmax(-1)]
-        return Step(z.clone(), r, torch.ones(len(a), dtype=torch.bool))
+        return Step(z + 100, r, torch.ones(len(a), dtype=torch.bool))
 
 
 @pytest.mark.parametrize("reward", ["class", "expected"])
@@ -444,9 +448,40 @@ def test_imagined_reward_pays_c_the_class_or_the_heads_mean_and_counts_successes
         assert agent.greedy(np.ones((1, 1), np.float32)).tolist() == [0]
 
 
+def test_optimism_pays_untried_pairs_and_the_expected_reward_on_known_ones():
+    """Dream with optimism and the expected reward: a pair no known input took pays R; a
+    known one M's expected reward (action 0: 4.0), not its class (+5)."""
+    agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=1), np.random.default_rng(0))
+    seen, observe = [], agent.observe
+    agent.observe = lambda *args: seen.append(args) or observe(*args)
+    hope = Optimism(torch.zeros(1, 1), torch.zeros(1, dtype=torch.long), 2.0)  # action 0 at 0
+    initial = np.array([[0.0], [3.0]], np.float32)  # the known input, and one far from it
+    cfg = DreamConfig(parallel=8, reward="expected")
+    train_in_dream(agent, _TwoHandovers(), initial, 60, cfg, torch.Generator(), optimism=hope)
+    z, a, r, _, _ = map(np.concatenate, zip(*seen, strict=True))
+    tried = (z[:, 0] == 0) & (a == 0)
+    assert tried.any() and (~tried).any()
+    assert np.allclose(r[tried], 4.0) and np.allclose(r[~tried], 2.0)
+
+
 def test_imagined_reward_must_be_a_known_kind():
     with pytest.raises(ValueError, match="reward must be one of class, expected"):
         DreamConfig(reward="mean")
+
+
+def test_the_imagined_reward_reaches_the_sources_that_imagine_from_a_params_file():
+    """controller.imagined_reward: the dream and mixed sources take it; real and baseline
+    leave it out (so a params file with `expected` does not refuse them)."""
+    import yaml
+
+    from wmhri.learn import Settings, from_params
+
+    root = Path(__file__).resolve().parents[1]
+    params = yaml.safe_load((root / "params.yaml").read_text())
+    params["controller"]["imagined_reward"] = "expected"
+    for source in ("dream", "mixed", "real", "baseline"):
+        s = Settings(source=source, **from_params(params, source)).resolved()
+        assert s.imagined_reward == ("expected" if source in ("dream", "mixed") else "class")
 
 
 def test_an_expected_reward_needs_ms_reward_probabilities():

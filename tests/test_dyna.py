@@ -233,19 +233,22 @@ def test_optimism_imagines_the_optimistic_reward_on_untried_pairs_and_ends_them(
 
 
 class SureOfAction0:
-    """An M whose reward head is sure of action 0's +1 and near even on the others: P(+1)
-    0.6 against P(-5) 0.4, so their likeliest class is +1 but their mean is -1.4."""
+    """An M whose reward head, at a real latent (|z| <= 1), is sure of action 0's +1 and
+    near even on the others: P(+1) 0.6 against P(-5) 0.4, so their likeliest class is +1
+    but their mean is -1.4. Its next latent is 100 away, where every action is a sure -5."""
 
     def reward_probs(self, z, a, generator=None):
         probs = torch.zeros(len(a), len(REWARDS))
+        real = (z.abs().max(1).values <= 1).float()
         sure = (a == 0).float()
-        probs[:, REWARDS.tolist().index(1.0)] = sure + (1 - sure) * 0.6
-        probs[:, REWARDS.tolist().index(-5.0)] = (1 - sure) * 0.4
+        plus = real * (sure + (1 - sure) * 0.6)
+        probs[:, REWARDS.tolist().index(1.0)] = plus
+        probs[:, REWARDS.tolist().index(-5.0)] = 1 - plus
         return probs
 
     def step(self, z, a, temperature=1.0, generator=None):
         r = REWARDS[self.reward_probs(z, a).argmax(-1)]
-        return Step(z.clone(), r, torch.zeros(len(z), dtype=torch.bool))
+        return Step(z + 100, r, torch.zeros(len(z), dtype=torch.bool))
 
 
 @pytest.mark.parametrize("reward", ["class", "expected"])
@@ -254,12 +257,13 @@ def test_mixed_imagination_pays_the_class_or_ms_expected_reward(reward):
     real_update = agent.update
     agent.update = lambda batch: learnt.append(batch) or real_update(batch)
     imagine(agent, SureOfAction0(), DynaConfig(imagined_per_real=3, reward=reward), epsilon=1.0)
-    a = torch.cat([b.action for b in learnt])
-    r = torch.cat([b.reward for b in learnt])
-    assert len(a) == 3 * CFG.batch_size and (a == 0).any() and (a != 0).any()
+    first = learnt[0]  # from real latents; the two steps after it start 100 away
+    a, r = first.action, first.reward
+    assert len(learnt) == 3 and (a == 0).any() and (a != 0).any()
     assert (r[a == 0] == 1.0).all()
     other = 1.0 if reward == "class" else 0.6 * 1.0 - 0.4 * 5.0
     assert torch.allclose(r[a != 0], torch.tensor(other))
+    assert all((b.reward == -5.0).all() for b in learnt[1:])  # read where each step starts
 
 
 def test_mixed_imagined_reward_must_be_a_known_kind():

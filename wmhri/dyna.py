@@ -247,7 +247,12 @@ class _EnvLearner:
         if self.agent.rng.random() < epsilon:  # explore as C's epsilon-greedy would
             return int(self.agent.rng.integers(0, N_ACTIONS))
         if self.planner is None:  # the online M is trained in place: one planner serves
-            cfg = PlanConfig(self.dyna.act_depth, self.dyna.act_samples, self.agent.cfg.gamma)
+            cfg = PlanConfig(
+                self.dyna.act_depth,
+                self.dyna.act_samples,
+                self.agent.cfg.gamma,
+                reward=self.dyna.reward,
+            )
             seed = int(self.agent.rng.integers(2**63))
             self.planner = planning_policy(
                 self.online.model, self.agent.q, cfg, torch.Generator().manual_seed(seed)
