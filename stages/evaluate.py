@@ -18,8 +18,9 @@ from wmhri.console import err, out, progress
 from wmhri.controller import greedy_policy
 from wmhri.errors import GateFailure, UsageError, check_range
 from wmhri.evaluation import evaluate_on_bank
+from wmhri.imagination import REWARD_KINDS
 from wmhri.params import check_options, load_params
-from wmhri.planning import REWARD_KINDS, PlanConfig, planning_policy
+from wmhri.planning import PlanConfig, planning_policy
 from wmhri.plots import save_json
 from wmhri.rnn import WithState
 from wmhri.rollout import Observer, RecurrentObserver

@@ -19,10 +19,10 @@ import torch
 from wmhri.controller import DQN, ReplayBuffer, Transitions
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.imagination import (
-    REWARD_KINDS,
     Curve,
     Dynamics,
     Probe,
+    check_reward_kind,
     expected_reward,
     rollout,
     untried_pairs,
@@ -76,10 +76,7 @@ class DynaConfig:
     reward: str = "class"
 
     def __post_init__(self) -> None:
-        if self.reward not in REWARD_KINDS:
-            raise ValueError(
-                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
-            )
+        check_reward_kind(self.reward)
 
 
 class OnlineModel:

@@ -28,6 +28,12 @@ KNOWN_RADIUS = 1.0
 REWARD_KINDS = ("class", "expected")
 
 
+def check_reward_kind(kind: str) -> None:
+    """A ValueError unless `kind` is one of REWARD_KINDS (dream, Dyna and the planner)."""
+    if kind not in REWARD_KINDS:
+        raise ValueError(f"reward must be one of {', '.join(REWARD_KINDS)}, got {kind!r}")
+
+
 def episodes_to_solve(successes: list[bool], window: int = 20) -> int | None:
     """First episode (1-based) closing a run of `window` successes in a row, or None."""
     run = 0
@@ -97,10 +103,7 @@ class DreamConfig:
     reward: str = "class"  # what an imagined step pays C (REWARD_KINDS)
 
     def __post_init__(self) -> None:
-        if self.reward not in REWARD_KINDS:
-            raise ValueError(
-                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
-            )
+        check_reward_kind(self.reward)
 
 
 def rollout(

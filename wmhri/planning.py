@@ -30,7 +30,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from wmhri.imagination import REWARD_KINDS, Dynamics, expected_reward
+from wmhri.imagination import Dynamics, check_reward_kind, expected_reward
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS
 
@@ -50,10 +50,7 @@ class PlanConfig:
     def __post_init__(self) -> None:
         if self.depth < 1 or self.samples < 1:
             raise ValueError(f"depth and samples must be >= 1, got {self.depth}, {self.samples}")
-        if self.reward not in REWARD_KINDS:
-            raise ValueError(
-                f"reward must be one of {', '.join(REWARD_KINDS)}, got {self.reward!r}"
-            )
+        check_reward_kind(self.reward)
         if not math.isfinite(self.temperature) or self.temperature <= 0:
             raise ValueError(f"temperature must be finite and > 0, got {self.temperature}")
 
