@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from typer.testing import CliRunner
 
 from wmhri.cli import app
@@ -19,6 +20,12 @@ class Cli:
 
     def __call__(self, *args: str | Path):
         return self.runner.invoke(app, [str(a) for a in args])
+
+
+def weights_differ(a: torch.nn.Module, b: torch.nn.Module) -> bool:
+    """Whether two networks of one shape differ in any weight."""
+    pairs = zip(a.state_dict().values(), b.state_dict().values(), strict=True)
+    return any(not torch.equal(x, y) for x, y in pairs)
 
 
 @pytest.fixture

@@ -2,7 +2,7 @@ import json
 
 import numpy as np
 import pytest
-import torch
+from conftest import weights_differ
 
 from wmhri import artefacts, checkpoints
 from wmhri.controller import ControllerConfig, QNet, load_controller
@@ -332,12 +332,8 @@ def test_restarts_train_each_c_as_its_own_seed_would(cli, controllers, tmp_path)
     assert m["kept_seed"] == 4 and m["seed"] == 4
     assert m["final_success_rate"] == alone[4][1]["final_success_rate"]
 
-    def same(a, b) -> bool:
-        pairs = zip(a.state_dict().values(), b.state_dict().values(), strict=True)
-        return all(torch.equal(x, y) for x, y in pairs)
-
-    assert not same(alone[4][0], alone[5][0])  # the seeds' C's differ: matching one means something
-    assert same(q, alone[4][0])
+    assert weights_differ(alone[4][0], alone[5][0])  # so matching one means something
+    assert not weights_differ(q, alone[4][0])
     assert "dream seeds 4-6, kept seed 4, final success" in r.stderr
     assert "greedy success in M 0.0%" in r.stderr
 
@@ -363,8 +359,7 @@ def test_imagined_reward_expected_trains_another_c_and_is_recorded(cli, controll
                              "--imagined-reward", "expected")  # fmt: skip
     assert artefacts.read(tmp_path / "exp.h5", "controller").params["imagined_reward"] == "expected"
     assert artefacts.read(tmp_path / "class.h5", "controller").params["imagined_reward"] == "class"
-    pairs = zip(q_class.state_dict().values(), q_exp.state_dict().values(), strict=True)
-    assert not all(torch.equal(x, y) for x, y in pairs)
+    assert weights_differ(q_class, q_exp)
     assert m_exp["imagined_success"] == m_class["imagined_success"] == 0.0
     assert m_exp["imagined_transitions"] > 0
 
@@ -383,8 +378,7 @@ def test_mixed_imagination_can_pay_the_expected_reward(cli, controllers, tmp_pat
         assert r.exit_code == 0, r.output
         assert artefacts.read(out, "controller").params["imagined_reward"] == kind
         qs[kind] = load_controller(out)[0]
-    pairs = zip(*(q.state_dict().values() for q in qs.values()), strict=True)
-    assert not all(torch.equal(x, y) for x, y in pairs)
+    assert weights_differ(qs["class"], qs["expected"])
 
 
 def test_imagined_reward_is_for_the_sources_that_imagine(cli, controllers, tmp_path):

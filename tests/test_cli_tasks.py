@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 import yaml
-from conftest import Cli
+from conftest import Cli, weights_differ
 
 from wmhri import artefacts
 from wmhri.controller import load_controller
@@ -346,8 +346,7 @@ def test_a_params_files_imagined_reward_reaches_a_dream_c_in_an_rnn_m(cli, memor
         assert result.exit_code == 0, result.output
         assert artefacts.read(out, "controller").params["imagined_reward"] == kind
         qs[kind] = load_controller(out)[0]
-    pairs = zip(*(q.state_dict().values() for q in qs.values()), strict=True)
-    assert not all(torch.equal(x, y) for x, y in pairs)
+    assert weights_differ(qs["class"], qs["expected"])
 
 
 def test_evaluate_refuses_a_c_that_cannot_plan_before_evaluating_any(

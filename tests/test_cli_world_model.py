@@ -4,6 +4,7 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from conftest import weights_differ
 
 from wmhri import artefacts, checkpoints
 from wmhri.model import load_mdn
@@ -412,11 +413,6 @@ def _train_mdn_runs(cli, chain, tmp_path, option: str, values, *extra) -> dict:
     return runs
 
 
-def _weights_differ(a: torch.nn.Module, b: torch.nn.Module) -> bool:
-    pairs = zip(a.state_dict().values(), b.state_dict().values(), strict=True)
-    return any(not torch.equal(x, y) for x, y in pairs)
-
-
 @pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
 def test_an_mlp_m_refit_on_all_episodes_keeps_its_held_out_report(
     cli, chain, tmp_path, uncertainty
@@ -428,7 +424,7 @@ def test_an_mlp_m_refit_on_all_episodes_keeps_its_held_out_report(
     (_, (model, art), report), (_, (split, _), held) = runs["all"], runs["train"]
     assert art.params["fit_on"] == "all" and 1 <= report.pop("refit")["epochs"] <= 2
     assert held.pop("refit") is None and report == held
-    assert _weights_differ(model, split)
+    assert weights_differ(model, split)
 
 
 def test_a_balanced_m_records_its_weighting(cli, chain, tmp_path):
@@ -440,4 +436,4 @@ def test_a_balanced_m_records_its_weighting(cli, chain, tmp_path):
     assert "weighted by frequency ** -0.5" in " ".join(said.split())
     assert "weighted by" not in plain and art.params["balance"] == 0.5
     assert report.keys() == held.keys()
-    assert _weights_differ(model, flat)
+    assert weights_differ(model, flat)
