@@ -9,9 +9,12 @@ For each seed, through the CLI:
 (the settings chosen on the tuning seeds, README). Needs the pipeline's artefacts (`dvc
 repro` first). Prints a Markdown table and writes data/metrics/gated_mixed.json; with
 `--uncertainty dropout` the online M is MC dropout (`--model-uncertainty dropout`) and the
-file is data/metrics/gated_mixed-dropout.json.
+file is data/metrics/gated_mixed-dropout.json. `--imagined-reward expected` pays C the
+online M's expected reward (`--imagined-reward`, README) and adds `-expected` to the name;
+`--out` writes the record elsewhere. Each run's wall time (training only) is recorded.
 
-    .venv/bin/python scripts/gated_mixed.py [--uncertainty ensemble|dropout] [SEED ...]
+    .venv/bin/python scripts/gated_mixed.py [--uncertainty ensemble|dropout]
+        [--imagined-reward class|expected] [--out FILE] [SEED ...]
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +42,12 @@ def run(*args: object) -> None:
     subprocess.run([WMHRI, *map(str, args)], check=True, stdout=subprocess.DEVNULL)
 
 
-def main(seeds: list[int] | None = None, uncertainty: str = "ensemble") -> None:
+def main(
+    seeds: list[int] | None = None,
+    uncertainty: str = "ensemble",
+    reward: str = "class",
+    out: Path | None = None,
+) -> None:
     params = yaml.safe_load(Path("params.yaml").read_text())
     seeds, eval_seed = seeds or params["seeds"], params["evaluate"]["seed"]
     rows = []
@@ -46,11 +55,13 @@ def main(seeds: list[int] | None = None, uncertainty: str = "ensemble") -> None:
         d = Path(tmp)
         for seed in seeds:
             c, m, e = d / f"c-{seed}.h5", d / f"m-{seed}.json", d / f"e-{seed}.json"
+            start = time.perf_counter()
             run(
                 *("train-controller", "--params", "params.yaml", "--source", "mixed"),
                 *("--seed", seed, *GATE, "--model-uncertainty", uncertainty),
-                *("--out", c, "--metrics", m, "--plots", d),
+                *("--imagined-reward", reward, "--out", c, "--metrics", m, "--plots", d),
             )
+            wall = time.perf_counter() - start
             run("evaluate", "--controller", c, "--seed", eval_seed, "--out", e, "--json")
             train, ev = json.loads(m.read_text()), json.loads(e.read_text())
             own = json.loads(Path(f"data/metrics/evaluate/mixed-{seed}.json").read_text())
@@ -62,6 +73,7 @@ def main(seeds: list[int] | None = None, uncertainty: str = "ensemble") -> None:
                     "gate_bands": train["gate_bands"],
                     "imagined_transitions": train["imagined_transitions"],
                     "pipeline_mixed_success": own["success_rate"],
+                    "train_wall_s": round(wall, 1),
                 }
             )
             print(f"seed {seed}: {rows[-1]}", flush=True)
@@ -75,16 +87,21 @@ def main(seeds: list[int] | None = None, uncertainty: str = "ensemble") -> None:
         f"{100 * hi:.1f}]% | {100 * s.min():.1f}% | {np.mean(solve):.0f} {solve} |"
     )
     name = "gated_mixed" + ("" if uncertainty == "ensemble" else f"-{uncertainty}")
-    out = Path(f"data/metrics/{name}.json")
-    settings = (*GATE, "--model-uncertainty", uncertainty)
+    name += "" if reward == "class" else f"-{reward}"
+    out = out or Path(f"data/metrics/{name}.json")
+    settings = (*GATE, "--model-uncertainty", uncertainty, "--imagined-reward", reward)
     threads = os.environ.get("OMP_NUM_THREADS", "2 (unset)")  # the results depend on it
-    record = {"seeds": seeds, "settings": settings, "omp_num_threads": threads, "runs": rows}
+    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True)
+    record = {"seeds": seeds, "settings": settings, "omp_num_threads": threads}
+    record |= {"commit": commit.stdout.strip(), "runs": rows}
     out.write_text(json.dumps(record, indent=2))
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--uncertainty", choices=("ensemble", "dropout"), default="ensemble")
+    parser.add_argument("--imagined-reward", choices=("class", "expected"), default="class")
+    parser.add_argument("--out", type=Path, default=None)
     parser.add_argument("seeds", nargs="*", type=int)
     args = parser.parse_args()
-    main(args.seeds or None, args.uncertainty)
+    main(args.seeds or None, args.uncertainty, args.imagined_reward, args.out)
