@@ -1,11 +1,14 @@
 """The MC-dropout M: one network that fits, whose masks disagree where it has seen nothing."""
 
+import types
+
 import numpy as np
 import pytest
 import torch
 from test_ensemble import _bimodal
 
 from wmhri.dropout import DropoutWorldModel, through
+from wmhri.ensemble import EnsembleWorldModel
 from wmhri.model import MDNConfig, build_world_model, heldout_metrics, train_world_model
 from wmhri.training import FitConfig
 
@@ -98,3 +101,21 @@ def test_every_step_draws_fresh_masks_and_a_seed_repeats_them():
     assert torch.equal(model.step(z, a).latent_spread, first)
     seeded = [model.step(z, a, 1.0, torch.Generator().manual_seed(5)) for _ in range(2)]
     assert torch.equal(seeded[0].latent_spread, seeded[1].latent_spread)
+
+
+@pytest.mark.parametrize("temperature", [1.0, 0.5])
+def test_the_fewer_flops_step_is_the_step_of_raw_and_its_masks(temperature):
+    """`DropoutWorldModel.step_heads` (first layer once, scales for each row's own mask
+    only) must give what slicing `raw` gives, from the same draws: the next latents, the
+    rewards, the ends and both disagreements, exactly."""
+    torch.manual_seed(0)
+    cfg = MDNConfig(latent=3, components=6, hidden=24, ensemble=4, uncertainty="dropout")
+    model = DropoutWorldModel(cfg).eval()
+    z, a = torch.randn(200, 3) * 2, torch.randint(0, 4, (200,))
+    generic = types.MethodType(EnsembleWorldModel.step_heads, model)
+    fast = model.step(z, a, temperature, torch.Generator().manual_seed(4))
+    model.step_heads = generic  # the definition: every sub-network's whole head, sliced
+    slow = model.step(z, a, temperature, torch.Generator().manual_seed(4))
+    for name, mine, theirs in zip(fast._fields, fast, slow, strict=True):
+        assert torch.equal(mine, theirs), name
+    assert fast.latent_spread.gt(0).all() and fast.done.dtype == torch.bool

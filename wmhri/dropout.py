@@ -75,3 +75,33 @@ class DropoutWorldModel(EnsembleWorldModel):
             masks = [m.to(x.device, x.dtype) / (1 - p) for m in keep]  # (E, 1, H)
             out.append(through(net, x, masks, p))
         return out[0], out[1], out[2].squeeze(-1)
+
+    def step_heads(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        member: torch.Tensor,
+        rows: torch.Tensor,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """`EnsembleWorldModel.step_heads` (`raw`'s masks, drawn in its order) in fewer
+        FLOPs, for `step`: the first layer runs once on the B rows (every sub-network
+        shares its weights and input; masks come after the ReLU), and the MDN's scales
+        only for each row's own mask, as only its draw reads them (tests/test_dropout.py
+        holds it equal to `raw`)."""
+        e, p, h, mixing = self.cfg.ensemble, self.cfg.dropout, self.cfg.hidden, self.cfg.components
+        keep = [torch.rand((e, 1, h), generator=generator) >= p for _ in range(6)]
+        masks = [m.to(z.device, z.dtype) / (1 - p) for m in keep]  # (E, 1, H) each
+        x = self._input(z, a)[0]  # (B, D + A): every member's input is the same
+        outs = []
+        for j, net in enumerate((self.mdn, self.reward, self.done)):
+            first, second, third = net[0], net[2], net[4]
+            hidden = torch.relu(F.linear(x, first.weight, first.bias)) * masks[2 * j]
+            hidden = torch.relu_(F.linear(hidden, second.weight, second.bias)) * masks[2 * j + 1]
+            outs.append((hidden, third))
+        (hidden, third), means_cols = outs[0], mixing * (1 + self.cfg.latent)
+        means = F.linear(hidden, third.weight[:means_cols], third.bias[:means_cols])
+        scales = F.linear(hidden[member, rows], third.weight[means_cols:], third.bias[means_cols:])
+        drawn = torch.cat([means[member, rows], scales], -1)  # (B, K(1 + 2D))
+        reward_logits, done_logit = (layer(hid) for hid, layer in outs[1:])
+        return drawn, means, reward_logits, done_logit.squeeze(-1)

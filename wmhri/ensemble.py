@@ -114,15 +114,14 @@ class EnsembleWorldModel(nn.Module):
         noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
-        x = self._input(zd, ad)
-        head, reward_logits, done_logit = self.raw(x, generator)  # (E, B, ...) each
         rows = torch.arange(n, device=device)
+        drawn, means, reward_logits, done_logit = self.step_heads(zd, ad, member, rows, generator)
         k = self.cfg.components
         # each row's next latent from its own member's mixture, as the single M draws it
-        z_next = draw(head[member, rows], u, noise * math.sqrt(temperature), temperature, self.cfg)
+        z_next = draw(drawn, u, noise * math.sqrt(temperature), temperature, self.cfg)
         # every member's mean next latent, sum_k pi_k mu_k, as one batched matmul
-        pi = torch.softmax(head[..., :k], -1).reshape(e * n, 1, k)
-        mean = torch.bmm(pi, head[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
+        pi = torch.softmax(means[..., :k], -1).reshape(e * n, 1, k)
+        mean = torch.bmm(pi, means[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
         probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
         out = EnsembleStep(
             z_next,
@@ -132,6 +131,22 @@ class EnsembleWorldModel(nn.Module):
             probs.std(0, unbiased=False).amax(-1),  # (B,)
         )
         return EnsembleStep(*(t.to(z.device) for t in out))
+
+    def step_heads(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        member: torch.Tensor,
+        rows: torch.Tensor,
+        generator: torch.Generator | None = None,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """What `step` needs of the members' raw outputs for z (B, D), a (B,): each row's
+        own member's whole mixture head (B, K(1 + 2D)), every member's mixing logits and
+        means (E, B, K(1 + D)), reward-class logits (E, B, 4) and termination logit (E, B).
+        Here `raw` and slices of it; MC dropout computes the same in fewer FLOPs."""
+        head, reward_logits, done_logit = self.raw(self._input(z, a), generator)
+        means = head[..., : self.cfg.components * (1 + self.cfg.latent)]
+        return head[member, rows], means, reward_logits, done_logit
 
     @torch.no_grad()
     def reward_probs(
