@@ -3,7 +3,9 @@
 Run `.venv/bin/python -m bench.planning` from the project root; needs no artefacts (M and
 C are randomly initialised: the cost does not depend on their weights). Each decision plans
 from one latent, as `planning_policy` does inside an episode; a greedy decision (one call of
-C) is timed beside it for scale.
+C) is timed beside it for scale, and so is the planner without `WorldModel.step_samples`
+(M's networks run on all K copies of each branch: the code before session 28), alternated
+with it in rounds, so their ratio is measured side by side.
 """
 
 from __future__ import annotations
@@ -23,6 +25,17 @@ from wmhri.runtime import set_threads
 from wmhri.task import N_ACTIONS
 
 DECISIONS = 200  # timed decisions per policy, after as many warm-up ones
+ROUNDS = 5  # alternations of the two planners; each figure is the best round's median
+
+
+class EveryCopy:
+    """M through `step` only: the planner steps every (node, action, sample) row."""
+
+    def __init__(self, model: WorldModel) -> None:
+        self.model = model
+
+    def step(self, z, a, temperature=1.0, generator=None):
+        return self.model.step(z, a, temperature, generator)
 
 
 def ms_per_decision(policy, latents: np.ndarray) -> float:
@@ -48,7 +61,12 @@ def main() -> None:
     model, q = WorldModel(MDNConfig(latent=4)), QNet(ControllerConfig(obs_dim=4))
     cfg, gen = PlanConfig(depth=2, samples=8), torch.Generator().manual_seed(0)
     latents = torch.randn(DECISIONS, 4, generator=gen).numpy()
-    plan = ms_per_decision(planning_policy(model, q, cfg, gen), latents)
+    plans = {"step_samples": [], "every copy": []}
+    for _ in range(ROUNDS):
+        plans["step_samples"].append(ms_per_decision(planning_policy(model, q, cfg, gen), latents))
+        every = planning_policy(EveryCopy(model), q, cfg, gen)
+        plans["every copy"].append(ms_per_decision(every, latents))
+    plan, plain = min(plans["step_samples"]), min(plans["every copy"])
     greedy = ms_per_decision(greedy_policy(q), latents)
     rows = rows_per_decision(cfg)
     print(
@@ -59,6 +77,7 @@ def main() -> None:
     leaves = (N_ACTIONS * cfg.samples) ** cfg.depth
     print(f"  M rows stepped per decision: {rows:,}; leaves: {leaves:,}")
     print(f"  {rows / plan * 1e3:,.0f} rows/s; greedy C alone: {greedy:.3f} ms per decision")
+    print(f"  stepping every copy of a branch: {plain:.2f} ms per decision ({plain / plan:.2f}x)")
 
 
 if __name__ == "__main__":

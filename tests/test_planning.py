@@ -307,3 +307,51 @@ def test_expected_reward_of_mc_dropout_is_seeded_by_the_planners_generator():
     first = expected_reward(model, z, a, _gen(3))
     assert first.shape == (5,) and torch.equal(first, expected_reward(model, z, a, _gen(3)))
     assert not torch.equal(first, expected_reward(model, z, a, _gen(4)))  # other masks
+
+
+class _WithoutSamples:
+    """The same M seen through `step` and `reward_probs` only: the planner then steps the
+    K copies of every branch, the definition of what `step_samples` shortens."""
+
+    def __init__(self, model: WorldModel) -> None:
+        self.model = model
+
+    def step(self, z, a, temperature=1.0, generator=None) -> Step:
+        return self.model.step(z, a, temperature, generator)
+
+    def reward_probs(self, z, a, generator=None):
+        return self.model.reward_probs(z, a, generator)
+
+
+def test_step_samples_is_the_step_of_the_repeated_rows():
+    torch.manual_seed(0)
+    model = WorldModel(MDNConfig(latent=3, components=5, hidden=16)).eval()
+    with torch.no_grad():  # rewards and ends that vary from row to row
+        model.reward[-1].weight.mul_(50.0)
+        model.done[-1].weight.mul_(50.0)
+    z, a = torch.randn(7, 3) * 2, torch.randint(0, 4, (7,))
+    once = model.step(z, a)
+    assert len(once.reward.unique()) > 1 and 0 < once.done.sum() < 7
+    for temperature in (1.0, 0.3):
+        fast = model.step_samples(z, a, 6, temperature, torch.Generator().manual_seed(2))
+        rows, acts = z.repeat_interleave(6, 0), a.repeat_interleave(6, 0)
+        plain = model.step(rows, acts, temperature, torch.Generator().manual_seed(2))
+        for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
+            assert torch.equal(mine, theirs), name
+        assert fast.z.view(7, 6, 3).std(1).gt(0).all()  # the K samples of a row differ
+
+
+@pytest.mark.parametrize(
+    ("depth", "samples", "temperature", "reward"),
+    [(2, 8, 1.0, "class"), (2, 4, 0.5, "expected"), (3, 2, 1.0, "class"), (1, 5, 1.0, "expected")],
+)
+def test_planning_through_step_samples_plans_as_stepping_every_copy(
+    depth, samples, temperature, reward
+):
+    torch.manual_seed(1)
+    model = WorldModel(MDNConfig(latent=4, components=6, hidden=32)).eval()
+    q, z = QNet(ControllerConfig(obs_dim=4)), torch.randn(3, 4)
+    cfg = PlanConfig(depth, samples, 0.9, temperature, reward)
+    fast = expectimax_values(model, z, q, cfg, torch.Generator().manual_seed(5))
+    plain = expectimax_values(_WithoutSamples(model), z, q, cfg, torch.Generator().manual_seed(5))
+    assert torch.equal(fast, plain) and fast.shape == (3, 4)

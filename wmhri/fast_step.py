@@ -90,6 +90,34 @@ def step(
     return Step(*(torch.cat(t) for t in zip(*parts, strict=True)))
 
 
+def step_samples(
+    model: WorldModel,
+    z: torch.Tensor,
+    a: torch.Tensor,
+    samples: int,
+    u: torch.Tensor,
+    noise: torch.Tensor,
+    temperature: float,
+) -> Step:
+    """`step` of the rows of z (B, D), a (B,) each repeated `samples` times, given the
+    repeated batch's u (B S, 1) and noise (B S, D): the MLPs run on the B distinct rows,
+    only the draws on all B S."""
+    from wmhri.model import Step
+
+    if temperature != 1.0:
+        noise = noise * math.sqrt(temperature)
+    back, device = z.device, _cache(model)[0][0].device
+    u, noise, z, a = (t.to(device) for t in (u, noise, z, a.long()))
+    out, reward_logits, done_logit = fused_forward(model, z, a)
+    reward = REWARDS.to(device, z.dtype)[reward_logits.argmax(-1)]
+    step = Step(
+        draw(out.repeat_interleave(samples, 0), u, noise, temperature, model.cfg),
+        reward.repeat_interleave(samples, 0),
+        (done_logit > 0).repeat_interleave(samples, 0),
+    )
+    return Step(*(t.to(back) for t in step))
+
+
 def _step_block(
     model: WorldModel,
     z: torch.Tensor,

@@ -125,6 +125,25 @@ class WorldModel(nn.Module):
         noise = torch.randn((len(z), self.cfg.latent), generator=generator, dtype=z.dtype)
         return fast_step.step(self, z, a, u, noise, temperature)
 
+    @torch.inference_mode()
+    def step_samples(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        samples: int,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> Step:
+        """`step` of every row of z (B, D), a (B,) repeated `samples` times (rows in
+        `repeat_interleave` order: (B * samples,) results), with M's networks run once
+        per distinct row: the planner's K next latents of each branch. Draws what `step`
+        of the repeated batch draws, and returns what it returns (a test holds them
+        equal)."""
+        n = len(z) * samples
+        u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
+        noise = torch.randn((n, self.cfg.latent), generator=generator, dtype=z.dtype)
+        return fast_step.step_samples(self, z, a, samples, u, noise, temperature)
+
     def sample(
         self,
         z: torch.Tensor,

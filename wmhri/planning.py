@@ -68,13 +68,7 @@ def expectimax_values(
     levels = []  # each level's (reward, done) per row, the root's first
     nodes = z  # (M, D), M = N (4K)^l at level l
     for _ in range(cfg.depth):
-        rows = nodes.repeat_interleave(N_ACTIONS * k, 0)  # (M 4 K, D): node-major, then action
-        actions = torch.arange(N_ACTIONS, device=z.device).repeat_interleave(k)  # (4 K,)
-        acts = actions.repeat(len(nodes))
-        out = model.step(rows, acts, cfg.temperature, generator)
-        reward = (
-            out.reward if cfg.reward == "class" else expected_reward(model, rows, acts, generator)
-        )
+        out, reward = _expand(model, nodes, k, cfg, generator)
         levels.append((reward, out.done))
         nodes = out.z  # (M 4 K, D)
     value = leaf_values(q, nodes)  # (N (4K)^depth,)
@@ -85,6 +79,30 @@ def expectimax_values(
         q_plan = target.view(-1, N_ACTIONS, k).mean(-1)  # (M, 4)
         value = q_plan.max(-1).values  # (M,)
     return q_plan
+
+
+def _expand(
+    model: Dynamics,
+    nodes: torch.Tensor,
+    k: int,
+    cfg: PlanConfig,
+    generator: torch.Generator | None,
+):
+    """One level: M's step of every (node, action, sample) row (M 4 K: node-major, then
+    action, then sample) and each row's reward. An M with `step_samples` (the MLP M) runs
+    its networks once per (node, action) pair and draws the K samples from that; any other
+    steps the K copies of each pair. Both draw the same numbers, so they plan alike."""
+    pairs = nodes.repeat_interleave(N_ACTIONS, 0)  # (M 4, D)
+    acts = torch.arange(N_ACTIONS, device=nodes.device).repeat(len(nodes))  # (M 4,)
+    if hasattr(model, "step_samples"):
+        out = model.step_samples(pairs, acts, k, cfg.temperature, generator)
+        if cfg.reward == "class":
+            return out, out.reward
+        return out, expected_reward(model, pairs, acts, generator).repeat_interleave(k, 0)
+    rows, acts = pairs.repeat_interleave(k, 0), acts.repeat_interleave(k, 0)
+    out = model.step(rows, acts, cfg.temperature, generator)
+    reward = out.reward if cfg.reward == "class" else expected_reward(model, rows, acts, generator)
+    return out, reward
 
 
 def leaf_values(q: QFunction | None, z: torch.Tensor) -> torch.Tensor:
