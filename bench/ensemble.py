@@ -2,8 +2,9 @@
 
 `.venv/bin/python -m bench.ensemble` (also part of `make bench`). Both models are randomly
 initialised at the default size (the cost does not depend on the weights); the limit is
-the FLOPs of every linear layer a step runs (all E members for the ensemble, all E masked
-sub-networks for MC dropout) at the rate of a 2048x2048 float32 matmul timed in the same
+the FLOPs of every linear layer a step runs (all E members for the ensemble; for MC
+dropout, since session 28, each first layer once and the MDN's scales for one mask, see
+`flops`) at the rate of a 2048x2048 float32 matmul timed in the same
 rounds.
 """
 
@@ -20,15 +21,27 @@ ROWS = 4096  # rows per imagined step (Dyna takes 256; dream training 32 x many)
 
 
 def flops(model) -> int:
-    """2 x multiply-adds of every linear layer one step runs (MC dropout runs its one set
-    of layers once per mask)."""
+    """2 x multiply-adds of every linear layer one step runs, per row. MC dropout
+    (`DropoutWorldModel.step_heads`) runs each MLP's first layer once, its other layers once
+    per mask, except the MDN's scales, which it runs for the row's own mask only."""
+    if isinstance(model, DropoutWorldModel):
+        e, cfg = model.cfg.ensemble, model.cfg
+        scales = cfg.components * cfg.latent
+        total = 0
+        for net in (model.mdn, model.reward, model.done):
+            first, second, third = net[0], net[2], net[4]
+            total += first.in_features * first.out_features
+            total += e * second.in_features * second.out_features
+            total += e * third.in_features * third.out_features
+        total -= (e - 1) * model.mdn[4].in_features * scales
+        return 2 * total
     total = 0
     for m in model.modules():
         if isinstance(m, torch.nn.Linear):
             total += 2 * m.in_features * m.out_features
         elif isinstance(m, StackedLinear):
             total += 2 * m.weight.numel()
-    return total * (model.cfg.ensemble if isinstance(model, DropoutWorldModel) else 1)
+    return total
 
 
 def against_limit(steps: dict, rounds: int) -> dict:
