@@ -1,11 +1,12 @@
-"""Decision-time planning: milliseconds per expectimax decision in a default-size M.
+"""Decision-time planning: milliseconds per expectimax decision in default-size M's (the
+MLP M on z, then the rnn M on C's input [z, h] through `WithState`).
 
 Run `.venv/bin/python -m bench.planning` from the project root; needs no artefacts (M and
 C are randomly initialised: the cost does not depend on their weights). Each decision plans
 from one latent, as `planning_policy` does inside an episode; a greedy decision (one call of
-C) is timed beside it for scale, and so is the planner without `WorldModel.step_samples`
-(M's networks run on all K copies of each branch: the code before session 28), alternated
-with it in rounds, so their ratio is measured side by side.
+C) is timed beside it for scale. Each M's planner is also timed without `step_samples`
+(its networks run on all K copies of each branch, as before session 28), alternated with
+it in rounds, so their ratio is measured side by side.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import torch
 from wmhri.controller import ControllerConfig, QNet, greedy_policy
 from wmhri.model import MDNConfig, WorldModel
 from wmhri.planning import PlanConfig, planning_policy
+from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState
 from wmhri.runtime import set_threads
 from wmhri.task import N_ACTIONS
 
@@ -36,6 +38,9 @@ class EveryCopy:
 
     def step(self, z, a, temperature=1.0, generator=None):
         return self.model.step(z, a, temperature, generator)
+
+    def reward_probs(self, z, a, generator=None):
+        return self.model.reward_probs(z, a, generator)
 
 
 def ms_per_decision(policy, latents: np.ndarray) -> float:
@@ -55,18 +60,24 @@ def rows_per_decision(cfg: PlanConfig) -> int:
     return sum((N_ACTIONS * cfg.samples) ** level for level in range(1, cfg.depth + 1))
 
 
+def side_by_side(model, q, cfg: PlanConfig, latents: np.ndarray) -> tuple[float, float]:
+    """ms per decision with `step_samples` and stepping every copy, alternated in rounds."""
+    gen = torch.Generator().manual_seed(0)
+    plans = {"step_samples": [], "every copy": []}
+    for _ in range(ROUNDS):
+        plans["step_samples"].append(ms_per_decision(planning_policy(model, q, cfg, gen), latents))
+        every = planning_policy(EveryCopy(model), q, cfg, gen)
+        plans["every copy"].append(ms_per_decision(every, latents))
+    return min(plans["step_samples"]), min(plans["every copy"])
+
+
 def main() -> None:
     set_threads()
     torch.manual_seed(0)
     model, q = WorldModel(MDNConfig(latent=4)), QNet(ControllerConfig(obs_dim=4))
     cfg, gen = PlanConfig(depth=2, samples=8), torch.Generator().manual_seed(0)
     latents = torch.randn(DECISIONS, 4, generator=gen).numpy()
-    plans = {"step_samples": [], "every copy": []}
-    for _ in range(ROUNDS):
-        plans["step_samples"].append(ms_per_decision(planning_policy(model, q, cfg, gen), latents))
-        every = planning_policy(EveryCopy(model), q, cfg, gen)
-        plans["every copy"].append(ms_per_decision(every, latents))
-    plan, plain = min(plans["step_samples"]), min(plans["every copy"])
+    plan, plain = side_by_side(model, q, cfg, latents)
     greedy = ms_per_decision(greedy_policy(q), latents)
     rows = rows_per_decision(cfg)
     print(
@@ -78,6 +89,12 @@ def main() -> None:
     print(f"  M rows stepped per decision: {rows:,}; leaves: {leaves:,}")
     print(f"  {rows / plan * 1e3:,.0f} rows/s; greedy C alone: {greedy:.3f} ms per decision")
     print(f"  stepping every copy of a branch: {plain:.2f} ms per decision ({plain / plan:.2f}x)")
+    rnn = WithState(RecurrentWorldModel(RNNConfig(latent=4)).eval())
+    inputs = np.concatenate([latents, np.zeros((DECISIONS, rnn.model.memory), np.float32)], 1)
+    q_rnn = QNet(ControllerConfig(obs_dim=inputs.shape[1]))  # C on [z, h]
+    plan, plain = side_by_side(rnn, q_rnn, cfg, inputs)
+    print(f"rnn M ([z, h], GRU of {rnn.model.memory}): {plan:.2f} ms per decision; stepping")
+    print(f"  every copy: {plain:.2f} ms per decision ({plain / plan:.2f}x)")
 
 
 if __name__ == "__main__":

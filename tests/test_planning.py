@@ -9,7 +9,7 @@ from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
 from wmhri.model import MDNConfig, Step, WorldModel
 from wmhri.planning import PlanConfig, expected_reward, expectimax_values, planning_policy
-from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState
+from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState, build_recurrent
 from wmhri.rollout import Observer
 from wmhri.task import (
     N_STATES,
@@ -355,3 +355,33 @@ def test_planning_through_step_samples_plans_as_stepping_every_copy(
     fast = expectimax_values(model, z, q, cfg, torch.Generator().manual_seed(5))
     plain = expectimax_values(_WithoutSamples(model), z, q, cfg, torch.Generator().manual_seed(5))
     assert torch.equal(fast, plain) and fast.shape == (3, 4)
+
+
+@pytest.mark.parametrize("members", [1, 2])
+def test_planning_in_an_rnn_m_through_step_samples_plans_as_stepping_every_copy(members):
+    """C's inputs [z, h]: `WithState.step_samples` runs the GRU cell and heads once per
+    branch (an ensemble of rnn M's steps every copy), and must plan exactly as `step` on
+    all K copies; h' must be each copy's own branch's."""
+    torch.manual_seed(2)
+    cfg = RNNConfig(latent=4, components=4, hidden=16, state=8, members=members)
+    model = WithState(build_recurrent(cfg).eval())
+    with torch.no_grad():  # rewards and ends that vary from branch to branch
+        for head in (model.model.reward, model.model.done):
+            head[-1].weight.normal_(0.0, 10.0)
+            head[-1].bias.zero_()
+    memory = model.model.memory  # an ensemble's h: every member's
+    x = torch.cat([torch.randn(3, 4), torch.randn(3, memory)], 1)  # [z, h]
+    q = QNet(ControllerConfig(obs_dim=4 + memory))
+    a, gen = torch.arange(4).repeat(3), torch.Generator().manual_seed(3)
+    fast = model.step_samples(x.repeat_interleave(4, 0), a, 5, 0.7, gen)
+    rows, acts = x.repeat_interleave(20, 0), a.repeat_interleave(5, 0)
+    plain = model.step(rows, acts, 0.7, torch.Generator().manual_seed(3))
+    for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
+        assert torch.equal(mine, theirs), name
+    assert len(plain.reward.unique()) > 1 and 0 < plain.done.sum() < len(plain.done)
+    for reward in ("class", "expected"):
+        cfg_plan = PlanConfig(2, 3, 0.9, 1.0, reward)
+        mine = expectimax_values(model, x, q, cfg_plan, torch.Generator().manual_seed(6))
+        every = _WithoutSamples(model)
+        theirs = expectimax_values(every, x, q, cfg_plan, torch.Generator().manual_seed(6))
+        assert torch.equal(mine, theirs), reward

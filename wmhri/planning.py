@@ -89,9 +89,10 @@ def _expand(
     generator: torch.Generator | None,
 ):
     """One level: M's step of every (node, action, sample) row (M 4 K: node-major, then
-    action, then sample) and each row's reward. An M with `step_samples` (the MLP M) runs
-    its networks once per (node, action) pair and draws the K samples from that; any other
-    steps the K copies of each pair. Both draw the same numbers, so they plan alike."""
+    action, then sample) and each row's reward. An M with `step_samples` (the MLP M, an rnn
+    M through `WithState`) runs its networks once per (node, action) pair and draws the K
+    samples from that; any other steps the K copies of each pair. Both draw the same
+    numbers, so they plan alike."""
     pairs = nodes.repeat_interleave(N_ACTIONS, 0)  # (M 4, D)
     acts = torch.arange(N_ACTIONS, device=nodes.device).repeat(len(nodes))  # (M 4,)
     if hasattr(model, "step_samples"):

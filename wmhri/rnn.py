@@ -128,6 +128,33 @@ class RecurrentWorldModel(nn.Module):
             h_next,
         )
 
+    @torch.inference_mode()
+    def step_samples(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        h: torch.Tensor,
+        samples: int,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> RecurrentStep:
+        """`step` of every row repeated `samples` times (`repeat_interleave` order), the GRU
+        cell and heads run once per distinct row (the planner's K draws of a branch); draws
+        what `step` of the repeated batch draws (tests/test_planning.py holds them equal)."""
+        n = len(z) * samples
+        u = torch.rand((n, 1), generator=generator, dtype=z.dtype).to(z.device)
+        noise = torch.randn((n, self.cfg.latent), generator=generator, dtype=z.dtype)
+        h_next, x = self.advance(z, a, h)
+        mix, reward_logits, done_logit = self.outputs(x)
+        mix = Mixture(*(t.repeat_interleave(samples, 0) for t in mix))
+        reward = REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)]
+        return RecurrentStep(
+            draw(mix, u, noise.to(z.device), temperature),
+            reward.repeat_interleave(samples, 0),
+            (done_logit > 0).repeat_interleave(samples, 0),
+            h_next.repeat_interleave(samples, 0),
+        )
+
     def unroll(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
         """Heads' inputs (E, T, F) along whole episodes z (E, T, D), a (E, T), from h = 0."""
         h, xs = self.initial_state(len(z)), []
@@ -451,4 +478,22 @@ class WithState:
     ) -> Step:
         z, h = x[:, : self.latent], x[:, self.latent :]
         out = self.model.step(z, a, h, temperature, generator)
+        return Step(torch.cat([out.z, out.h], -1), out.reward, out.done)
+
+    def step_samples(
+        self,
+        x: torch.Tensor,
+        a: torch.Tensor,
+        samples: int,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> Step:
+        """`step` of every row repeated `samples` times (the planner's K draws of a
+        branch): M's networks once per distinct row where M has `step_samples` (the rnn M;
+        an ensemble of them steps every copy)."""
+        if not hasattr(self.model, "step_samples"):
+            x, a = x.repeat_interleave(samples, 0), a.repeat_interleave(samples, 0)
+            return self.step(x, a, temperature, generator)
+        z, h = x[:, : self.latent], x[:, self.latent :]
+        out = self.model.step_samples(z, a, h, samples, temperature, generator)
         return Step(torch.cat([out.z, out.h], -1), out.reward, out.done)
