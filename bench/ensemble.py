@@ -3,9 +3,8 @@
 `.venv/bin/python -m bench.ensemble` (also part of `make bench`). Both models are randomly
 initialised at the default size (the cost does not depend on the weights); the limit is
 the FLOPs of every linear layer a step runs (all E members for the ensemble; for MC
-dropout, since session 28, each first layer once and the MDN's scales for one mask, see
-`flops`) at the rate of a 2048x2048 float32 matmul timed in the same
-rounds.
+dropout, each first layer once and the MDN's scales for one mask, see `flops`) at the
+rate of a 2048x2048 float32 matmul timed in the same rounds.
 """
 
 from __future__ import annotations

@@ -5,8 +5,8 @@ Run `.venv/bin/python -m bench.planning` from the project root; needs no artefac
 C are randomly initialised: the cost does not depend on their weights). Each decision plans
 from one latent, as `planning_policy` does inside an episode; a greedy decision (one call of
 C) is timed beside it for scale. Each M's planner is also timed without `step_samples`
-(its networks run on all K copies of each branch, as before session 28), alternated with
-it in rounds, so their ratio is measured side by side.
+(`EveryCopy`: its networks run on all K copies of each branch), alternated with it in
+rounds, so their ratio is measured side by side.
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ import numpy as np
 import torch
 
 from wmhri.controller import ControllerConfig, QNet, greedy_policy
-from wmhri.model import MDNConfig, WorldModel
+from wmhri.imagination import Dynamics
+from wmhri.model import MDNConfig, Step, WorldModel
 from wmhri.planning import PlanConfig, planning_policy
 from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState
 from wmhri.runtime import set_threads
@@ -31,15 +32,24 @@ ROUNDS = 5  # alternations of the two planners; each figure is the best round's 
 
 
 class EveryCopy:
-    """M through `step` only: the planner steps every (node, action, sample) row."""
+    """M through `step` and `reward_probs` only (no `step_samples`): the planner then steps
+    every (node, action, sample) row, the definition of what `step_samples` shortens."""
 
-    def __init__(self, model: WorldModel) -> None:
+    def __init__(self, model: Dynamics) -> None:
         self.model = model
 
-    def step(self, z, a, temperature=1.0, generator=None):
+    def step(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> Step:
         return self.model.step(z, a, temperature, generator)
 
-    def reward_probs(self, z, a, generator=None):
+    def reward_probs(
+        self, z: torch.Tensor, a: torch.Tensor, generator: torch.Generator | None = None
+    ) -> torch.Tensor:
         return self.model.reward_probs(z, a, generator)
 
 
@@ -86,8 +96,10 @@ def main() -> None:
     )
     print(f"expectimax depth {cfg.depth}, K = {cfg.samples}: {plan:.2f} ms per decision")
     leaves = (N_ACTIONS * cfg.samples) ** cfg.depth
-    print(f"  M rows stepped per decision: {rows:,}; leaves: {leaves:,}")
-    print(f"  {rows / plan * 1e3:,.0f} rows/s; greedy C alone: {greedy:.3f} ms per decision")
+    pairs = rows // cfg.samples
+    print(f"  M's networks run on {pairs:,} (node, action) pairs, draws on {rows:,} rows;")
+    print(f"  leaves: {leaves:,}")
+    print(f"  {rows / plan * 1e3:,.0f} drawn rows/s; greedy C alone: {greedy:.3f} ms per decision")
     print(f"  stepping every copy of a branch: {plain:.2f} ms per decision ({plain / plan:.2f}x)")
     rnn = WithState(RecurrentWorldModel(RNNConfig(latent=4)).eval())
     inputs = np.concatenate([latents, np.zeros((DECISIONS, rnn.model.memory), np.float32)], 1)

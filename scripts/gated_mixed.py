@@ -11,7 +11,9 @@ repro` first). Prints a Markdown table and writes data/metrics/gated_mixed.json;
 `--uncertainty dropout` the online M is MC dropout (`--model-uncertainty dropout`) and the
 file is data/metrics/gated_mixed-dropout.json. `--imagined-reward expected` pays C the
 online M's expected reward (`--imagined-reward`, README) and adds `-expected` to the name;
-`--out` writes the record elsewhere. Each run's wall time (training only) is recorded.
+`--out` writes the record elsewhere. Each run's wall time (the train-controller command,
+start-up and loading included) and the code's commit (`git describe --always --dirty`,
+read before the first run) are recorded.
 
     .venv/bin/python scripts/gated_mixed.py [--uncertainty ensemble|dropout]
         [--imagined-reward class|expected] [--out FILE] [SEED ...]
@@ -50,6 +52,8 @@ def main(
 ) -> None:
     params = yaml.safe_load(Path("params.yaml").read_text())
     seeds, eval_seed = seeds or params["seeds"], params["evaluate"]["seed"]
+    describe = ["git", "describe", "--always", "--dirty"]
+    commit = subprocess.run(describe, capture_output=True, text=True).stdout.strip()
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         d = Path(tmp)
@@ -91,9 +95,8 @@ def main(
     out = out or Path(f"data/metrics/{name}.json")
     settings = (*GATE, "--model-uncertainty", uncertainty, "--imagined-reward", reward)
     threads = os.environ.get("OMP_NUM_THREADS", "2 (unset)")  # the results depend on it
-    commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True)
     record = {"seeds": seeds, "settings": settings, "omp_num_threads": threads}
-    record |= {"commit": commit.stdout.strip(), "runs": rows}
+    record |= {"commit": commit, "runs": rows}
     out.write_text(json.dumps(record, indent=2))
 
 

@@ -71,6 +71,7 @@ def test_train_world_model_fits_the_columns_its_resample_names(monkeypatch):
 
 
 def test_every_member_learns_both_modes_and_the_members_differ():
+    torch.manual_seed(0)  # the members' initial weights: not whatever ran before
     gen = torch.Generator().manual_seed(0)
     data = _bimodal(3000)
     val = {k: v[:300] for k, v in _bimodal(300, seed=1).items()}

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 import torch
 
+from bench.planning import EveryCopy
 from wmhri.controller import ControllerConfig, QNet
 from wmhri.dropout import DropoutWorldModel
 from wmhri.ensemble import EnsembleWorldModel
@@ -309,20 +310,6 @@ def test_expected_reward_of_mc_dropout_is_seeded_by_the_planners_generator():
     assert not torch.equal(first, expected_reward(model, z, a, _gen(4)))  # other masks
 
 
-class _WithoutSamples:
-    """The same M seen through `step` and `reward_probs` only: the planner then steps the
-    K copies of every branch, the definition of what `step_samples` shortens."""
-
-    def __init__(self, model: WorldModel) -> None:
-        self.model = model
-
-    def step(self, z, a, temperature=1.0, generator=None) -> Step:
-        return self.model.step(z, a, temperature, generator)
-
-    def reward_probs(self, z, a, generator=None):
-        return self.model.reward_probs(z, a, generator)
-
-
 def test_step_samples_is_the_step_of_the_repeated_rows():
     torch.manual_seed(0)
     model = WorldModel(MDNConfig(latent=3, components=5, hidden=16)).eval()
@@ -339,6 +326,19 @@ def test_step_samples_is_the_step_of_the_repeated_rows():
         for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
             assert torch.equal(mine, theirs), name
         assert fast.z.view(7, 6, 3).std(1).gt(0).all()  # the K samples of a row differ
+    # one row: MKL's one-row matmul path may differ from the repeated batch's in the last bit
+    one = model.step_samples(z[:1], a[:1], 6, 1.0, torch.Generator().manual_seed(2))
+    rows = model.step(z[:1].repeat(6, 1), a[:1].repeat(6), 1.0, torch.Generator().manual_seed(2))
+    assert torch.allclose(one.z, rows.z, atol=1e-5) and torch.equal(one.reward, rows.reward)
+
+
+def test_planning_a_default_size_m_through_step_samples_plans_as_stepping_every_copy():
+    torch.manual_seed(3)
+    model, q = WorldModel(MDNConfig(latent=4)).eval(), QNet(ControllerConfig(obs_dim=4))
+    z, cfg = torch.randn(5, 4), PlanConfig(2, 8, 0.9)
+    fast = expectimax_values(model, z, q, cfg, torch.Generator().manual_seed(1))
+    plain = expectimax_values(EveryCopy(model), z, q, cfg, torch.Generator().manual_seed(1))
+    assert torch.equal(fast, plain)
 
 
 @pytest.mark.parametrize(
@@ -353,7 +353,7 @@ def test_planning_through_step_samples_plans_as_stepping_every_copy(
     q, z = QNet(ControllerConfig(obs_dim=4)), torch.randn(3, 4)
     cfg = PlanConfig(depth, samples, 0.9, temperature, reward)
     fast = expectimax_values(model, z, q, cfg, torch.Generator().manual_seed(5))
-    plain = expectimax_values(_WithoutSamples(model), z, q, cfg, torch.Generator().manual_seed(5))
+    plain = expectimax_values(EveryCopy(model), z, q, cfg, torch.Generator().manual_seed(5))
     assert torch.equal(fast, plain) and fast.shape == (3, 4)
 
 
@@ -382,6 +382,6 @@ def test_planning_in_an_rnn_m_through_step_samples_plans_as_stepping_every_copy(
     for reward in ("class", "expected"):
         cfg_plan = PlanConfig(2, 3, 0.9, 1.0, reward)
         mine = expectimax_values(model, x, q, cfg_plan, torch.Generator().manual_seed(6))
-        every = _WithoutSamples(model)
+        every = EveryCopy(model)
         theirs = expectimax_values(every, x, q, cfg_plan, torch.Generator().manual_seed(6))
         assert torch.equal(mine, theirs), reward

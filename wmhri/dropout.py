@@ -87,21 +87,23 @@ class DropoutWorldModel(EnsembleWorldModel):
         """`EnsembleWorldModel.step_heads` (`raw`'s masks, drawn in its order) in fewer
         FLOPs, for `step`: the first layer runs once on the B rows (every sub-network
         shares its weights and input; masks come after the ReLU), and the MDN's scales
-        only for each row's own mask, as only its draw reads them (tests/test_dropout.py
-        holds it equal to `raw`)."""
-        e, p, h, mixing = self.cfg.ensemble, self.cfg.dropout, self.cfg.hidden, self.cfg.components
+        only for each row's own mask, as only its draw reads them. On the CPU it equals
+        slicing `raw` bit for bit from 3 rows up; at 1-2 rows MKL takes another path and
+        the last bit may differ (tests/test_dropout.py)."""
+        e, p, h, k = self.cfg.ensemble, self.cfg.dropout, self.cfg.hidden, self.cfg.components
         keep = [torch.rand((e, 1, h), generator=generator) >= p for _ in range(6)]
         masks = [m.to(z.device, z.dtype) / (1 - p) for m in keep]  # (E, 1, H) each
         x = self._input(z, a)[0]  # (B, D + A): every member's input is the same
         outs = []
         for j, net in enumerate((self.mdn, self.reward, self.done)):
             first, second, third = net[0], net[2], net[4]
-            hidden = torch.relu(F.linear(x, first.weight, first.bias)) * masks[2 * j]
+            hidden = torch.relu(F.linear(x, first.weight, first.bias))  # (B, H)
+            hidden = hidden * masks[2 * j]  # (E, B, H): each mask's sub-network
             hidden = torch.relu_(F.linear(hidden, second.weight, second.bias)) * masks[2 * j + 1]
             outs.append((hidden, third))
-        (hidden, third), means_cols = outs[0], mixing * (1 + self.cfg.latent)
-        means = F.linear(hidden, third.weight[:means_cols], third.bias[:means_cols])
-        scales = F.linear(hidden[member, rows], third.weight[means_cols:], third.bias[means_cols:])
-        drawn = torch.cat([means[member, rows], scales], -1)  # (B, K(1 + 2D))
+        (hidden, third), cols = outs[0], k * (1 + self.cfg.latent)  # logits and means
+        logits_mu = F.linear(hidden, third.weight[:cols], third.bias[:cols])  # (E, B, cols)
+        scales = F.linear(hidden[member, rows], third.weight[cols:], third.bias[cols:])
+        drawn = torch.cat([logits_mu[member, rows], scales], -1)  # (B, K(1 + 2D))
         reward_logits, done_logit = (layer(hid) for hid, layer in outs[1:])
-        return drawn, means, reward_logits, done_logit.squeeze(-1)
+        return drawn, logits_mu, reward_logits, done_logit.squeeze(-1)

@@ -115,13 +115,15 @@ class EnsembleWorldModel(nn.Module):
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
         rows = torch.arange(n, device=device)
-        drawn, means, reward_logits, done_logit = self.step_heads(zd, ad, member, rows, generator)
+        drawn, logits_mu, reward_logits, done_logit = self.step_heads(
+            zd, ad, member, rows, generator
+        )
         k = self.cfg.components
         # each row's next latent from its own member's mixture, as the single M draws it
         z_next = draw(drawn, u, noise * math.sqrt(temperature), temperature, self.cfg)
         # every member's mean next latent, sum_k pi_k mu_k, as one batched matmul
-        pi = torch.softmax(means[..., :k], -1).reshape(e * n, 1, k)
-        mean = torch.bmm(pi, means[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
+        pi = torch.softmax(logits_mu[..., :k], -1).reshape(e * n, 1, k)
+        mean = torch.bmm(pi, logits_mu[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
         probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
         out = EnsembleStep(
             z_next,
@@ -145,8 +147,8 @@ class EnsembleWorldModel(nn.Module):
         means (E, B, K(1 + D)), reward-class logits (E, B, 4) and termination logit (E, B).
         Here `raw` and slices of it; MC dropout computes the same in fewer FLOPs."""
         head, reward_logits, done_logit = self.raw(self._input(z, a), generator)
-        means = head[..., : self.cfg.components * (1 + self.cfg.latent)]
-        return head[member, rows], means, reward_logits, done_logit
+        logits_mu = head[..., : self.cfg.components * (1 + self.cfg.latent)]
+        return head[member, rows], logits_mu, reward_logits, done_logit
 
     @torch.no_grad()
     def reward_probs(

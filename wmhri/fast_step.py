@@ -6,7 +6,9 @@ a CPU, because imagination steps thousands of small rows at a time:
 
 - the three MLPs run as four bias-free matmuls (`fuse`), rebuilt only when a weight changes;
 - only the drawn component's mean and scale are gathered and squashed;
-- batches over `STEP_BLOCK` rows run in blocks, one per core, each in a core's cache.
+- batches over `STEP_BLOCK` rows run in blocks, one per core, each in a core's cache;
+- `step_samples` (the planner's K draws of each branch) runs the MLPs once per distinct
+  row, in one block.
 """
 
 from __future__ import annotations
@@ -100,8 +102,9 @@ def step_samples(
     temperature: float,
 ) -> Step:
     """`step` of the rows of z (B, D), a (B,) each repeated `samples` times, given the
-    repeated batch's u (B S, 1) and noise (B S, D): the MLPs run on the B distinct rows,
-    only the draws on all B S."""
+    repeated batch's u (B S, 1) and noise (B S, D): the MLPs run on the B distinct rows
+    (in one block: B S draws hold (B S, K) floats, not the (B S, K(1 + 2D)) head), only
+    the draws on all B S."""
     from wmhri.model import Step
 
     if temperature != 1.0:
@@ -109,11 +112,10 @@ def step_samples(
     back, device = z.device, _cache(model)[0][0].device
     u, noise, z, a = (t.to(device) for t in (u, noise, z, a.long()))
     out, reward_logits, done_logit = fused_forward(model, z, a)
+    pair = torch.arange(len(z), device=device).repeat_interleave(samples)  # (B S,)
     reward = REWARDS.to(device, z.dtype)[reward_logits.argmax(-1)]
     step = Step(
-        draw(out.repeat_interleave(samples, 0), u, noise, temperature, model.cfg),
-        reward.repeat_interleave(samples, 0),
-        (done_logit > 0).repeat_interleave(samples, 0),
+        draw(out, u, noise, temperature, model.cfg, pair), reward[pair], (done_logit > 0)[pair]
     )
     return Step(*(t.to(back) for t in step))
 
@@ -138,19 +140,30 @@ def _step_block(
 
 
 def draw(
-    out: torch.Tensor, u: torch.Tensor, noise: torch.Tensor, temperature: float, cfg
+    out: torch.Tensor,
+    u: torch.Tensor,
+    noise: torch.Tensor,
+    temperature: float,
+    cfg,
+    pair: torch.Tensor | None = None,
 ) -> torch.Tensor:
-    """Next latents (B, D) from raw MDN outputs (B, K(1 + 2D)), given each row's uniform
-    u (B, 1) and its noise (B, D), already scaled by sqrt(temperature)."""
+    """Next latents (N, D) from raw MDN outputs (B, K(1 + 2D)), given each draw's uniform
+    u (N, 1) and its noise (N, D), already scaled by sqrt(temperature). Draw i reads row
+    `pair[i]` of `out` (several draws from one row: `step_samples`); without `pair`, row i
+    (N = B)."""
     k, d = cfg.components, cfg.latent
     # Inverse-CDF draw of each row's component: one uniform per row and a binary
     # search; several times cheaper than torch.multinomial's B*K exponentials.
     logits = out[:, :k] if temperature == 1.0 else out[:, :k] / temperature
     cdf = torch.softmax(logits, -1).cumsum_(-1)  # (B, K)
-    pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp_max_(k - 1)  # (B, 1)
+    if pair is not None:
+        cdf = cdf[pair]  # (N, K): the draws' rows, never the whole (N, K(1 + 2D)) head
+    pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp_max_(k - 1)  # (N, 1)
     # Only the picked component's mean and scale are gathered (one gather) and squashed.
-    cols = k + pick * d + torch.arange(d, device=out.device)  # (B, D): mu_k's columns
-    mu, raw = out.gather(1, torch.cat([cols, cols + k * d], 1)).split(d, 1)
+    cols = k + pick * d + torch.arange(d, device=out.device)  # (N, D): mu_k's columns
+    cols = torch.cat([cols, cols + k * d], 1)  # (N, 2D): mu_k's and its scale's
+    picked = out.gather(1, cols) if pair is None else out[pair[:, None], cols]
+    mu, raw = picked.split(d, 1)
     lo, hi = cfg.min_log_sigma, cfg.max_log_sigma
     sigma = (lo + (hi - lo) * raw.sigmoid()).exp_()
     return torch.addcmul(mu, sigma, noise)

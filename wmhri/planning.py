@@ -5,10 +5,12 @@ For latents z, action a and depth d >= 1,
     Q_plan(z, a, d) = mean over K samples z' ~ M(z, a) of [r + gamma (1 - done) V(z', d - 1)]
     V(z, d) = max_a Q_plan(z, a, d) for d > 0;  V(z, 0) = max_a q(z), or 0 without a q.
 
-The tree is expanded breadth-first: one batched `step` of M per depth level over every
+The tree is expanded breadth-first: one batched step of M per depth level over every
 (node, action, sample) row, then the leaves are valued and backed up level by level. A
-decision therefore costs (4K)^depth leaf evaluations, and M steps 4K + (4K)^2 + ... +
-(4K)^depth rows (1,056 at the default depth 2, K = 8). Branches that M ends are still
+decision therefore costs (4K)^depth leaf evaluations, and M draws 4K + (4K)^2 + ... +
+(4K)^depth rows (1,056 at the default depth 2, K = 8); where M has `step_samples` (the
+MLP M, an rnn M through `WithState`) its networks run once per (node, action) pair, a
+K-th of the rows, and only the draws run on all of them. Branches that M ends are still
 expanded, so that every level stays one rectangular batch; their values are masked out.
 
 r is M's most likely reward class (`reward="class"`, what imagination pays C), or its
@@ -31,6 +33,7 @@ import torch
 from torch import nn
 
 from wmhri.imagination import Dynamics, check_reward_kind, expected_reward
+from wmhri.model import Step
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS
 
@@ -87,12 +90,14 @@ def _expand(
     k: int,
     cfg: PlanConfig,
     generator: torch.Generator | None,
-):
+) -> tuple[Step, torch.Tensor]:
     """One level: M's step of every (node, action, sample) row (M 4 K: node-major, then
-    action, then sample) and each row's reward. An M with `step_samples` (the MLP M, an rnn
-    M through `WithState`) runs its networks once per (node, action) pair and draws the K
-    samples from that; any other steps the K copies of each pair. Both draw the same
-    numbers, so they plan alike."""
+    action, then sample) and each row's reward (M 4 K,). An M with `step_samples` (the MLP
+    M, an rnn M through `WithState`) runs its networks once per (node, action) pair and
+    draws the K samples from that; any other steps the K copies of each pair. Both draw
+    the same numbers, so they plan alike. The contract of `step_samples(z, a, k, tau,
+    gen)`: the `step` of the rows repeated k times each, and a `reward_probs` that draws
+    nothing (it is read once per pair)."""
     pairs = nodes.repeat_interleave(N_ACTIONS, 0)  # (M 4, D)
     acts = torch.arange(N_ACTIONS, device=nodes.device).repeat(len(nodes))  # (M 4,)
     if hasattr(model, "step_samples"):
