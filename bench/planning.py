@@ -1,5 +1,6 @@
 """Decision-time planning: milliseconds per expectimax decision in default-size M's (the
-MLP M on z, then the rnn M on C's input [z, h] through `WithState`).
+MLP M on z, the rnn M on C's input [z, h] through `WithState`, an ensemble of 5 and MC
+dropout with 5 masks).
 
 Run `.venv/bin/python -m bench.planning` from the project root; needs no artefacts (M and
 C are randomly initialised: the cost does not depend on their weights). Each decision plans
@@ -21,7 +22,7 @@ import torch
 
 from wmhri.controller import ControllerConfig, QNet, greedy_policy
 from wmhri.imagination import Dynamics
-from wmhri.model import MDNConfig, Step, WorldModel
+from wmhri.model import MDNConfig, Step, WorldModel, build_world_model
 from wmhri.planning import PlanConfig, planning_policy
 from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState
 from wmhri.runtime import set_threads
@@ -107,6 +108,11 @@ def main() -> None:
     plan, plain = side_by_side(rnn, q_rnn, cfg, inputs)
     print(f"rnn M ([z, h], GRU of {rnn.model.memory}): {plan:.2f} ms per decision; stepping")
     print(f"  every copy: {plain:.2f} ms per decision ({plain / plan:.2f}x)")
+    for uncertainty in ("ensemble", "dropout"):
+        members = build_world_model(MDNConfig(latent=4, ensemble=5, uncertainty=uncertainty))
+        plan, plain = side_by_side(members.eval(), q, cfg, latents)
+        print(f"{uncertainty} M of 5: {plan:.2f} ms per decision; stepping every copy:")
+        print(f"  {plain:.2f} ms per decision ({plain / plan:.2f}x)")
 
 
 if __name__ == "__main__":

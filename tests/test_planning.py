@@ -8,7 +8,7 @@ from wmhri.dropout import DropoutWorldModel
 from wmhri.ensemble import EnsembleWorldModel
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
-from wmhri.model import MDNConfig, Step, WorldModel
+from wmhri.model import MDNConfig, Step, WorldModel, build_world_model
 from wmhri.planning import PlanConfig, expected_reward, expectimax_values, planning_policy
 from wmhri.rnn import RecurrentWorldModel, RNNConfig, WithState, build_recurrent
 from wmhri.rollout import Observer
@@ -384,4 +384,34 @@ def test_planning_in_an_rnn_m_through_step_samples_plans_as_stepping_every_copy(
         mine = expectimax_values(model, x, q, cfg_plan, torch.Generator().manual_seed(6))
         every = EveryCopy(model)
         theirs = expectimax_values(every, x, q, cfg_plan, torch.Generator().manual_seed(6))
+        assert torch.equal(mine, theirs), reward
+
+
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+def test_planning_in_a_multi_member_m_through_step_samples_plans_as_stepping_every_copy(
+    uncertainty,
+):
+    """An ensemble's (or MC dropout's) `step_samples`: each copy draws its own member (or
+    mask), component and noise, as `step` of the repeated rows does, and shares its row's
+    disagreement; the planner must plan exactly as stepping every copy, both reward kinds
+    (MC dropout's expected reward draws masks: the same ones either way)."""
+    torch.manual_seed(4)
+    cfg = MDNConfig(latent=4, components=6, hidden=32, ensemble=3, uncertainty=uncertainty)
+    model = build_world_model(cfg).eval()
+    with torch.no_grad():  # rewards and ends that vary from row to row
+        for head in (model.reward, model.done):
+            head[-1].weight.normal_(0.0, 10.0)
+    z, a = torch.randn(6, 4) * 2, torch.randint(0, 4, (6,))
+    fast = model.step_samples(z, a, 5, 0.7, torch.Generator().manual_seed(3))
+    rows, acts = z.repeat_interleave(5, 0), a.repeat_interleave(5, 0)
+    plain = model.step(rows, acts, 0.7, torch.Generator().manual_seed(3))
+    for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
+        assert torch.equal(mine, theirs), name
+    assert len(plain.reward.unique()) > 1 and 0 < plain.done.sum() < len(plain.done)
+    q = QNet(ControllerConfig(obs_dim=4))
+    for reward in ("class", "expected"):
+        plan = PlanConfig(2, 4, 0.9, 1.0, reward)
+        mine = expectimax_values(model, z[:3], q, plan, torch.Generator().manual_seed(6))
+        every = EveryCopy(model)
+        theirs = expectimax_values(every, z[:3], q, plan, torch.Generator().manual_seed(6))
         assert torch.equal(mine, theirs), reward

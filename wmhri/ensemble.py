@@ -95,7 +95,6 @@ class EnsembleWorldModel(nn.Module):
         reward-class logits (E, B, 4) and termination logit (E, B)."""
         return self.members(z, a)
 
-    @torch.inference_mode()
     def step(
         self,
         z: torch.Tensor,
@@ -108,29 +107,45 @@ class EnsembleWorldModel(nn.Module):
         Each row's member, its component (inverse CDF of one uniform) and its noise are
         drawn first, on the CPU, so a seed gives the same draws on any device.
         """
-        n, d, e = len(z), self.cfg.latent, self.cfg.ensemble
+        return self.step_samples(z, a, 1, temperature, generator)
+
+    @torch.inference_mode()
+    def step_samples(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        samples: int,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> EnsembleStep:
+        """`step` of every row repeated `samples` times (`repeat_interleave` order: the
+        planner's K draws of a branch), the members run once per distinct row: each copy
+        draws its own member, component and noise, as `step` of the repeated rows would,
+        and shares its row's disagreement (tests/test_planning.py)."""
+        b, d, e = len(z), self.cfg.latent, self.cfg.ensemble
+        n = b * samples
         member = torch.randint(e, (n,), generator=generator)
         u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
         noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
-        rows = torch.arange(n, device=device)
+        pair = torch.arange(b, device=device).repeat_interleave(samples)  # (N,): each copy's row
         drawn, logits_mu, reward_logits, done_logit = self.step_heads(
-            zd, ad, member, rows, generator
+            zd, ad, member, pair, generator
         )
         k = self.cfg.components
         # each row's next latent from its own member's mixture, as the single M draws it
         z_next = draw(drawn, u, noise * math.sqrt(temperature), temperature, self.cfg)
         # every member's mean next latent, sum_k pi_k mu_k, as one batched matmul
-        pi = torch.softmax(logits_mu[..., :k], -1).reshape(e * n, 1, k)
-        mean = torch.bmm(pi, logits_mu[..., k : k + k * d].reshape(e * n, k, d)).view(e, n, d)
+        pi = torch.softmax(logits_mu[..., :k], -1).reshape(e * b, 1, k)
+        mean = torch.bmm(pi, logits_mu[..., k : k + k * d].reshape(e * b, k, d)).view(e, b, d)
         probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
         out = EnsembleStep(
             z_next,
-            REWARDS.to(device, z.dtype)[reward_logits[member, rows].argmax(-1)],
-            done_logit[member, rows] > 0,
-            mean.var(0, unbiased=False).mean(-1).sqrt(),  # (B,)
-            probs.std(0, unbiased=False).amax(-1),  # (B,)
+            REWARDS.to(device, z.dtype)[reward_logits[member, pair].argmax(-1)],
+            done_logit[member, pair] > 0,
+            mean.var(0, unbiased=False).mean(-1).sqrt()[pair],  # (N,)
+            probs.std(0, unbiased=False).amax(-1)[pair],  # (N,)
         )
         return EnsembleStep(*(t.to(z.device) for t in out))
 
@@ -142,10 +157,11 @@ class EnsembleWorldModel(nn.Module):
         rows: torch.Tensor,
         generator: torch.Generator | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-        """What `step` needs of the members' raw outputs for z (B, D), a (B,): each row's
-        own member's whole mixture head (B, K(1 + 2D)), every member's mixing logits and
-        means (E, B, K(1 + D)), reward-class logits (E, B, 4) and termination logit (E, B).
-        Here `raw` and slices of it; MC dropout computes the same in fewer FLOPs."""
+        """What `step` needs of the members' raw outputs for z (B, D), a (B,): each draw's
+        own member's whole mixture head, row `rows[i]` of member `member[i]` (N,
+        K(1 + 2D)), every member's mixing logits and means (E, B, K(1 + D)), reward-class
+        logits (E, B, 4) and termination logit (E, B). Here `raw` and slices of it; MC
+        dropout computes the same in fewer FLOPs."""
         head, reward_logits, done_logit = self.raw(self._input(z, a), generator)
         logits_mu = head[..., : self.cfg.components * (1 + self.cfg.latent)]
         return head[member, rows], logits_mu, reward_logits, done_logit

@@ -9,9 +9,10 @@ The tree is expanded breadth-first: one batched step of M per depth level over e
 (node, action, sample) row, then the leaves are valued and backed up level by level. A
 decision therefore costs (4K)^depth leaf evaluations, and M draws 4K + (4K)^2 + ... +
 (4K)^depth rows (1,056 at the default depth 2, K = 8); where M has `step_samples` (the
-MLP M, an rnn M through `WithState`) its networks run once per (node, action) pair, a
-K-th of the rows, and only the draws run on all of them. Branches that M ends are still
-expanded, so that every level stays one rectangular batch; their values are masked out.
+MLP M, its ensembles and MC dropout, an rnn M through `WithState`) its networks run once
+per (node, action) pair, a K-th of the rows, and only the draws run on all of them.
+Branches that M ends are still expanded, so that every level stays one rectangular
+batch; their values are masked out.
 
 r is M's most likely reward class (`reward="class"`, what imagination pays C), or its
 expected reward under the reward head's probabilities (`reward="expected"`). The second
@@ -93,11 +94,12 @@ def _expand(
 ) -> tuple[Step, torch.Tensor]:
     """One level: M's step of every (node, action, sample) row (M 4 K: node-major, then
     action, then sample) and each row's reward (M 4 K,). An M with `step_samples` (the MLP
-    M, an rnn M through `WithState`) runs its networks once per (node, action) pair and
-    draws the K samples from that; any other steps the K copies of each pair. Both draw
-    the same numbers, so they plan alike. The contract of `step_samples(z, a, k, tau,
-    gen)`: the `step` of the rows repeated k times each, and a `reward_probs` that draws
-    nothing (it is read once per pair)."""
+    M, its ensembles and MC dropout, an rnn M through `WithState`) runs its networks once
+    per (node, action) pair and draws the K samples from that; any other steps the K
+    copies of each pair. Both draw the same numbers, so they plan alike. The contract of
+    `step_samples(z, a, k, tau, gen)`: the `step` of the rows repeated k times each, and a
+    `reward_probs` whose draws do not depend on the number of rows (it is read once per
+    pair; MC dropout's masks are per member, not per row)."""
     pairs = nodes.repeat_interleave(N_ACTIONS, 0)  # (M 4, D)
     acts = torch.arange(N_ACTIONS, device=nodes.device).repeat(len(nodes))  # (M 4,)
     if hasattr(model, "step_samples"):
