@@ -56,6 +56,24 @@ class Dynamics(Protocol):
     ) -> Step: ...
 
 
+class SampledDynamics(Dynamics, Protocol):
+    """Dynamics that step each row K times with their networks run once per row (the
+    planner's K draws of a branch; `wmhri.planning` uses it where a model has it).
+    `step_samples(z, a, k)` must return `step` of the rows repeated k times each
+    (`repeat_interleave` order), drawing the same numbers in the same order, and the
+    model's `reward_probs` (if any) must draw nothing that depends on the number of rows,
+    as the planner reads it once per row, not per copy."""
+
+    def step_samples(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        samples: int,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> Step: ...
+
+
 Probe = Callable[[DQN], float]  # a diagnostic of the greedy policy, e.g. policy accuracy
 
 

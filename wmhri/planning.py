@@ -96,10 +96,9 @@ def _expand(
     action, then sample) and each row's reward (M 4 K,). An M with `step_samples` (the MLP
     M, its ensembles and MC dropout, an rnn M through `WithState`) runs its networks once
     per (node, action) pair and draws the K samples from that; any other steps the K
-    copies of each pair. Both draw the same numbers, so they plan alike. The contract of
-    `step_samples(z, a, k, tau, gen)`: the `step` of the rows repeated k times each, and a
-    `reward_probs` whose draws do not depend on the number of rows (it is read once per
-    pair; MC dropout's masks are per member, not per row)."""
+    copies of each pair. Both draw the same numbers, so they plan alike (the contract:
+    `wmhri.imagination.SampledDynamics`; MC dropout's masks are per member, not per row,
+    so its `reward_probs` keeps it)."""
     pairs = nodes.repeat_interleave(N_ACTIONS, 0)  # (M 4, D)
     acts = torch.arange(N_ACTIONS, device=nodes.device).repeat(len(nodes))  # (M 4,)
     if hasattr(model, "step_samples"):
