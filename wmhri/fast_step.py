@@ -111,13 +111,8 @@ def step_samples(
         noise = noise * math.sqrt(temperature)
     back, device = z.device, _cache(model)[0][0].device
     u, noise, z, a = (t.to(device) for t in (u, noise, z, a.long()))
-    out, reward_logits, done_logit = fused_forward(model, z, a)
     pair = torch.arange(len(z), device=device).repeat_interleave(samples)  # (B S,)
-    reward = REWARDS.to(device, z.dtype)[reward_logits.argmax(-1)]
-    step = Step(
-        draw(out, u, noise, temperature, model.cfg, pair), reward[pair], (done_logit > 0)[pair]
-    )
-    return Step(*(t.to(back) for t in step))
+    return Step(*(t.to(back) for t in _step_block(model, z, a, u, noise, temperature, pair)))
 
 
 def _step_block(
@@ -127,16 +122,17 @@ def _step_block(
     u: torch.Tensor,
     noise: torch.Tensor,
     temperature: float,
+    pair: torch.Tensor | None = None,
 ) -> Step:
-    """`step` on one block, given its uniforms u (B, 1) and scaled noise (B, D)."""
+    """`step` on one block, given its uniforms u (N, 1) and scaled noise (N, D): one draw
+    per row (N = B), or with `pair` draw i from row `pair[i]` (`step_samples`)."""
     from wmhri.model import Step
 
     out, reward_logits, done_logit = fused_forward(model, z, a)
-    return Step(
-        draw(out, u, noise, temperature, model.cfg),
-        REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)],
-        done_logit > 0,
-    )
+    reward, done = REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)], done_logit > 0
+    if pair is not None:
+        reward, done = reward[pair], done[pair]
+    return Step(draw(out, u, noise, temperature, model.cfg, pair), reward, done)
 
 
 def draw(

@@ -106,7 +106,6 @@ class RecurrentWorldModel(nn.Module):
         """From heads' inputs (B, F): the mixture, reward logits (B, 4), done logit (B,)."""
         return split_mixture(self.mdn(x), self.cfg), self.reward(x), self.done(x).squeeze(-1)
 
-    @torch.inference_mode()
     def step(
         self,
         z: torch.Tensor,
@@ -117,16 +116,7 @@ class RecurrentWorldModel(nn.Module):
     ) -> RecurrentStep:
         """One imagined transition for a batch: z (B, D), a (B,), h (B, H) -> z', r, done, h'.
         The random numbers are drawn on the CPU, as `generator` is (the MLP M's order)."""
-        u = torch.rand((len(z), 1), generator=generator, dtype=z.dtype).to(z.device)
-        noise = torch.randn((len(z), self.cfg.latent), generator=generator, dtype=z.dtype)
-        h_next, x = self.advance(z, a, h)
-        mix, reward_logits, done_logit = self.outputs(x)
-        return RecurrentStep(
-            draw(mix, u, noise.to(z.device), temperature),
-            REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)],
-            done_logit > 0,
-            h_next,
-        )
+        return self.step_samples(z, a, h, 1, temperature, generator)
 
     @torch.inference_mode()
     def step_samples(
@@ -146,13 +136,13 @@ class RecurrentWorldModel(nn.Module):
         noise = torch.randn((n, self.cfg.latent), generator=generator, dtype=z.dtype)
         h_next, x = self.advance(z, a, h)
         mix, reward_logits, done_logit = self.outputs(x)
-        mix = Mixture(*(t.repeat_interleave(samples, 0) for t in mix))
+        pair = torch.arange(len(z), device=z.device).repeat_interleave(samples)  # (N,)
         reward = REWARDS.to(z.device, z.dtype)[reward_logits.argmax(-1)]
         return RecurrentStep(
-            draw(mix, u, noise.to(z.device), temperature),
-            reward.repeat_interleave(samples, 0),
-            (done_logit > 0).repeat_interleave(samples, 0),
-            h_next.repeat_interleave(samples, 0),
+            draw(Mixture(*(t[pair] for t in mix)), u, noise.to(z.device), temperature),
+            reward[pair],
+            (done_logit > 0)[pair],
+            h_next[pair],
         )
 
     def unroll(self, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
