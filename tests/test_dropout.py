@@ -104,19 +104,19 @@ def test_every_step_draws_fresh_masks_and_a_seed_repeats_them():
 
 
 @pytest.mark.parametrize(("temperature", "rows"), [(1.0, 200), (0.5, 200), (1.0, 1), (1.0, 2)])
-def test_the_fewer_flops_step_is_the_step_of_raw_and_its_masks(temperature, rows):
+def test_the_fewer_flops_heads_are_the_heads_of_raw_and_its_masks(temperature, rows):
     """`DropoutWorldModel.step_heads` (first layer once, scales for each row's own mask
     only) must give what slicing `raw` gives, from the same draws: the next latents, the
-    rewards, the ends and both disagreements, exactly (to rounding at 1-2 rows, where
-    MKL's matmul takes another path)."""
+    rewards, the ends and both disagreements of the reference step, exactly (to rounding
+    at 1-2 rows, where MKL's matmul takes another path)."""
     torch.manual_seed(0)
     cfg = MDNConfig(latent=3, components=6, hidden=24, ensemble=4, uncertainty="dropout")
     model = DropoutWorldModel(cfg).eval()
     z, a = torch.randn(rows, 3) * 2, torch.randint(0, 4, (rows,))
     generic = types.MethodType(EnsembleWorldModel.step_heads, model)
-    fast = model.step(z, a, temperature, torch.Generator().manual_seed(4))
+    fast = model.reference_step_samples(z, a, 1, temperature, torch.Generator().manual_seed(4))
     model.step_heads = generic  # the definition: every sub-network's whole head, sliced
-    slow = model.step(z, a, temperature, torch.Generator().manual_seed(4))
+    slow = model.reference_step_samples(z, a, 1, temperature, torch.Generator().manual_seed(4))
     for name, mine, theirs in zip(fast._fields, fast, slow, strict=True):
         if rows > 2 or mine.dtype == torch.bool or name == "reward":
             assert torch.equal(mine, theirs), name
@@ -126,8 +126,9 @@ def test_the_fewer_flops_step_is_the_step_of_raw_and_its_masks(temperature, rows
 
 
 def test_the_benchmark_counts_the_flops_the_dropout_step_runs():
-    """bench.ensemble's matmul limit for MC dropout counts what `step` runs (first layers
-    once, the MDN's scales for one mask): torch's FLOP counter on the step agrees."""
+    """bench.ensemble's matmul limit for MC dropout counts what its definition runs (first
+    layers once, the MDN's scales for one mask; `wmhri.fast_members` runs these layers
+    padded to 144 units): torch's FLOP counter on `step_heads` agrees."""
     from torch.utils.flop_counter import FlopCounterMode
 
     from bench.ensemble import flops

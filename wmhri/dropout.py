@@ -16,6 +16,7 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from wmhri import fast_members
 from wmhri.ensemble import EnsembleWorldModel
 from wmhri.model import MDNConfig, Mixture, mlp, split_mixture
 from wmhri.task import N_ACTIONS, REWARD_VALUES
@@ -75,6 +76,10 @@ class DropoutWorldModel(EnsembleWorldModel):
             masks = [m.to(x.device, x.dtype) / (1 - p) for m in keep]  # (E, 1, H)
             out.append(through(net, x, masks, p))
         return out[0], out[1], out[2].squeeze(-1)
+
+    def step_masks(self, generator: torch.Generator | None) -> list[torch.Tensor]:
+        """The step's masks, drawn as `step_heads` draws them (`fast_members.heads`)."""
+        return fast_members.dropout_masks(self, generator)
 
     def step_heads(
         self,

@@ -24,7 +24,8 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
-from wmhri.fast_step import draw
+from wmhri import fast_members
+from wmhri.fast_step import draw, run_blocks
 from wmhri.model import (
     LOG_2PI,
     RESAMPLES,
@@ -58,6 +59,12 @@ class StackedLinear(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return torch.baddbmm(self.bias, x, self.weight)  # (E, B, out)
+
+
+def _spread(x: torch.Tensor) -> torch.Tensor:
+    """The variance over members (axis 0) of x, dividing by E (two passes: on these small
+    axes several times faster than `torch.var`)."""
+    return (x - x.mean(0)).square_().mean(0)
 
 
 def stacked_mlp(members: int, inp: int, hidden: int, out: int) -> nn.Sequential:
@@ -121,33 +128,92 @@ class EnsembleWorldModel(nn.Module):
         """`step` of every row repeated `samples` times (`repeat_interleave` order: the
         planner's K draws of a branch), the members run once per distinct row: each copy
         draws its own member, component and noise, as `step` of the repeated rows would,
-        and shares its row's disagreement (tests/test_planning.py)."""
+        and shares its row's disagreement (tests/test_planning.py).
+
+        Every draw is made first, on the CPU, so a seed gives the same draws on any device
+        and any block size; the members' networks then run by `wmhri.fast_members`, on
+        blocks of rows on the CPU (one step at a time: `samples` 1)."""
         b, d, e = len(z), self.cfg.latent, self.cfg.ensemble
         n = b * samples
         member = torch.randint(e, (n,), generator=generator)
         u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
-        noise = torch.randn((n, d), generator=generator, dtype=z.dtype)
+        noise = torch.randn((n, d), generator=generator, dtype=z.dtype) * math.sqrt(temperature)
+        masks = self.step_masks(generator)
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
-        pair = torch.arange(b, device=device).repeat_interleave(samples)  # (N,): each copy's row
-        drawn, logits_mu, reward_logits, done_logit = self.step_heads(
-            zd, ad, member, pair, generator
-        )
-        k = self.cfg.components
-        # each row's next latent from its own member's mixture, as the single M draws it
-        z_next = draw(drawn, u, noise * math.sqrt(temperature), temperature, self.cfg)
-        # every member's mean next latent, sum_k pi_k mu_k, as one batched matmul
-        pi = torch.softmax(logits_mu[..., :k], -1).reshape(e * b, 1, k)
-        mean = torch.bmm(pi, logits_mu[..., k : k + k * d].reshape(e * b, k, d)).view(e, b, d)
-        probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
-        out = EnsembleStep(
-            z_next,
-            REWARDS.to(device, z.dtype)[reward_logits[member, pair].argmax(-1)],
-            done_logit[member, pair] > 0,
-            mean.var(0, unbiased=False).mean(-1).sqrt()[pair],  # (N,)
-            probs.std(0, unbiased=False).amax(-1)[pair],  # (N,)
-        )
+        if samples > 1 or n <= fast_members.BLOCK or device.type != "cpu":
+            pair = torch.arange(b, device=device).repeat_interleave(samples)  # each copy's row
+            out = self._step_block(zd, ad, member, pair, u, noise, temperature, masks)
+        else:
+            fast_members.weights(self)  # built once, before the threads read them
+
+            def block(i: int) -> EnsembleStep:
+                rows = slice(i, i + fast_members.BLOCK)
+                with torch.inference_mode():  # inference mode is per thread
+                    pair = torch.arange(len(zd[rows]), device=device)
+                    part = (zd[rows], ad[rows], member[rows], pair, u[rows], noise[rows])
+                    return self._step_block(*part, temperature, masks)
+
+            parts = run_blocks(block, b, fast_members.BLOCK)
+            out = EnsembleStep(*(torch.cat(t) for t in zip(*parts, strict=True)))
         return EnsembleStep(*(t.to(z.device) for t in out))
+
+    @torch.inference_mode()
+    def reference_step_samples(
+        self,
+        z: torch.Tensor,
+        a: torch.Tensor,
+        samples: int,
+        temperature: float = 1.0,
+        generator: torch.Generator | None = None,
+    ) -> EnsembleStep:
+        """The readable definition of `step_samples` (the same draws, in the same order;
+        every member's raw heads by `step_heads`, no fused weights or blocks): the tests
+        hold the fast step equal to it, to float rounding."""
+        b, d, e, k = len(z), self.cfg.latent, self.cfg.ensemble, self.cfg.components
+        n = b * samples
+        member = torch.randint(e, (n,), generator=generator)
+        u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
+        noise = torch.randn((n, d), generator=generator, dtype=z.dtype) * math.sqrt(temperature)
+        pair = torch.arange(b).repeat_interleave(samples)
+        drawn, logits_mu, reward_logits, done_logit = self.step_heads(z, a, member, pair, generator)
+        z_next = draw(drawn, u, noise, temperature, self.cfg)
+        pi = torch.softmax(logits_mu[..., :k], -1).unsqueeze(-1)  # (E, B, K, 1)
+        mean = (pi * logits_mu[..., k:].reshape(e, b, k, d)).sum(-2)  # (E, B, D)
+        probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
+        return EnsembleStep(
+            z_next,
+            REWARDS[reward_logits[member, pair].argmax(-1)],
+            done_logit[member, pair] > 0,
+            mean.var(0, unbiased=False).mean(-1).sqrt()[pair],
+            probs.std(0, unbiased=False).amax(-1)[pair],
+        )
+
+    def step_masks(self, generator: torch.Generator | None) -> list[torch.Tensor] | None:
+        """What a step draws beside each row's member, component and noise: nothing for
+        an ensemble (MC dropout: its masks)."""
+        return None
+
+    def _step_block(self, z, a, member, pair, u, noise, temperature, masks) -> EnsembleStep:
+        """`step_samples` of rows z (B, D), a (B,), given every draw's member, row `pair`,
+        uniform u and noise scaled by sqrt(temperature)."""
+        b, d, e, k = len(z), self.cfg.latent, self.cfg.ensemble, self.cfg.components
+        drawn, logits_mu, reward_logits, done_logit = fast_members.heads(
+            self, z, a, member, pair, masks
+        )
+        # each row's next latent from its own member's mixture, as the single M draws it
+        z_next = draw(drawn, u, noise, temperature, self.cfg, order="dk")
+        # every member's mean next latent, sum_k pi_k mu_k (the means dimension-major)
+        pi = torch.softmax(logits_mu[..., :k], -1)  # (E, B, K)
+        mean = (logits_mu[..., k:].view(e, b, d, k) * pi.unsqueeze(-2)).sum(-1)  # (E, B, D)
+        probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
+        return EnsembleStep(
+            z_next,
+            REWARDS.to(z.device, z.dtype)[reward_logits[member, pair].argmax(-1)],
+            done_logit[member, pair] > 0,
+            _spread(mean).mean(-1).sqrt()[pair],  # (N,)
+            _spread(probs).sqrt().amax(-1)[pair],  # (N,)
+        )
 
     def step_heads(
         self,

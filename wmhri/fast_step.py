@@ -87,9 +87,15 @@ def step(
         with torch.inference_mode():  # inference mode is per thread
             return _step_block(model, z[rows], a[rows], u[rows], noise[rows], temperature)
 
-    with _block_pool() as pool:
-        parts = list(pool.map(block, range(0, len(z), STEP_BLOCK)))
+    parts = run_blocks(block, len(z), STEP_BLOCK)
     return Step(*(torch.cat(t) for t in zip(*parts, strict=True)))
+
+
+def run_blocks(block, rows: int, size: int) -> list:
+    """`block(i)` for every block start i of `rows` rows in blocks of `size`, in order,
+    on the pool's threads (`_block_pool`)."""
+    with _block_pool() as pool:
+        return list(pool.map(block, range(0, rows, size)))
 
 
 def step_samples(
@@ -142,11 +148,13 @@ def draw(
     temperature: float,
     cfg,
     pair: torch.Tensor | None = None,
+    order: str = "kd",
 ) -> torch.Tensor:
     """Next latents (N, D) from raw MDN outputs (B, K(1 + 2D)), given each draw's uniform
     u (N, 1) and its noise (N, D), already scaled by sqrt(temperature). Draw i reads row
     `pair[i]` of `out` (several draws from one row: `step_samples`); without `pair`, row i
-    (N = B)."""
+    (N = B). `order` is the layout of the means' (and the scales') K D columns: "kd", the
+    MDN's own (component-major), or "dk" (dimension-major: `wmhri.fast_members`)."""
     k, d = cfg.components, cfg.latent
     # Inverse-CDF draw of each row's component: one uniform per row and a binary
     # search; several times cheaper than torch.multinomial's B*K exponentials.
@@ -156,7 +164,8 @@ def draw(
         cdf = cdf[pair]  # (N, K): the draws' rows, never the whole (N, K(1 + 2D)) head
     pick = torch.searchsorted(cdf, u * cdf[:, -1:], right=True).clamp_max_(k - 1)  # (N, 1)
     # Only the picked component's mean and scale are gathered (one gather) and squashed.
-    cols = k + pick * d + torch.arange(d, device=out.device)  # (N, D): mu_k's columns
+    dims = torch.arange(d, device=out.device)
+    cols = k + (pick * d + dims if order == "kd" else pick + dims * k)  # (N, D): mu_k's
     cols = torch.cat([cols, cols + k * d], 1)  # (N, 2D): mu_k's and its scale's
     picked = out.gather(1, cols) if pair is None else out[pair[:, None], cols]
     mu, raw = picked.split(d, 1)
@@ -173,10 +182,8 @@ def fused_forward(
     Returns the MDN's raw output (B, K(1+2D)), reward logits (B, 4) and the
     termination logit (B,).
     """
-    fused, d = fused_weights(model), model.cfg.latent
-    x = torch.zeros(len(z), d + N_ACTIONS, dtype=z.dtype, device=z.device)  # (B, D + A)
-    x[:, :d] = z
-    x.scatter_(1, d + a[:, None], 1.0)
+    fused = fused_weights(model)
+    x = one_hot_input(z, a, model.cfg.latent)
     hidden = torch.mm(x, fused.first).relu_()  # (B, 3P)
     p = fused.width
     outs = []
@@ -184,6 +191,14 @@ def fused_forward(
         h = torch.mm(hidden[:, i * p : (i + 1) * p], second).relu_()  # (B, P)
         outs.append(torch.mm(h, third))
     return outs[0], outs[1], outs[2].squeeze(-1)
+
+
+def one_hot_input(z: torch.Tensor, a: torch.Tensor, d: int) -> torch.Tensor:
+    """M's input [z, one-hot a] (B, D + A), from z (B, D) and integer actions a (B,)."""
+    x = torch.zeros(len(z), d + N_ACTIONS, dtype=z.dtype, device=z.device)
+    x[:, :d] = z
+    x.scatter_(1, d + a.long()[:, None], 1.0)
+    return x
 
 
 _CACHE: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # model -> (params, key, fused)
@@ -195,8 +210,9 @@ def _cache(model: WorldModel) -> list:
     return _CACHE[model]
 
 
-def fused_weights(model: WorldModel) -> FusedWeights:
-    """The fused inference weights of `model`, rebuilt only when a parameter has changed."""
+def fused_weights(model, build=None):
+    """The fused inference weights of `model` (`build(model)`, by default `fuse`: the
+    single M's `FusedWeights`), rebuilt only when a parameter has changed."""
     entry = _cache(model)
     # Every in-place update (optimiser step, load_state_dict) bumps a tensor's version
     # counter, the one autograd uses to detect stale saved tensors; a moved or replaced
@@ -204,7 +220,7 @@ def fused_weights(model: WorldModel) -> FusedWeights:
     # them on every step.
     key = tuple((p.data_ptr(), p._version) for p in entry[0])
     if entry[1] != key:
-        entry[1], entry[2] = key, fuse(model)
+        entry[1], entry[2] = key, (build or fuse)(model)
     return entry[2]
 
 
