@@ -202,6 +202,7 @@ stages:
         - wmhri/ensemble.py
         - wmhri/env.py
         - wmhri/evaluation.py
+        - wmhri/fast_members.py
         - wmhri/fast_step.py
         - wmhri/imagination.py
         - wmhri/learn.py
@@ -270,6 +271,7 @@ stages:
       - wmhri/dropout.py
       - wmhri/ensemble.py
       - wmhri/env.py
+      - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/learn_model.py
       - wmhri/model.py
@@ -328,6 +330,7 @@ stages:
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
+      - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/learn.py
@@ -406,6 +409,7 @@ stages:
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
+      - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/learn.py
@@ -483,6 +487,7 @@ stages:
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
+      - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/learn.py
@@ -560,6 +565,7 @@ stages:
       - wmhri/ensemble.py
       - wmhri/env.py
       - wmhri/evaluation.py
+      - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/model.py
@@ -609,6 +615,7 @@ stages:
       - wmhri/dropout.py
       - wmhri/ensemble.py
       - wmhri/env.py
+      - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
       - wmhri/model.py

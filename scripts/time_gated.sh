@@ -3,14 +3,17 @@
 # issue's "27 s" reference), the default mixed command now and the MC-dropout gate now,
 # one thread, seed 3, each timed in turn within each round.
 #
-#   bash scripts/time_gated.sh OLD NOW [ROUNDS] [OUT]
+#   bash scripts/time_gated.sh OLD NOW [ROUNDS] [OUT] [BEFORE]
 #
 # OLD: a clone at 645f2bf whose `dvc repro train-vae` has run; NOW: a clone of this commit
 # after `dvc repro` (its data/vae.h5 and data/images.h5). Both need a .venv (a link to
 # one made by `make setup` will do: PYTHONPATH picks each clone's code). Prints and
-# appends "name seconds" lines to OUT/times.txt (default /tmp/time_gated).
+# appends "name seconds" lines to OUT/times.txt (default /tmp/time_gated). BEFORE, if
+# given: a clone of another commit with the same data, whose gate is timed too (a change's
+# before and after, in the same rounds).
 set -euo pipefail
 old=$(realpath "$1") now=$(realpath "$2") rounds=${3:-2} out=${4:-/tmp/time_gated}
+before=${5:+$(realpath "$5")}
 mkdir -p "$out"
 export OMP_NUM_THREADS=1
 gate=(--model-ensemble 5 --gate-quantile 0.9 --imagine-until 1.0 --imagine-epsilon 0.3
@@ -35,4 +38,7 @@ for round in $(seq "$rounds"); do
   timed old-default "$old" "old-$round" "${old_cmd[@]}"
   timed default "$now" "default-$round" "${now_cmd[@]}"
   timed gated "$now" "gated-$round" "${now_cmd[@]}" "${gate[@]}"
+  if [[ -n $before ]]; then
+    timed gated-before "$before" "before-$round" "${now_cmd[@]}" "${gate[@]}"
+  fi
 done
