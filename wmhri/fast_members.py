@@ -10,9 +10,11 @@ that dominates these small layers on a CPU:
 - the first layers of every member and of all three MLPs run as one matmul;
 - the ensemble's second layers run as one batched matmul over the 3E (MLP, member)
   blocks, read in place from the first layer's output;
-- MC dropout's masks are folded into the next layer's weights (mask e scales the rows of
-  its copy of the weights), so each second layer is one matmul of the B rows against the
-  E masked copies side by side, with no (E, B, H) masked copy of the activations.
+- MC dropout's first masks are folded into the second layer's weights (mask e scales the
+  rows of its copy), so each second layer is one matmul of the B rows against the E masked
+  copies side by side, with no (E, B, H) masked copy of its input; the second masks are
+  applied as the activations are written member-major, so each third layer, whose weights
+  every mask shares, is one matmul.
 
 `step_samples` of either M runs here on row blocks of `BLOCK` rows, each in a core's
 cache (one per thread of `wmhri.fast_step`'s pool); the draws of every row are made once,
