@@ -1,0 +1,48 @@
+"""scripts/gated_arms.py: the committed gated-arms summary is what it computes from its runs."""
+
+import json
+import runpy
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ARMS = runpy.run_path(str(ROOT / "scripts" / "gated_arms.py"))  # its functions, not __main__
+COMMITTED = ROOT / "data" / "metrics" / "variants" / "pickplace-gated-dropout-expected.json"
+
+
+def _record(summary: dict, name: str) -> dict:
+    """The `gated_mixed.py --out` record an arm of the summary was made from."""
+    arm = summary["arms"][name]
+    keys = ("seeds", "omp_num_threads")
+    return {k: summary[k] for k in keys} | {
+        "commit": summary["code"],
+        "settings": arm["settings"],
+        "runs": arm["runs"],
+    }
+
+
+def test_the_committed_summary_is_what_its_runs_give():
+    """The README's G / GE figures (means, intervals, worst seeds, the paired difference)
+    recomputed from the per-seed runs stored beside them."""
+    committed = json.loads(COMMITTED.read_text())
+    again = ARMS["summary"](_record(committed, "G"), _record(committed, "GE"), ("G", "GE"))
+    for name in ("G", "GE"):
+        for key in ("per_seed", "seeds_at_100", "episodes_to_solve_per_seed"):
+            assert again["arms"][name][key] == committed["arms"][name][key], (name, key)
+        for key in ("mean", "worst"):
+            assert again["arms"][name][key] == pytest.approx(committed["arms"][name][key], 1e-6)
+        assert again["arms"][name]["std"] == pytest.approx(committed["arms"][name]["std"], 1e-3)
+        assert again["arms"][name]["t95"] == pytest.approx(committed["arms"][name]["t95"], 1e-4)
+    paired = again["paired_GE_minus_G"]
+    assert paired["per_seed"] == committed["paired_GE_minus_G"]["per_seed"]
+    assert paired["t95"] == pytest.approx(committed["paired_GE_minus_G"]["t95"], abs=1e-5)
+    row = ARMS["table_row"]("GE", again["arms"]["GE"])
+    assert row.startswith("| GE | 100, 100, 99.7, 100, 100 | 99.94% |")
+
+
+def test_records_from_other_commits_or_threads_are_refused():
+    committed = json.loads(COMMITTED.read_text())
+    a, b = _record(committed, "G"), _record(committed, "GE")
+    with pytest.raises(SystemExit, match="commit"):
+        ARMS["summary"](a, b | {"commit": "other"}, ("G", "GE"))
