@@ -204,6 +204,7 @@ stages:
         - wmhri/evaluation.py
         - wmhri/fast_members.py
         - wmhri/fast_step.py
+        - wmhri/fidelity.py
         - wmhri/imagination.py
         - wmhri/learn.py
         - wmhri/learn_model.py
@@ -273,6 +274,7 @@ stages:
       - wmhri/env.py
       - wmhri/fast_members.py
       - wmhri/fast_step.py
+      - wmhri/fidelity.py
       - wmhri/learn_model.py
       - wmhri/model.py
       - wmhri/optim.py

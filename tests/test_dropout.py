@@ -9,7 +9,8 @@ from test_ensemble import _bimodal
 
 from wmhri.dropout import DropoutWorldModel, through
 from wmhri.ensemble import EnsembleWorldModel
-from wmhri.model import MDNConfig, build_world_model, heldout_metrics, train_world_model
+from wmhri.fidelity import heldout_metrics
+from wmhri.model import MDNConfig, build_world_model, train_world_model
 from wmhri.training import FitConfig
 
 CFG = MDNConfig(latent=2, components=3, hidden=16, ensemble=4, uncertainty="dropout", dropout=0.2)

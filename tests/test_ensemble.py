@@ -197,7 +197,7 @@ def test_the_disagreements_are_the_spread_of_the_members_own_predictions():
 
 
 def test_held_out_metrics_of_an_ensemble_carry_its_calibration():
-    from wmhri.model import heldout_metrics
+    from wmhri.fidelity import heldout_metrics
 
     report = heldout_metrics(EnsembleWorldModel(CFG), _data())
     assert set(report) == {

@@ -397,7 +397,7 @@ def _ranks(x: np.ndarray) -> np.ndarray:
 
 @torch.no_grad()
 def ensemble_heldout_metrics(model: EnsembleWorldModel, val: Batch) -> dict[str, float]:
-    """`model.heldout_metrics` for an ensemble, with the calibration of its disagreement."""
+    """`fidelity.heldout_metrics` for an ensemble, with the calibration of its disagreement."""
     model.eval()
     val = {k: v.to(model.reward[0].weight.device) for k, v in val.items()}
     mix, reward_logits, done_logit = model.members(val["z"], val["a"])

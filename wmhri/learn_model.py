@@ -13,14 +13,13 @@ import numpy as np
 import torch
 
 from wmhri.ensemble import ensemble_columns
+from wmhri.fidelity import heldout_metrics, transition_fidelity
 from wmhri.model import (
     MDNConfig,
     WorldModel,
-    heldout_metrics,
     reward_class,
     train_world_model,
     transition_batch,
-    transition_fidelity,
 )
 from wmhri.rnn import (
     RECURRENT,
