@@ -133,11 +133,8 @@ class EnsembleWorldModel(nn.Module):
         Every draw is made first, on the CPU, so a seed gives the same draws on any device
         and any block size; the members' networks then run by `wmhri.fast_members`, on
         blocks of rows on the CPU (one step at a time: `samples` 1)."""
-        b, d, e = len(z), self.cfg.latent, self.cfg.ensemble
-        n = b * samples
-        member = torch.randint(e, (n,), generator=generator)
-        u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
-        noise = torch.randn((n, d), generator=generator, dtype=z.dtype) * math.sqrt(temperature)
+        b, n = len(z), len(z) * samples
+        member, u, noise = self._draws(n, temperature, generator, z.dtype)
         masks = self.step_masks(generator)
         device = self.reward[0].weight.device
         member, u, noise, zd, ad = (t.to(device) for t in (member, u, noise, z, a))
@@ -171,10 +168,7 @@ class EnsembleWorldModel(nn.Module):
         every member's raw heads by `step_heads`, no fused weights or blocks): the tests
         hold the fast step equal to it, to float rounding."""
         b, d, e, k = len(z), self.cfg.latent, self.cfg.ensemble, self.cfg.components
-        n = b * samples
-        member = torch.randint(e, (n,), generator=generator)
-        u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
-        noise = torch.randn((n, d), generator=generator, dtype=z.dtype) * math.sqrt(temperature)
+        member, u, noise = self._draws(b * samples, temperature, generator, z.dtype)
         pair = torch.arange(b).repeat_interleave(samples)
         drawn, logits_mu, reward_logits, done_logit = self.step_heads(z, a, member, pair, generator)
         z_next = draw(drawn, u, noise, temperature, self.cfg)
@@ -188,6 +182,14 @@ class EnsembleWorldModel(nn.Module):
             mean.var(0, unbiased=False).mean(-1).sqrt()[pair],
             probs.std(0, unbiased=False).amax(-1)[pair],
         )
+
+    def _draws(self, n: int, temperature: float, generator, dtype):
+        """Each of n draws' member (n,), uniform (n, 1) and noise (n, D) scaled by
+        sqrt(temperature), in this order from `generator`, on the CPU."""
+        member = torch.randint(self.cfg.ensemble, (n,), generator=generator)
+        u = torch.rand((n, 1), generator=generator, dtype=dtype)
+        noise = torch.randn((n, self.cfg.latent), generator=generator, dtype=dtype)
+        return member, u, noise * math.sqrt(temperature)
 
     def step_masks(self, generator: torch.Generator | None) -> list[torch.Tensor] | None:
         """What a step draws beside each row's member, component and noise: nothing for
