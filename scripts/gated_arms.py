@@ -40,6 +40,9 @@ def arm(record: dict) -> dict:
 
 def paired(first: dict, second: dict) -> dict:
     """Second minus first, seed by seed, with the 95% t interval of the mean."""
+    seeds = [[r["seed"] for r in arm["runs"]] for arm in (first, second)]
+    if seeds[0] != seeds[1]:
+        raise SystemExit(f"the two arms' runs are not the same seeds in order: {seeds}")
     diff = np.array(second["per_seed"]) - np.array(first["per_seed"])
     lo, hi = t_interval(diff)
     return {
@@ -64,13 +67,21 @@ def summary(a: dict, b: dict, names: tuple[str, str]) -> dict:
 
 
 def table_row(name: str, figures: dict) -> str:
-    per = ", ".join(f"{100 * s:.1f}".replace(".0", "") for s in figures["per_seed"])
+    per = ", ".join(_percent(s) for s in figures["per_seed"])
     lo, hi = figures["t95"]
     solve = ", ".join(str(e or "never") for e in figures["episodes_to_solve_per_seed"])
     return (
         f"| {name} | {per} | {100 * figures['mean']:.2f}% | [{100 * lo:.1f}, {100 * hi:.1f}]% "
         f"| {100 * figures['worst']:.1f}% | {solve} |"
     )
+
+
+def _percent(share: float) -> str:
+    """ "100" only for 100%; a share short of it keeps enough digits to show it is short."""
+    if share == 1.0:
+        return "100"
+    text = f"{100 * share:.1f}"
+    return f"{100 * share:.2f}" if text == "100.0" else text
 
 
 if __name__ == "__main__":

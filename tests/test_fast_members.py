@@ -7,10 +7,17 @@ from wmhri import fast_members
 from wmhri.fast_step import draw
 from wmhri.model import MDNConfig, build_world_model
 
+SIZES = {  # (latent, components, hidden, members)
+    "small": (3, 6, 24, 4),
+    "default": (4, 48, 128, 5),  # bench.ensemble's: 128 + 1 padded to 144
+    "tight": (1, 1, 15, 2),  # 15 + 1 is already a multiple of 16: no padding
+}
 
-def _model(uncertainty: str, hidden: int = 24):
+
+def _model(uncertainty: str, size: str = "small"):
     torch.manual_seed(3)
-    cfg = MDNConfig(latent=3, components=6, hidden=hidden, ensemble=4, uncertainty=uncertainty)
+    latent, components, hidden, members = SIZES[size]
+    cfg = MDNConfig(latent, components, hidden, ensemble=members, uncertainty=uncertainty)
     model = build_world_model(cfg).eval()
     with torch.no_grad():  # rewards and ends that vary from row to row and member to member
         for head in (model.reward, model.done):
@@ -30,11 +37,20 @@ def _same_step(fast, slow, atol=2e-5):
 @pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
 @pytest.mark.parametrize(
     ("rows", "samples", "temperature"),
-    [(1, 1, 1.0), (3, 1, 1.0), (200, 1, 0.5), (2 * fast_members.BLOCK + 37, 1, 1.0), (9, 4, 0.7)],
+    [
+        (0, 1, 1.0),
+        (1, 1, 1.0),
+        (3, 1, 1.0),
+        (200, 1, 0.5),
+        (2 * fast_members.BLOCK + 37, 1, 1.0),
+        (9, 4, 0.7),
+        (300, 3, 1.3),
+    ],
 )
+@pytest.mark.filterwarnings("ignore:.*degrees of freedom")  # the reference's var of no rows
 def test_the_fast_step_is_the_reference_step(uncertainty, rows, samples, temperature):
-    """One block, several blocks (the last a short one) and the planner's repeated rows:
-    the same draws as the definition, the same step to float rounding."""
+    """No rows, one block, several blocks (the last a short one) and the planner's repeated
+    rows: the same draws as the definition, the same step to float rounding."""
     model = _model(uncertainty)
     gen = torch.Generator().manual_seed(rows)
     z, a = torch.randn(rows, 3, generator=gen) * 2, torch.randint(0, 4, (rows,), generator=gen)
@@ -95,3 +111,25 @@ def test_a_draw_reads_the_same_values_in_either_column_order():
         draw(head, u[:4], noise[:4], 1.0, cfg, pair),
         draw(head[:, fast_members.dimension_major(cfg)], u[:4], noise[:4], 1.0, cfg, pair, "dk"),
     )
+
+
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+@pytest.mark.parametrize("size", ["default", "tight"])
+def test_the_fast_step_is_the_reference_step_at_other_sizes(uncertainty, size):
+    """The benchmark's size (hidden blocks padded) and one needing no padding, with one
+    component and one latent dimension, over several blocks."""
+    model = _model(uncertainty, size)
+    latent, rows = SIZES[size][0], fast_members.BLOCK + 100
+    z, a = torch.randn(rows, latent) * 2, torch.randint(0, 4, (rows,))
+    fast = model.step(z, a, 0.8, torch.Generator().manual_seed(6))
+    _same_step(fast, model.reference_step_samples(z, a, 1, 0.8, torch.Generator().manual_seed(6)))
+
+
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+def test_a_double_precision_m_steps_in_double_precision(uncertainty):
+    model = _model(uncertainty).double()
+    z, a = torch.randn(40, 3, dtype=torch.float64), torch.randint(0, 4, (40,))
+    fast = model.step(z, a, 1.0, torch.Generator().manual_seed(2))
+    assert fast.z.dtype == torch.float64 and fast.latent_spread.dtype == torch.float64
+    slow = model.reference_step_samples(z, a, 1, 1.0, torch.Generator().manual_seed(2))
+    _same_step(fast, slow, atol=1e-10)

@@ -41,8 +41,31 @@ def test_the_committed_summary_is_what_its_runs_give():
     assert row.startswith("| GE | 100, 100, 99.7, 100, 100 | 99.94% |")
 
 
-def test_records_from_other_commits_or_threads_are_refused():
+@pytest.mark.parametrize("key", ["commit", "omp_num_threads", "seeds"])
+def test_records_from_other_commits_threads_or_seeds_are_refused(key):
     committed = json.loads(COMMITTED.read_text())
     a, b = _record(committed, "G"), _record(committed, "GE")
-    with pytest.raises(SystemExit, match="commit"):
-        ARMS["summary"](a, b | {"commit": "other"}, ("G", "GE"))
+    with pytest.raises(SystemExit, match=key):
+        ARMS["summary"](a, b | {key: "other"}, ("G", "GE"))
+
+
+def test_runs_in_another_seed_order_are_refused():
+    committed = json.loads(COMMITTED.read_text())
+    a, b = _record(committed, "G"), _record(committed, "GE")
+    b["runs"] = b["runs"][::-1]
+    with pytest.raises(SystemExit, match="same seeds"):
+        ARMS["summary"](a, b, ("G", "GE"))
+
+
+def test_a_seed_short_of_100_is_not_shown_as_100():
+    row = ARMS["table_row"](
+        "X",
+        {
+            "per_seed": [1.0, 0.9996],
+            "mean": 0.9998,
+            "t95": [0.99, 1.0],
+            "worst": 0.9996,
+            "episodes_to_solve_per_seed": [10, None],
+        },
+    )
+    assert row.startswith("| X | 100, 99.96 |") and row.endswith("| 10, never |")

@@ -169,19 +169,22 @@ class EnsembleWorldModel(nn.Module):
         hold the fast step equal to it, to float rounding."""
         b, d, e, k = len(z), self.cfg.latent, self.cfg.ensemble, self.cfg.components
         member, u, noise = self._draws(b * samples, temperature, generator, z.dtype)
-        pair = torch.arange(b).repeat_interleave(samples)
+        device, back = self.reward[0].weight.device, z.device
+        member, u, noise, z, a = (t.to(device) for t in (member, u, noise, z, a))
+        pair = torch.arange(b, device=device).repeat_interleave(samples)
         drawn, logits_mu, reward_logits, done_logit = self.step_heads(z, a, member, pair, generator)
         z_next = draw(drawn, u, noise, temperature, self.cfg)
         pi = torch.softmax(logits_mu[..., :k], -1).unsqueeze(-1)  # (E, B, K, 1)
         mean = (pi * logits_mu[..., k:].reshape(e, b, k, d)).sum(-2)  # (E, B, D)
         probs = torch.cat([reward_logits.softmax(-1), done_logit.sigmoid()[..., None]], -1)
-        return EnsembleStep(
+        out = EnsembleStep(
             z_next,
-            REWARDS[reward_logits[member, pair].argmax(-1)],
+            REWARDS.to(device, z.dtype)[reward_logits[member, pair].argmax(-1)],
             done_logit[member, pair] > 0,
             mean.var(0, unbiased=False).mean(-1).sqrt()[pair],
             probs.std(0, unbiased=False).amax(-1)[pair],
         )
+        return EnsembleStep(*(t.to(back) for t in out))
 
     def _draws(self, n: int, temperature: float, generator, dtype):
         """Each of n draws' member (n,), uniform (n, 1) and noise (n, D) scaled by

@@ -61,18 +61,18 @@ def fuse_members(model: EnsembleWorldModel) -> MemberWeights:
     e = 1 if shared else model.cfg.ensemble
     p = -(-(h + 1) // 16) * 16  # a multiple of AVX-512's 16 floats: 144 for H = 128
     nets = (model.mdn, model.reward, model.done)
-    device = model.reward[0].weight.device
+    device, dtype = model.reward[0].weight.device, model.reward[0].weight.dtype
 
     def layer(lin, m):  # (in, out) weight and (out,) bias of member m
         if shared:
             return lin.weight.t(), lin.bias
         return lin.weight[m], lin.bias[m, 0]
 
-    first = torch.zeros(d + 4, 3 * e * p, device=device)
-    second = torch.zeros(3 * e, p, p, device=device)
+    first = torch.zeros(d + 4, 3 * e * p, device=device, dtype=dtype)
+    second = torch.zeros(3 * e, p, p, device=device, dtype=dtype)
     thirds = []
     for j, net in enumerate(nets):
-        third = torch.zeros(e, p, max(_out(net[4]), 4), device=device)
+        third = torch.zeros(e, p, max(_out(net[4]), 4), device=device, dtype=dtype)
         for m in range(e):
             g = j * e + m  # the (MLP, member) block
             w1, b1 = layer(net[0], m)
@@ -172,6 +172,6 @@ def _dropout(model, w: MemberWeights, hidden, member, rows, masks):
     own = outs[0].view(e, b, p)[member, rows]  # (N, P): each draw's own mask's units
     scales = torch.mm(own, w.mdn[:, cols:])  # (N, K D): its own mask only
     drawn = torch.cat([logits_mu[member, rows], scales], -1)
-    reward = torch.mm(outs[1], w.reward).view(e, b, -1)
+    reward = torch.mm(outs[1], w.reward).view(e, b, w.reward.shape[-1])
     done = torch.mm(outs[2], w.done)[:, 0].view(e, b)
     return drawn, logits_mu, reward, done

@@ -218,9 +218,10 @@ def fused_weights(model, build=None):
     # counter, the one autograd uses to detect stale saved tensors; a moved or replaced
     # tensor changes its data pointer. Hashing the weights instead would cost a pass over
     # them on every step.
-    key = tuple((p.data_ptr(), p._version) for p in entry[0])
+    build = build or fuse  # part of the key: one model, one layout at a time
+    key = (build, *((p.data_ptr(), p._version) for p in entry[0]))
     if entry[1] != key:
-        entry[1], entry[2] = key, (build or fuse)(model)
+        entry[1], entry[2] = key, build(model)
     return entry[2]
 
 
@@ -230,7 +231,8 @@ def fuse(model: WorldModel) -> FusedWeights:
     d, h = model.cfg.latent, model.cfg.hidden
     p = -(-(h + 1) // 4) * 4
     nets = (model.mdn, model.reward, model.done)
-    first = torch.zeros(d + N_ACTIONS, 3 * p, device=nets[0][0].weight.device)
+    weight = nets[0][0].weight
+    first = torch.zeros(d + N_ACTIONS, 3 * p, device=weight.device, dtype=weight.dtype)
     second, third = [], []
     for i, net in enumerate(nets):
         w1, b1 = net[0].weight, net[0].bias  # (H, D + A), (H,)
