@@ -217,7 +217,10 @@ def fused_weights(model, build=None):
     # Every in-place update (optimiser step, load_state_dict) bumps a tensor's version
     # counter, the one autograd uses to detect stale saved tensors; a moved or replaced
     # tensor changes its data pointer. Hashing the weights instead would cost a pass over
-    # them on every step.
+    # them on every step. The parameter objects themselves are those of the first call
+    # (walking them again costs about 9x the key, some 30 us a step): a parameter replaced
+    # by a new object (`load_state_dict(..., assign=True)`, attribute assignment), which
+    # no code here does, goes unseen.
     build = build or fuse  # part of the key: one model, one layout at a time
     key = (build, *((p.data_ptr(), p._version) for p in entry[0]))
     if entry[1] != key:
