@@ -10,7 +10,7 @@
 # one made by `make setup` will do: PYTHONPATH picks each clone's code). Prints and
 # appends "name seconds" lines to OUT/times.txt (default /tmp/time_gated). BEFORE, if
 # given: a clone of another commit with the same data, whose gate is timed too (a change's
-# before and after, in the same rounds).
+# before and after, in the same rounds; after the new gate in odd rounds, before it in even).
 set -euo pipefail
 old=$(realpath "$1") now=$(realpath "$2") rounds=${3:-2} out=${4:-/tmp/time_gated}
 before=${5:+$(realpath "$5")}
@@ -37,8 +37,11 @@ timed() {  # name clone tag args...
 for round in $(seq "$rounds"); do
   timed old-default "$old" "old-$round" "${old_cmd[@]}"
   timed default "$now" "default-$round" "${now_cmd[@]}"
+  if [[ -n $before && $((round % 2)) -eq 0 ]]; then  # even rounds: the gate before first
+    timed gated-before "$before" "before-$round" "${now_cmd[@]}" "${gate[@]}"
+  fi
   timed gated "$now" "gated-$round" "${now_cmd[@]}" "${gate[@]}"
-  if [[ -n $before ]]; then
+  if [[ -n $before && $((round % 2)) -eq 1 ]]; then
     timed gated-before "$before" "before-$round" "${now_cmd[@]}" "${gate[@]}"
   fi
 done
