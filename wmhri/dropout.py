@@ -77,9 +77,10 @@ class DropoutWorldModel(EnsembleWorldModel):
             out.append(through(net, x, masks, p))
         return out[0], out[1], out[2].squeeze(-1)
 
-    def step_masks(self, generator: torch.Generator | None) -> list[torch.Tensor]:
-        """The step's masks, drawn as `step_heads` draws them (`fast_members.heads`)."""
-        return fast_members.dropout_masks(self, generator)
+    def step_masks(self, generator: torch.Generator | None) -> fast_members.MaskedLayers:
+        """The step's masks, drawn as `step_heads` draws them, laid into the fused layers
+        once for all of the step's row blocks (`fast_members.heads`)."""
+        return fast_members.masked_layers(self, fast_members.dropout_masks(self, generator))
 
     def step_heads(
         self,

@@ -194,7 +194,7 @@ class EnsembleWorldModel(nn.Module):
         noise = torch.randn((n, self.cfg.latent), generator=generator, dtype=dtype)
         return member, u, noise * math.sqrt(temperature)
 
-    def step_masks(self, generator: torch.Generator | None) -> list[torch.Tensor] | None:
+    def step_masks(self, generator: torch.Generator | None) -> fast_members.MaskedLayers | None:
         """What a step draws beside each row's member, component and noise: nothing for
         an ensemble (MC dropout: its masks)."""
         return None

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import torch
 
 from wmhri.fast_step import fused_weights, one_hot_input
+from wmhri.task import N_ACTIONS
 
 if TYPE_CHECKING:
     from wmhri.ensemble import EnsembleWorldModel
@@ -68,7 +69,7 @@ def fuse_members(model: EnsembleWorldModel) -> MemberWeights:
             return lin.weight.t(), lin.bias
         return lin.weight[m], lin.bias[m, 0]
 
-    first = torch.zeros(d + 4, 3 * e * p, device=device, dtype=dtype)
+    first = torch.zeros(d + N_ACTIONS, 3 * e * p, device=device, dtype=dtype)
     second = torch.zeros(3 * e, p, p, device=device, dtype=dtype)
     thirds = []
     for j, net in enumerate(nets):
@@ -110,6 +111,31 @@ def dropout_masks(model, generator: torch.Generator | None) -> list[torch.Tensor
     return [k[:, 0].float() / (1 - p) for k in keep]
 
 
+class MaskedLayers(NamedTuple):
+    """One step's dropout masks laid into MC dropout's fused layers (`masked_layers`), made
+    once a step and shared by its row blocks."""
+
+    sides: tuple[torch.Tensor, ...]  # 3 x (P, E P): each second layer's E masked copies
+    after: tuple[torch.Tensor, ...]  # 3 x (E, 1, P): the masks on each second layer's units
+
+
+def masked_layers(model, masks: list[torch.Tensor]) -> MaskedLayers:
+    """`MaskedLayers` of the 6 masks from `dropout_masks`: mask 2j scales the input rows of
+    MLP j's second layer, mask 2j + 1 its output units (the constant unit and the padding
+    stay 1), on the fused weights' device and dtype."""
+    w = weights(model)
+    e, p, h = model.cfg.ensemble, w.width, model.cfg.hidden
+    masks = [m.to(w.first.device, w.first.dtype) for m in masks]
+    sides, after = [], []
+    for j in range(3):
+        second = _scaled(w.second[j], masks[2 * j], h)  # (E, P, P)
+        sides.append(second.transpose(0, 1).reshape(p, e * p))  # side by side
+        unit = torch.ones(e, 1, p, dtype=w.first.dtype, device=w.first.device)
+        unit[:, 0, :h] = masks[2 * j + 1]
+        after.append(unit)
+    return MaskedLayers(tuple(sides), tuple(after))
+
+
 def weights(model: EnsembleWorldModel) -> MemberWeights:
     """The members' `MemberWeights`, rebuilt only when a parameter has changed."""
     return fused_weights(model, fuse_members)
@@ -121,10 +147,10 @@ def heads(
     a: torch.Tensor,
     member: torch.Tensor,
     rows: torch.Tensor,
-    masks: list[torch.Tensor] | None,
+    masks: MaskedLayers | None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """`model.step_heads(z, a, member, rows)`, fast (MC dropout: with `masks` from
-    `dropout_masks`), the mixture's columns in `dimension_major` order: draw i's member's
+    """`model.step_heads(z, a, member, rows)`, fast (MC dropout: with its step's
+    `masked_layers`), the mixture's columns in `dimension_major` order: draw i's member's
     mixture head (N, K(1 + 2D)), every member's mixing logits and means (E, B, K(1 + D)),
     reward logits (E, B, 4), termination logit (E, B)."""
     w = weights(model)
@@ -132,7 +158,7 @@ def heads(
     hidden = torch.mm(x, w.first).relu_()  # (B, G P)
     if masks is None:
         return _ensemble(model, w, hidden, member, rows)
-    return _dropout(model, w, hidden, member, rows, [m.to(z.device, z.dtype) for m in masks])
+    return _dropout(model, w, hidden, member, rows, masks)
 
 
 def _ensemble(model, w: MemberWeights, hidden, member, rows):
@@ -154,19 +180,16 @@ def _scaled(weight: torch.Tensor, mask: torch.Tensor, h: int) -> torch.Tensor:
     return weight * scale
 
 
-def _dropout(model, w: MemberWeights, hidden, member, rows, masks):
-    b, e, p, h = len(hidden), model.cfg.ensemble, w.width, model.cfg.hidden
+def _dropout(model, w: MemberWeights, hidden, member, rows, masks: MaskedLayers):
+    b, e, p = len(hidden), model.cfg.ensemble, w.width
     outs = []
     for j in range(3):
-        second = _scaled(w.second[j], masks[2 * j], h)  # (E, P, P)
-        side = second.transpose(0, 1).reshape(p, e * p)  # the E masked copies side by side
-        h2 = torch.mm(hidden[:, j * p : (j + 1) * p], side).relu_()  # (B, E P)
+        h2 = torch.mm(hidden[:, j * p : (j + 1) * p], masks.sides[j]).relu_()  # (B, E P)
         # the third layer's mask on the activations, written member-major (E B, P), so
         # the third layer, whose weights every mask shares, is one matmul
-        mask = torch.ones(e, 1, p, dtype=h2.dtype, device=h2.device)
-        mask[:, 0, :h] = masks[2 * j + 1]
         out = torch.empty(e, b, p, dtype=h2.dtype, device=h2.device)
-        outs.append(torch.mul(h2.view(b, e, p).transpose(0, 1), mask, out=out).view(e * b, p))
+        view = h2.view(b, e, p).transpose(0, 1)
+        outs.append(torch.mul(view, masks.after[j], out=out).view(e * b, p))
     cols = model.cfg.components * (1 + model.cfg.latent)
     logits_mu = torch.mm(outs[0], w.mdn[:, :cols]).view(e, b, cols)
     own = outs[0].view(e, b, p)[member, rows]  # (N, P): each draw's own mask's units
