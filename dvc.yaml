@@ -366,6 +366,7 @@ stages:
         - controller.imagined_per_real
         - controller.imagine_until
         - controller.model_epochs
+        - controller.model_refit_steps
         - controller.model_batch_size
         - controller.model_lr
         - controller.model_ensemble
@@ -445,6 +446,7 @@ stages:
         - controller.imagined_per_real
         - controller.imagine_until
         - controller.model_epochs
+        - controller.model_refit_steps
         - controller.model_batch_size
         - controller.model_lr
         - controller.model_ensemble
@@ -523,6 +525,7 @@ stages:
       - controller.imagined_per_real
       - controller.imagine_until
       - controller.model_epochs
+      - controller.model_refit_steps
       - controller.model_batch_size
       - controller.model_lr
       - controller.model_ensemble

@@ -76,6 +76,7 @@ controller:  # train-controller (C), shared by the sources
   imagined_per_real: 2
   imagine_until: 0.6  # mixed: after this fraction of the episodes, real steps only
   model_epochs: 1
+  model_refit_steps: 0  # M online: at most this many minibatches a refit (0: model_epochs)
   model_batch_size: 64  # M online (mixed, real --train-model): minibatch
   model_lr: 0.002  # M online: Adam learning rate
   model_ensemble: 1  # mixed: members of the online M (an ensemble on bootstrap resamples)

@@ -11,6 +11,7 @@
 # appends "name seconds" lines to OUT/times.txt (default /tmp/time_gated). BEFORE, if
 # given: a clone of another commit with the same data, whose gate is timed too (a change's
 # before and after, in the same rounds; after the new gate in odd rounds, before it in even).
+# NOW_GATE, if set: more options for NOW's gate only (e.g. "--model-refit-steps 8").
 set -euo pipefail
 old=$(realpath "$1") now=$(realpath "$2") rounds=${3:-2} out=${4:-/tmp/time_gated}
 before=${5:+$(realpath "$5")}
@@ -40,7 +41,7 @@ for round in $(seq "$rounds"); do
   if [[ -n $before && $((round % 2)) -eq 0 ]]; then  # even rounds: the gate before first
     timed gated-before "$before" "before-$round" "${now_cmd[@]}" "${gate[@]}"
   fi
-  timed gated "$now" "gated-$round" "${now_cmd[@]}" "${gate[@]}"
+  timed gated "$now" "gated-$round" "${now_cmd[@]}" "${gate[@]}" ${NOW_GATE:-}
   if [[ -n $before && $((round % 2)) -eq 1 ]]; then
     timed gated-before "$before" "before-$round" "${now_cmd[@]}" "${gate[@]}"
   fi

@@ -88,6 +88,14 @@ def command(
     model_epochs: Annotated[
         int, typer.Option(help="Mixed: epochs of M on all real data after each real episode.")
     ] = S.model_epochs,
+    model_refit_steps: Annotated[
+        int,
+        typer.Option(
+            help="Mixed, and real with --train-model: at most this many minibatches of M "
+            "after each real episode, drawn from all real data (0: --model-epochs full "
+            "passes, a cost that grows with the data)."
+        ),
+    ] = S.model_refit_steps,
     model_batch_size: Annotated[
         int, typer.Option(help="Mixed, and real with --train-model: M's online minibatch.")
     ] = S.model_batch_size,

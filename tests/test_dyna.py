@@ -269,3 +269,25 @@ def test_mixed_imagination_pays_the_class_or_ms_expected_reward(reward):
 def test_mixed_imagined_reward_must_be_a_known_kind():
     with pytest.raises(ValueError, match="reward must be one of class, expected"):
         DynaConfig(reward="mean")
+
+
+@pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
+def test_a_capped_refit_takes_at_most_its_minibatches_however_much_data(uncertainty):
+    """`max_steps` (train-controller --model-refit-steps) bounds every refit of the online
+    M: its loss curve gains at most as many epochs as the cap needs, and the data's size
+    no longer sets a refit's cost."""
+    gen = torch.Generator().manual_seed(0)
+    cfg = MDNConfig(latent=2, components=2, hidden=8, ensemble=3, uncertainty=uncertainty)
+    online = OnlineModel(cfg, FitConfig(10, 16, 1e-3, max_steps=3), gen)
+    calls = []
+    loss = online.model.forward  # count the training minibatches through the forward pass
+    online.model.forward = lambda *a, **k: calls.append(online.model.training) or loss(*a, **k)
+    rng = np.random.default_rng(0)
+    for n in (20, 200):  # one refit on 20 transitions, then on 220
+        for _ in range(n):
+            z = rng.normal(size=2).astype(np.float32)
+            online.add(z, np.zeros(2, np.float32), int(rng.integers(4)), -5.0, z, True)
+        calls.clear()
+        online.train()
+        assert sum(calls) == 3  # three training minibatches, at 20 rows as at 220
+    assert len(online.loss_curve) == 2 + 1  # 20 rows: 2 epochs (2 + 1 steps); 220: 1 epoch

@@ -66,6 +66,7 @@ class Settings:
     imagined_per_real: int = DynaConfig.imagined_per_real  # mixed: imagined updates per step
     imagine_until: float = DynaConfig.imagine_until  # mixed: imagination stops after this
     model_epochs: int = DynaConfig.model_epochs  # mixed: epochs of M after each episode
+    model_refit_steps: int = 0  # M online: at most this many minibatches a refit (0: no cap)
     model_batch_size: int = DynaConfig.model_batch_size  # M online: minibatch
     model_lr: float = DynaConfig.model_lr  # M online: Adam learning rate
     model_ensemble: int = 1  # mixed: members of the online M (2+ for a gate; others ignore)
@@ -280,7 +281,7 @@ def learn(
         fixed = WithState(model)
     elif s.source == "mixed" or s.train_model:
         epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
-        fit_cfg = FitConfig(epochs, s.model_batch_size, s.model_lr)
+        fit_cfg = FitConfig(epochs, s.model_batch_size, s.model_lr, s.model_refit_steps)
         members = s.model_ensemble if s.source == "mixed" else 1
         cfg = MDNConfig(latent=v.cfg.latent, ensemble=members, uncertainty=s.model_uncertainty)
         online = OnlineModel(cfg, fit_cfg, gen, device)

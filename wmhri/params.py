@@ -108,6 +108,7 @@ SCHEMA: dict[str, Any] = {
         "imagined_per_real": (int, 0, None),
         "imagine_until": (float, 0.0, 1.0),
         "model_epochs": (int, 1, None),
+        "model_refit_steps": (int, 0, None),
         "model_batch_size": (int, 1, None),
         "model_lr": (float, 0.0, None, OPEN),
         "model_ensemble": (int, 1, 64),

@@ -29,6 +29,9 @@ class FitConfig:
     epochs: int
     batch_size: int
     lr: float
+    # At most this many minibatches in all (0: every epoch in full). Online M's refits use
+    # it so a refit's cost stops growing with the data: the last epoch run is cut short.
+    max_steps: int = 0
 
 
 def batches(data: Batch, batch_size: int, gen: torch.Generator | None):
@@ -66,12 +69,11 @@ def fit(
     val = None if val is None else {k: v.to(device) for k, v in val.items()}
     keep_best = keep_best and val is not None
     best, best_loss = copy.deepcopy(module.state_dict()), float("inf")
-    n_train = len(next(iter(train.values())))
     curve = np.zeros((cfg.epochs, 3), np.float32)
-    epochs = range(cfg.epochs)
+    epochs, steps = range(cfg.epochs), 0
     for epoch in progress(epochs, cfg.epochs, description) if show_progress else epochs:
         module.train()
-        total = 0.0
+        total, seen = 0.0, 0
         for batch in batches(train, cfg.batch_size, gen):
             loss = loss_fn(batch)
             if not torch.isfinite(loss):
@@ -82,10 +84,16 @@ def fit(
             opt.zero_grad()
             loss.backward()
             opt.step()
-            total += loss.item() * len(next(iter(batch.values())))
-        curve[epoch] = (epoch + 1, total / n_train, evaluate(module, loss_fn, val, cfg))
+            m = len(next(iter(batch.values())))
+            total, seen, steps = total + loss.item() * m, seen + m, steps + 1
+            if steps == cfg.max_steps:
+                break
+        curve[epoch] = (epoch + 1, total / seen, evaluate(module, loss_fn, val, cfg))
         if keep_best and np.isfinite(curve[epoch, 2]) and curve[epoch, 2] <= best_loss:
             best, best_loss = copy.deepcopy(module.state_dict()), float(curve[epoch, 2])
+        if steps == cfg.max_steps:
+            curve = curve[: epoch + 1]
+            break
     if keep_best:
         module.load_state_dict(best)
     module.eval()
