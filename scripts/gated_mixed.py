@@ -78,9 +78,10 @@ def main(
             wall = time.perf_counter() - start
             run("evaluate", "--controller", c, "--seed", eval_seed, *bank, "--out", e, "--json")
             train, ev = json.loads(m.read_text()), json.loads(e.read_text())
-            own = {"success_rate": None}  # the pipeline's own mixed C (none when tuning)
-            if not tuning:
-                own = json.loads(Path(f"data/metrics/evaluate/mixed-{seed}.json").read_text())
+            own = {"success_rate": None}  # the pipeline's own mixed C, where it has one
+            pipeline = Path(f"data/metrics/evaluate/mixed-{seed}.json")
+            if not tuning and pipeline.exists():
+                own = json.loads(pipeline.read_text())
             rows.append(
                 {
                     "seed": seed,

@@ -8,7 +8,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 ARMS = runpy.run_path(str(ROOT / "scripts" / "gated_arms.py"))  # its functions, not __main__
-COMMITTED = ROOT / "data" / "metrics" / "variants" / "pickplace-gated-dropout-expected.json"
+VARIANTS = ROOT / "data" / "metrics" / "variants"
+COMMITTED = VARIANTS / "pickplace-gated-dropout-expected.json"
+# the capped-refit arms (README "A refit that does not grow with the data")
+REFIT = {"pickplace-gated-refit.json": "G-cap8", "pickplace-gated-refit16.json": "G-cap16"}
 
 
 def _record(summary: dict, name: str) -> dict:
@@ -39,6 +42,27 @@ def test_the_committed_summary_is_what_its_runs_give():
     assert paired["t95"] == pytest.approx(committed["paired_GE_minus_G"]["t95"], abs=1e-5)
     row = ARMS["table_row"]("GE", again["arms"]["GE"])
     assert row.startswith("| GE | 100, 100, 99.7, 100, 100 | 99.94% |")
+
+
+@pytest.mark.parametrize("name", sorted(REFIT))
+def test_the_capped_refit_summaries_and_their_rules_are_what_their_runs_give(name):
+    committed = json.loads((VARIANTS / name).read_text())
+    cap = REFIT[name]
+    again = ARMS["summary"](_record(committed, "G"), _record(committed, cap), ("G", cap))
+    for arm in ("G", cap):
+        assert again["arms"][arm]["per_seed"] == committed["arms"][arm]["per_seed"]
+        assert again["arms"][arm]["mean"] == pytest.approx(committed["arms"][arm]["mean"], 1e-6)
+    g, c = again["arms"]["G"], again["arms"][cap]
+    rules = committed["rules"]  # the pre-registered rules 1 and 2
+    assert rules["success_no_worse"] == {
+        "mean_ok": c["mean"] >= g["mean"] - 0.01,
+        "worst_ok": c["worst"] >= g["worst"] - 0.01,
+    }
+    rounds = committed["speed"]["rounds_in_order_run"]
+    ratios = sorted(r["gated"] / r["old-default"] for r in rounds)
+    median = (ratios[1] + ratios[2]) / 2  # four rounds
+    assert committed["speed"]["median_gated_over_reference"] == pytest.approx(median, abs=1e-3)
+    assert rules["speed_met"] == (median <= 1.5)
 
 
 @pytest.mark.parametrize("key", ["commit", "omp_num_threads", "seeds"])
