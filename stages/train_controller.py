@@ -362,7 +362,12 @@ def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> 
             "initial_latents": initial,
             "loss_curve": online.loss_curve,
         },
-        params={"online": True, "epochs_per_episode": ONLINE_EPOCHS_REAL, "seed": seed},
+        params={
+            "online": True,
+            "epochs_per_episode": ONLINE_EPOCHS_REAL,
+            "refit_steps": online.fit_cfg.max_steps,  # 0: no cap
+            "seed": seed,
+        },
         inputs=inputs,
         attrs={"task": bank.task, "arch": "mlp"},
     )

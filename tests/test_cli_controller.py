@@ -195,13 +195,31 @@ def test_train_model_writes_the_online_m_with_its_loss_curve(cli, controllers, t
     curve = art["loss_curve"]
     assert curve.shape == (6 * 4, 3) and (curve[:, 0] == np.arange(1, 25)).all()
     assert np.isfinite(curve[:, 1]).all() and curve[-4:, 1].mean() < curve[:4, 1].mean()
-    assert art.params["online"] and model.cfg.latent == 4
+    assert art.params["online"] and art.params["refit_steps"] == 0 and model.cfg.latent == 4
     dream = cli(
         "dream",
         *("--mdn", model_out, "--vae", controllers["vae"], "--images", controllers["images"]),
         *("--random-actions", "--out", tmp_path / "d.h5", "--plot", tmp_path / "d.png"),
     )
     assert dream.exit_code == 0, dream.output
+
+
+def test_model_refit_steps_caps_every_refit_of_the_online_m(cli, controllers, tmp_path):
+    """--model-refit-steps 1 reaches the online M: each of the 6 refits is one minibatch (one
+    row of the loss curve, in place of 4 epochs), and the artefact records the cap."""
+    from wmhri.model import load_mdn
+
+    model_out = tmp_path / "online.h5"
+    r = cli(
+        "train-controller",
+        *("--source", "real", "--episodes", "6", "--train-model", "--model-out", model_out),
+        *("--model-refit-steps", "1", "--images", controllers["images"]),
+        *("--vae", controllers["vae"], "--out", tmp_path / "c.h5"),
+        *("--metrics", tmp_path / "m.json", "--plots", tmp_path),
+    )
+    assert r.exit_code == 0, r.output
+    _, art = load_mdn(model_out)
+    assert art["loss_curve"].shape == (6, 3) and art.params["refit_steps"] == 1
 
 
 def test_evaluate_plans_in_m_when_asked(cli, controllers, tmp_path):

@@ -110,6 +110,9 @@ def test_max_steps_caps_the_minibatches_and_cuts_the_curve():
     assert curve.shape == (3, 3) and list(curve[:, 0]) == [1, 2, 3]
     # the cut epoch's train loss is the mean over the one minibatch it ran, not over all 10
     assert curve[2, 1] == pytest.approx(losses[-1], rel=1e-6)
+    # a whole epoch's is the mean over its rows (the short minibatch weighs 2 of 10)
+    first = (4 * losses[0] + 4 * losses[1] + 2 * losses[2]) / 10
+    assert curve[0, 1] == pytest.approx(first, rel=1e-6)
 
 
 def test_max_steps_above_the_epochs_changes_nothing():

@@ -97,7 +97,7 @@ class OnlineModel:
         self.data: dict[str, list] = {
             k: [] for k in ("z", "z_logvar", "a", "reward", "z_next", "terminated")
         }
-        self.curves: list[np.ndarray] = []  # one (epochs, 3) curve per call of `train`
+        self.curves: list[np.ndarray] = []  # one (epochs run, 3) curve per call of `train`
         self.seen = 0  # transitions M had been trained on at the last call
 
     def add(self, x, lv, a, r, x2, term) -> None:
@@ -106,8 +106,9 @@ class OnlineModel:
 
     @property
     def loss_curve(self) -> np.ndarray:
-        """(epochs, 3): epoch counted over all calls, train loss, and as held-out loss
-        the loss on the transitions new since the last call, before M trained on them."""
+        """(epochs, 3): epoch counted over all calls (with a refit cap, an epoch cut short
+        counts as one), train loss, and as held-out loss the loss on the transitions new
+        since the last call, before M trained on them."""
         if not self.curves:
             return np.zeros((0, 3), np.float32)
         curve = np.concatenate(self.curves)

@@ -443,7 +443,7 @@ def check_restarts_apart(path, params: dict[str, Any]) -> None:
 def check_recurrent_mixed(s: Settings) -> None:
     """Mixed learning with a recurrent M imagines in that M as trained (no online M), so
     what needs an online or an ensemble M is refused by name (the online M's own settings,
-    `model_epochs`, `model_lr`, `model_batch_size`, are unused)."""
+    `model_epochs`, `model_refit_steps`, `model_lr`, `model_batch_size`, are unused)."""
     wanted = {"--gate-quantile": s.gate_quantile > 0, "--act-plan": s.act_plan > 0,
               "--model-ensemble": s.model_ensemble > 1}  # fmt: skip
     for option, given in wanted.items():

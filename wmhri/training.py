@@ -55,7 +55,8 @@ def fit(
     keep_best: bool = False,
     opt: Adam | None = None,
 ) -> np.ndarray:
-    """Train `module` in place; returns the (epochs, 3) curve: epoch, train loss, val loss.
+    """Train `module` in place; returns the (epochs, 3) curve: epoch, train loss, val loss
+    (with `cfg.max_steps`, a row per epoch run, the last one perhaps cut short).
 
     Losses are per-sample means. With `keep_best` the module ends with the weights of its
     best validation epoch (early stopping without cutting the curve short). Without `val`
@@ -86,12 +87,12 @@ def fit(
             opt.step()
             m = len(next(iter(batch.values())))
             total, seen, steps = total + loss.item() * m, seen + m, steps + 1
-            if steps == cfg.max_steps:
+            if cfg.max_steps and steps >= cfg.max_steps:
                 break
         curve[epoch] = (epoch + 1, total / seen, evaluate(module, loss_fn, val, cfg))
         if keep_best and np.isfinite(curve[epoch, 2]) and curve[epoch, 2] <= best_loss:
             best, best_loss = copy.deepcopy(module.state_dict()), float(curve[epoch, 2])
-        if steps == cfg.max_steps:
+        if cfg.max_steps and steps >= cfg.max_steps:
             curve = curve[: epoch + 1]
             break
     if keep_best:
