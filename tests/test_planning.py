@@ -300,6 +300,18 @@ def _gen(seed: int) -> torch.Generator:
     return torch.Generator().manual_seed(seed)
 
 
+def _assert_same_step(fast, plain) -> None:
+    """step_samples against step of the repeated rows: the same draws, so the same rewards
+    and ends exactly, and the same next latents and spreads to float rounding (bit for bit
+    on the Intel CPUs of sessions 27-29; on an AMD EPYC the matmuls of the distinct rows
+    and of the repeated ones round differently in the last bit, up to 2e-7 here)."""
+    for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
+        if mine.dtype.is_floating_point and name not in ("reward", "done"):
+            torch.testing.assert_close(mine, theirs, rtol=1e-5, atol=1e-6, msg=name)
+        else:
+            assert torch.equal(mine, theirs), name
+
+
 def test_expected_reward_of_mc_dropout_is_seeded_by_the_planners_generator():
     torch.manual_seed(0)
     cfg = MDNConfig(latent=4, components=4, hidden=16, ensemble=3, uncertainty="dropout")
@@ -323,8 +335,7 @@ def test_step_samples_is_the_step_of_the_repeated_rows():
         fast = model.step_samples(z, a, 6, temperature, torch.Generator().manual_seed(2))
         rows, acts = z.repeat_interleave(6, 0), a.repeat_interleave(6, 0)
         plain = model.step(rows, acts, temperature, torch.Generator().manual_seed(2))
-        for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
-            assert torch.equal(mine, theirs), name
+        _assert_same_step(fast, plain)
         assert fast.z.view(7, 6, 3).std(1).gt(0).all()  # the K samples of a row differ
     # one row: MKL's one-row matmul path may differ from the repeated batch's in the last bit
     one = model.step_samples(z[:1], a[:1], 6, 1.0, torch.Generator().manual_seed(2))
@@ -376,15 +387,14 @@ def test_planning_in_an_rnn_m_through_step_samples_plans_as_stepping_every_copy(
     fast = model.step_samples(x.repeat_interleave(4, 0), a, 5, 0.7, gen)
     rows, acts = x.repeat_interleave(20, 0), a.repeat_interleave(5, 0)
     plain = model.step(rows, acts, 0.7, torch.Generator().manual_seed(3))
-    for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
-        assert torch.equal(mine, theirs), name
+    _assert_same_step(fast, plain)
     assert len(plain.reward.unique()) > 1 and 0 < plain.done.sum() < len(plain.done)
     for reward in ("class", "expected"):
         cfg_plan = PlanConfig(2, 3, 0.9, 1.0, reward)
         mine = expectimax_values(model, x, q, cfg_plan, torch.Generator().manual_seed(6))
         every = EveryCopy(model)
         theirs = expectimax_values(every, x, q, cfg_plan, torch.Generator().manual_seed(6))
-        assert torch.equal(mine, theirs), reward
+        torch.testing.assert_close(mine, theirs, rtol=1e-5, atol=1e-5, msg=reward)
 
 
 @pytest.mark.parametrize("uncertainty", ["ensemble", "dropout"])
@@ -405,8 +415,7 @@ def test_planning_in_a_multi_member_m_through_step_samples_plans_as_stepping_eve
     fast = model.step_samples(z, a, 5, 0.7, torch.Generator().manual_seed(3))
     rows, acts = z.repeat_interleave(5, 0), a.repeat_interleave(5, 0)
     plain = model.step(rows, acts, 0.7, torch.Generator().manual_seed(3))
-    for name, mine, theirs in zip(fast._fields, fast, plain, strict=True):
-        assert torch.equal(mine, theirs), name
+    _assert_same_step(fast, plain)
     assert len(plain.reward.unique()) > 1 and 0 < plain.done.sum() < len(plain.done)
     q = QNet(ControllerConfig(obs_dim=4))
     for reward in ("class", "expected"):
@@ -414,4 +423,4 @@ def test_planning_in_a_multi_member_m_through_step_samples_plans_as_stepping_eve
         mine = expectimax_values(model, z[:3], q, plan, torch.Generator().manual_seed(6))
         every = EveryCopy(model)
         theirs = expectimax_values(every, z[:3], q, plan, torch.Generator().manual_seed(6))
-        assert torch.equal(mine, theirs), reward
+        torch.testing.assert_close(mine, theirs, rtol=1e-5, atol=1e-5, msg=reward)

@@ -136,9 +136,10 @@ class WorldModel(nn.Module):
         """`step` of every row of z (B, D), a (B,) repeated `samples` times (rows in
         `repeat_interleave` order: (B * samples,) results), with M's networks run once
         per distinct row: the planner's K next latents of each branch. Draws what `step`
-        of the repeated batch draws, and returns what it returns: on the CPU bit for bit
-        from 2 rows up (at 1 row MKL's matmul takes another path and the last bit may
-        differ; tests/test_planning.py)."""
+        of the repeated batch draws, and returns what it returns: the same rewards and
+        ends, and the same next latents to float rounding (bit for bit from 2 rows up on
+        the Intel CPUs it was written on; elsewhere, and at 1 row, the matmul of the
+        distinct rows may round differently in the last bit; tests/test_planning.py)."""
         n = len(z) * samples
         u = torch.rand((n, 1), generator=generator, dtype=z.dtype)
         noise = torch.randn((n, self.cfg.latent), generator=generator, dtype=z.dtype)
