@@ -4,6 +4,7 @@ import json
 import runpy
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -98,20 +99,13 @@ def test_a_seed_short_of_100_is_not_shown_as_100():
 def test_the_pooled_ten_seed_comparison_is_what_the_stored_runs_give():
     """README: over seeds 10-19, G-cap16 against G, paired (both files' G, the cap's
     pre-registered arm and its exploratory rerun on seeds 10-14)."""
-    import numpy as np
-
     first = json.loads((VARIANTS / "pickplace-gated-refit.json").read_text())
     second = json.loads((VARIANTS / "pickplace-gated-refit16.json").read_text())
     g = first["arms"]["G"]["per_seed"] + second["arms"]["G"]["per_seed"]
     cap = second["exploratory_seeds_10_14"]["per_seed"] + second["arms"]["G-cap16"]["per_seed"]
     seeds = [r["seed"] for r in second["exploratory_seeds_10_14"]["record"]["runs"]]
-    assert seeds == first["seeds"] == [10, 11, 12, 13, 14] and second["seeds"] == [
-        15,
-        16,
-        17,
-        18,
-        19,
-    ]
+    assert seeds == first["seeds"] == list(range(10, 15))
+    assert second["seeds"] == list(range(15, 20))
     pooled = second["pooled_10_seeds"]
     diff = np.array(cap) - np.array(g)
     assert pooled["G_mean"] == pytest.approx(np.mean(g), abs=1e-4)
