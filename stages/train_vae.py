@@ -255,21 +255,23 @@ REMEDIES = {  # what to try next, by the objective that fell short
     "multistep-free": f"try --rounds 2 ({_ROUNDS}), --objective multistep (keeps what the "
     f"decoder draws), {_FALLBACK}",
 }
-MORE_IMAGES = 300  # images a state that gave a V in rounds a better probe (a lead, README)
+MORE_IMAGES = 1000  # images a state that gave a V in rounds a better probe (a lead, README)
+MORE_STEPS = "--epochs 30 --interact 6000"  # what those Vs trained with (5x the steps at 1000)
 
 
 def after_rounds(per_state: int) -> str:
     """What is left to try for a multistep-free V already in rounds, read from the bank's
-    fewest images of any one state: more images while it has fewer than MORE_IMAGES (a lead:
-    such Vs on 300 a state probed 97.5 against 96.6% at 100 on a held-out photo tuning bank,
-    3 V seeds each, README), else the fallback."""
+    fewest images of any one state: more images (and gradient steps) while it has fewer than
+    MORE_IMAGES (a lead: such Vs probed 98.9 and 98.2% on two photo tuning seeds' validation
+    images, against 97.1 and 94.2% at 100 a state and 98.5 and 96.9% at 300, README), else
+    the fallback."""
     fallback = "--latent 8 (a fallback: the paper's V has 4)"
     if per_state < MORE_IMAGES:
         return (
             f"try more images a state (this bank has {per_state}): generate-images "
-            f"--per-state {MORE_IMAGES}, or more photos in --from-dir ({MORE_IMAGES} a state "
-            f"probed 97.5 against 96.6% at 100 on a held-out photo bank, 3 seeds, a lead), "
-            f"or {fallback}"
+            f"--per-state {MORE_IMAGES}, or more photos in --from-dir, with train-vae "
+            f"{MORE_STEPS} (two photo tuning seeds probed 98.9 and 98.2% at {MORE_IMAGES} a "
+            f"state, against 97.1 and 94.2% at 100; a lead), or {fallback}"
         )
     return f"this bank already has {per_state} images a state; try {fallback}"
 

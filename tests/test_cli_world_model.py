@@ -327,16 +327,17 @@ def test_predictive_v_counts_its_real_interaction(cli, tiny_bank, tmp_path):
 
 def test_remedy_after_rounds_reads_how_many_images_the_bank_has():
     """A V in rounds that fell short is told to bring more images only while its bank has
-    fewer than 300 of some state; a bank that already has them is told the fallback, not
+    fewer than 1,000 of some state; a bank that already has them is told the fallback, not
     to make the bank it has."""
     from stages.train_vae import MORE_IMAGES, after_rounds
 
-    assert "this bank has 100" in after_rounds(100) and "--per-state 300" in after_rounds(100)
-    for enough in (MORE_IMAGES, 1000):
+    assert "this bank has 100" in after_rounds(100) and "--per-state 1000" in after_rounds(100)
+    assert "--epochs 30" in after_rounds(300)  # more images come with more gradient steps
+    for enough in (MORE_IMAGES, 2000):
         remedy = after_rounds(enough)
         assert f"already has {enough} images a state" in remedy
         assert "--per-state" not in remedy and "--latent 8" in remedy
-    assert "this bank has 299" in after_rounds(299)  # the fewest state decides
+    assert "this bank has 999" in after_rounds(999)  # the fewest state decides
 
 
 def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank, tmp_path):
@@ -356,7 +357,7 @@ def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank,
     assert "round 1 of 2: state probe" in r.stderr and "round 2 of 2" in r.stderr
     warning = r.stderr[r.stderr.index("warning:") :]  # already in rounds: what is left
     assert "try more images a state (this bank has 6)" in warning  # read from the bank
-    assert "--per-state 300" in warning and "--rounds" not in warning
+    assert "--per-state 1000" in warning and "--rounds" not in warning
     two = json.loads((tmp_path / "v.json").read_text())
     assert two["real_episodes"] == 25 and two["real_steps"] >= one["real_steps"] + 10
     assert len(two["rounds"]) == 2 and "rounds" not in one
