@@ -256,22 +256,23 @@ REMEDIES = {  # what to try next, by the objective that fell short
     f"decoder draws), {_FALLBACK}",
 }
 MORE_IMAGES = 1000  # images a state that gave a V in rounds a better probe (a lead, README)
-MORE_STEPS = "--epochs 30 --interact 6000"  # what those Vs trained with (5x the steps at 1000)
+MORE_STEPS = "--epochs 30 --interact 6000"  # what those Vs trained with (at 1,000 a state,
+#   30 epochs are 9,000 minibatch steps a round: 5x the 300-a-state runs' steps)
 
 
 def after_rounds(per_state: int) -> str:
     """What is left to try for a multistep-free V already in rounds, read from the bank's
     fewest images of any one state: more images (and gradient steps) while it has fewer than
-    MORE_IMAGES (a lead: such Vs probed 98.9 and 98.2% on two photo tuning seeds' validation
-    images, against 97.1 and 94.2% at 100 a state and 98.5 and 96.9% at 300, README), else
-    the fallback."""
+    MORE_IMAGES (a lead: such Vs probed 98.7 and 98.0% on a held-out photo tuning bank, against
+    98.2 and 97.2% for the same two seeds at 300 a state and a fifth of the steps, README),
+    else the fallback."""
     fallback = "--latent 8 (a fallback: the paper's V has 4)"
     if per_state < MORE_IMAGES:
         return (
             f"try more images a state (this bank has {per_state}): generate-images "
             f"--per-state {MORE_IMAGES}, or more photos in --from-dir, with train-vae "
-            f"{MORE_STEPS} (two photo tuning seeds probed 98.9 and 98.2% at {MORE_IMAGES} a "
-            f"state, against 97.1 and 94.2% at 100; a lead), or {fallback}"
+            f"{MORE_STEPS} (on a held-out photo bank two tuning seeds probed 98.7 and 98.0% at "
+            f"{MORE_IMAGES} a state, against 98.2 and 97.2% at 300; a lead), or {fallback}"
         )
     return f"this bank already has {per_state} images a state; try {fallback}"
 
