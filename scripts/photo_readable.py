@@ -31,12 +31,11 @@ import numpy as np
 import torch
 from _runs import append_run
 from torch import nn
-from torch.nn import functional as F
+from vae_ceiling import fit_labels
 
-from wmhri.augment import augment
 from wmhri.env import ImageBank
 from wmhri.runtime import seed_everything, set_threads
-from wmhri.vision import VAE, VAEConfig, nearest, probe_confusions, state_centroids, to_tensor
+from wmhri.vision import VAE, VAEConfig, probe_confusions, probe_predictions, to_tensor
 
 OUT = Path("data/metrics/photo_readable.json")
 
@@ -71,11 +70,6 @@ def sheet(images: np.ndarray, true: np.ndarray, read: np.ndarray, names, path: P
     cv2.imwrite(str(path), np.concatenate(rows, 0)[..., ::-1])
 
 
-def latent_means(vae: VAE, x: torch.Tensor) -> np.ndarray:
-    """V's latent means of float images x, in batches of 512."""
-    return torch.cat([vae.encode(x[s : s + 512])[0] for s in range(0, len(x), 512)]).numpy()
-
-
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("train_bank")
@@ -105,23 +99,15 @@ def main() -> None:
         def logits(x):
             return read(vae.encode(x)[0])
     else:
-        read = nn.Sequential(nn.Linear(flat, args.hidden), nn.ReLU(), nn.Linear(args.hidden, 12))
+        hidden = nn.Linear(flat, args.hidden)
+        read = nn.Sequential(hidden, nn.ReLU(), nn.Linear(args.hidden, len(names)))
         params = [*vae.encoder.parameters(), *read.parameters()]
 
         def logits(x):
             return read(vae.encoder(x))
 
-    opt = torch.optim.Adam(params, 1e-3)
-    x, y = to_tensor(xs), torch.from_numpy(ys)
     t0 = time.perf_counter()
-    for _ in range(args.epochs):
-        order = torch.randperm(len(x), generator=gen)
-        for start in range(0, len(x), 32):
-            i = order[start : start + 32]
-            loss = F.cross_entropy(logits(augment(x[i], gen)), y[i])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
+    fit_labels(logits, params, to_tensor(xs), ys, args.epochs, gen)
     vae.eval()
     with torch.no_grad():
         tx = to_tensor(test_x)
@@ -134,10 +120,9 @@ def main() -> None:
             "epochs": args.epochs, "seed": args.seed,
             "test_readout": float((read_as == test_y).mean()),
         }  # fmt: skip
-        if args.latent:
-            centroids = state_centroids(latent_means(vae, x), ys, len(names))
-            probe = nearest(latent_means(vae, tx), centroids)
-            row["test_probe"] = float((probe == test_y).mean())
+    if args.latent:
+        probe = probe_predictions(vae, test_x, xs, ys)
+        row["test_probe"] = float((probe == test_y).mean())
     wrong = np.flatnonzero(read_as != test_y)
     pairs = probe_confusions(read_as, test_y, top=5, n_states=len(names))
     row["confusions"] = [[names[t], names[p], round(f, 4)] for t, p, f in pairs]

@@ -31,6 +31,22 @@ from wmhri.vision import VAE, VAEConfig, probe_predictions, to_tensor
 OUT = Path("data/metrics/vae_ceiling.json")
 
 
+def fit_labels(logits, params, x, states, epochs: int, gen, jitter: bool = True) -> None:
+    """Train `params` so that `logits(images)` predict the state labels: cross-entropy, Adam
+    at 1e-3, minibatches of 32 in a fresh order each epoch from `gen`, each minibatch
+    jittered by augment.py (from `gen` too) when `jitter`. x: float images (N, 3, H, W)."""
+    opt = torch.optim.Adam(params, 1e-3)
+    y = torch.from_numpy(states)
+    for _ in range(epochs):
+        order = torch.randperm(len(x), generator=gen)
+        for start in range(0, len(x), 32):
+            i = order[start : start + 32]
+            loss = F.cross_entropy(logits(augment(x[i], gen) if jitter else x[i]), y[i])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+
+
 def main() -> None:
     bank_path = sys.argv[1]
     epochs = int(sys.argv[2]) if len(sys.argv) > 2 else 60
@@ -42,18 +58,9 @@ def main() -> None:
     cfg = VAEConfig(4, train.size, **({} if channels is None else {"channels": channels}))
     vae, read = VAE(cfg), nn.Linear(cfg.latent, len(train.names))
     params = [*vae.encoder.parameters(), *vae.to_stats.parameters(), *read.parameters()]
-    opt = torch.optim.Adam(params, 1e-3)
-    x, y = to_tensor(train.images), torch.from_numpy(train.states)
+    x = to_tensor(train.images)
     t0 = time.perf_counter()
-    for _ in range(epochs):
-        order = torch.randperm(len(x), generator=gen)
-        for start in range(0, len(x), 32):
-            i = order[start : start + 32]
-            mu = vae.encode(augment(x[i], gen) if jitter else x[i])[0]
-            loss = F.cross_entropy(read(mu), y[i])
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
+    fit_labels(lambda b: read(vae.encode(b)[0]), params, x, train.states, epochs, gen, jitter)
     vae.eval()
     predicted = probe_predictions(vae, val.images, train.images, train.states)
     with torch.no_grad():
