@@ -104,9 +104,8 @@ def across(runs: list[dict], sources: list[str]) -> dict:
         figures = _spread(np.array([r["sources"][source]["mean"] for r in done]))
         figures["worst_controller"] = min(min(r["sources"][source]["per_seed"]) for r in done)
         figures["controllers"] = sum(len(r["sources"][source]["per_seed"]) for r in done)
-        figures["episodes_to_solve_mean"] = _spread(
-            np.array([r["sources"][source]["episodes_to_solve_mean"] for r in done])
-        )["mean"]
+        solve = [r["sources"][source]["episodes_to_solve_mean"] for r in done]
+        figures["episodes_to_solve_mean"] = round(float(np.mean(solve)), 5)
         summary[source] = figures
     return summary
 
