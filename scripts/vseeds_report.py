@@ -28,7 +28,7 @@ from _runs import probe_fields
 
 from stages._shared import load_vae_and_bank
 from wmhri.env import ImageBank
-from wmhri.report import t_interval
+from wmhri.report import SeedRun, summarize, t_interval
 from wmhri.runtime import set_threads
 from wmhri.vision import probe_predictions
 
@@ -48,7 +48,7 @@ def v_seed_run(run: Path, sources: list[str]) -> dict:
     test_probe = probe_fields(
         probe_predictions(vae, test.images, train.images, train.states), test.states, test.names
     )
-    row = {
+    return {
         "v_seed": params["seed"],
         "commit": _git(run, "rev-parse", "--short", "HEAD"),
         "changed": _git(run, "status", "--porcelain", "--untracked-files=no"),
@@ -61,12 +61,12 @@ def v_seed_run(run: Path, sources: list[str]) -> dict:
         "collect": _json(run, "data/metrics/collect.json", started),
         "sources": {source: _source(run, source, params, started) for source in sources},
     }
-    return row
 
 
 def _source(run: Path, source: str, params: dict, started: int) -> dict:
-    """One source's C seeds: test-bank success and episodes to solve (None: never)."""
-    per_seed, solve = [], []
+    """One source's C seeds through `wmhri report`'s own summary: test-bank success and
+    episodes to solve (a C that never solved counts its whole budget in the mean)."""
+    seeds = []
     for seed in params["seeds"]:
         name = f"{source}-{seed}"
         evaluation = _json(run, f"eval-{name}.json", started)
@@ -74,17 +74,15 @@ def _source(run: Path, source: str, params: dict, started: int) -> dict:
         expected = {"bank": "test", "train_seed": seed, "source": source, "split": "all"}
         if protocol != expected or (evaluation["runs"], evaluation["episodes"]) != (10, 100):
             raise SystemExit(f"{run}/eval-{name}.json is not the 10 x 100 test-bank protocol")
-        per_seed.append(round(evaluation["success_rate"], 5))
-        solve.append(
-            _json(run, f"data/metrics/controllers/{name}.json", started)["episodes_to_solve"]
-        )
-    budget = params["controller"]["sources"][source]["episodes"]
+        train = _json(run, f"data/metrics/controllers/{name}.json", started)
+        seeds.append(SeedRun(seed, train, evaluation, curve=np.empty((0, 5))))
+    figures = summarize(seeds, np.random.default_rng(0))
     return {
         "c_seeds": params["seeds"],
-        "per_seed": per_seed,
-        "mean": round(float(np.mean(per_seed)), 5),
-        "episodes_to_solve_per_seed": solve,  # dream: episodes inside M, not real ones
-        "episodes_to_solve_mean": float(np.mean([budget if e is None else e for e in solve])),
+        "per_seed": figures["per_seed"],
+        "mean": figures["success_mean"],
+        "episodes_to_solve_per_seed": figures["episodes_to_solve_per_seed"],  # dream: in M
+        "episodes_to_solve_mean": figures["episodes_to_solve_mean"],
     }
 
 
