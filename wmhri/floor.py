@@ -89,12 +89,27 @@ class Oracle:
     def _policy_success(self, policies: np.ndarray) -> np.ndarray:
         """(C,) success probability of each deterministic policy (C, S), from a uniform
         start state, within the task's `max_steps`."""
-        rows = np.arange(self.task.n_states)
-        r, m = self.wins[rows, policies], self.move[rows, policies]  # (C, S), (C, S, S)
-        p = np.zeros_like(r)  # p[c, s]: success within the steps left, from s
-        for _ in range(self.task.max_steps):
-            p = r + np.einsum("cst,ct->cs", m, p)
-        return p[:, list(self.task.initial)].mean(1)
+        return _success(self.task, self.wins, self.move, policies)
+
+
+def policy_success(task: Task, policy: np.ndarray) -> float:
+    """The exact success probability of one deterministic policy (S,) in `task` from a
+    uniform start state within its `max_steps`; an action of -1 (no action known) fails."""
+    oracle = Oracle(task)
+    known = np.asarray(policy) >= 0
+    wins, move = oracle.wins.copy(), oracle.move.copy()
+    wins[~known], move[~known] = 0.0, 0.0
+    return float(_success(task, wins, move, np.where(known, policy, 0)[None])[0])
+
+
+def _success(task: Task, wins: np.ndarray, move: np.ndarray, policies: np.ndarray):
+    """(C,) success of policies (C, S) given P(success) (S, A) and P(next) (S, A, S)."""
+    rows = np.arange(task.n_states)
+    r, m = wins[rows, policies], move[rows, policies]  # (C, S), (C, S, S)
+    p = np.zeros_like(r)  # p[c, s]: success within the steps left, from s
+    for _ in range(task.max_steps):
+        p = r + np.einsum("cst,ct->cs", m, p)
+    return p[:, list(task.initial)].mean(1)
 
 
 def oracle_run(
