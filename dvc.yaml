@@ -205,10 +205,12 @@ stages:
         - wmhri/fast_members.py
         - wmhri/fast_step.py
         - wmhri/fidelity.py
+        - wmhri/floor.py
         - wmhri/imagination.py
         - wmhri/learn.py
         - wmhri/learn_model.py
         - wmhri/model.py
+        - wmhri/model_policy.py
         - wmhri/optim.py
         - wmhri/params.py
         - wmhri/planning.py
@@ -255,6 +257,7 @@ stages:
       --balance ${mdn.balance} --ensemble ${mdn.ensemble}
       --uncertainty ${mdn.uncertainty} --dropout ${mdn.dropout} --resample ${mdn.resample}
       --arch ${mdn.arch} --rnn-state ${mdn.rnn_state} --min-any-action ${mdn.min_any_action}
+      --min-margin ${mdn.min_margin}
       --transitions ${mdn.transitions} --seed ${seed}
     deps:
       - ${mdn.transitions}
@@ -275,8 +278,10 @@ stages:
       - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/fidelity.py
+      - wmhri/floor.py
       - wmhri/learn_model.py
       - wmhri/model.py
+      - wmhri/model_policy.py
       - wmhri/optim.py
       - wmhri/params.py
       - wmhri/plots.py

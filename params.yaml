@@ -53,6 +53,8 @@ mdn:  # train-mdn
   arch: mlp  # mlp: M on (z, a); rnn: an MDN-RNN whose state h C reads beside z
   rnn_state: 32  # rnn: size of the GRU state h
   min_any_action: 0.9  # health check: warn below this reward accuracy over every action
+  min_margin: 1.5  # health check: warn where M's own policy holds a state's right action
+  #   less than this above a wrong one (gamma 0.9; train-mdn --min-margin)
 
 iterate:  # iterate: World Models' iterative procedure, off by default (no rounds)
   # [4] adds the stage iterate@4: 4 rounds of train-mdn -> dream C -> recollect after collect;

@@ -14,7 +14,8 @@ from wmhri.console import out
 
 
 def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]) -> None:
-    """Print an artefact's kind, provenance and datasets (and V's health check)."""
+    """Print an artefact's kind, provenance and datasets (and V's health check, or what M
+    would teach a dream-trained C)."""
     attrs, rows = artefacts.describe(file)
     meta = Table(title=str(file), show_header=False)
     for key in ("kind", "schema_version", "wmhri_version"):
@@ -35,6 +36,13 @@ def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]
             meta.add_row("confused", f"{true} read as {pred} ({frac:.0%})")
         if health.get("warning"):
             meta.add_row("warning", str(health["warning"]))
+    policy = attrs.get("model_policy")
+    if isinstance(policy, dict) and policy.get("margin_state"):  # M's (train-mdn)
+        meta.add_row(
+            "M's own policy",
+            f"success {policy['success']:.1%}, smallest margin {policy['margin']:.2f} at "
+            f"{policy['margin_state']} (against {policy['margin_action']})",
+        )
     table = Table("dataset", "shape", "dtype")
     for row in rows:
         table.add_row(*row)

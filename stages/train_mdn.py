@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from typing import Annotated
 
@@ -110,6 +111,15 @@ def command(
             "the held-out steps (reward_any_action in the metrics) is below this."
         ),
     ] = 0.9,
+    min_margin: Annotated[
+        float,
+        typer.Option(
+            help="Health check: warn when, in the MDP M implies over V's state centroids "
+            "(model_policy in the metrics, gamma 0.9), some state's right action is worth "
+            "less than this above the best wrong one: what a C trained only in M may get "
+            "wrong."
+        ),
+    ] = 1.5,
     seed: Annotated[int, typer.Option(help="Random seed.")] = 0,
     out: Annotated[Path, typer.Option(help="Output world model.")] = Path("data/mdn.h5"),
     metrics: Annotated[Path, typer.Option(help="Metrics JSON.")] = Path("data/metrics/mdn.json"),
@@ -122,7 +132,8 @@ def command(
         "mdn", **sizes, epochs=epochs, lr=lr, val_fraction=val_fraction, ensemble=ensemble
     )
     _check_kind(arch, rnn_state, uncertainty, dropout, ensemble, resample)
-    check_options("mdn", min_any_action=min_any_action, fit_on=fit_on, balance=balance)
+    health = dict(min_any_action=min_any_action, min_margin=min_margin)
+    check_options("mdn", **health, fit_on=fit_on, balance=balance)
     check_options("", seed=seed)
     dev = resolve_device(device)
     artefacts.prepare_outputs(out, metrics, plots / "mdn_loss.csv")
@@ -146,17 +157,14 @@ def command(
     params = sizes | fit | kind | dict(arch=arch, rnn_state=rnn_state)
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}
     inputs = {"transitions": transitions, "vae": vae, "images": images}
-    f = m.report["fidelity"]
-    attrs = {"fidelity": f, "task": bank.task, "arch": arch}
-    attrs["reward_any_action"] = dict(m.report["reward_any_action"])
+    diagnostics = {k: m.report[k] for k in ("fidelity", "reward_any_action", "model_policy")}
+    attrs = {"task": bank.task, "arch": arch, **copy.deepcopy(diagnostics)}
     checkpoints.save(out, "mdn", m.model, data, params=params, inputs=inputs, attrs=attrs)
-    floor = tr.params.get("epsilon_floor")
-    warning = any_action_warning(m.report["reward_any_action"], min_any_action, task, arch, floor)
-    _write_reports(m.report, {"min_any_action": min_any_action, "warning": warning}, metrics,
-                   plots, m.curve, {"task": bank.task, "arch": arch})  # fmt: skip
+    health = _health(m.report, health, task, arch, tr.params.get("epsilon_floor"))
+    _write_reports(m.report, health, metrics, plots, m.curve, {"task": bank.task, "arch": arch})
     err.print(_summary(out, cfg, m.report, balance))
-    if warning:
-        err.print(f"[yellow]warning: {warning}", soft_wrap=True)
+    for line in filter(None, (health["warning"], health["policy_warning"])):
+        err.print(f"[yellow]warning: {line}", soft_wrap=True)
 
 
 def _check_kind(
@@ -170,6 +178,16 @@ def _check_kind(
             "--uncertainty dropout applies to --arch mlp only; an rnn M's --ensemble trains "
             "separate members (--uncertainty ensemble, with --resample bootstrap or none)"
         )
+
+
+def _health(report: dict, health: dict, task, arch: str, floor: float | None) -> dict:
+    """The thresholds in `health` with the warnings they give (empty where M passes)."""
+    every, policy = report["reward_any_action"], report["model_policy"]
+    warning = any_action_warning(every, health["min_any_action"], task, arch, floor)
+    return health | {
+        "warning": warning,
+        "policy_warning": policy_warning(policy, health["min_margin"], floor),
+    }
 
 
 def _write_reports(report: dict, health: dict, metrics: Path, plots: Path, curve, tags: dict):
@@ -209,6 +227,23 @@ def any_action_warning(
     )
 
 
+def policy_warning(policy: dict | None, least: float, floor: float | None = None) -> str:
+    """A one-line warning with a remedy when M's own greedy policy (`wmhri.model_policy`)
+    holds some state's right action less than `least` above a wrong one (empty when it
+    does not, or where no such policy is computed: an rnn M, a task that hides its state)."""
+    if policy is None or policy["margin_state"] is None or policy["margin"] >= least:
+        return ""
+    had = "" if floor is None else f" (these transitions had {floor:g})"
+    worse = "above" if policy["margin"] >= 0 else "below"
+    return (
+        f"in the MDP M implies, {policy['margin_action']} in {policy['margin_state']} is worth "
+        f"only {abs(policy['margin']):.2f} {worse} the right action (--min-margin "
+        f"{least:g}; M's own greedy policy succeeds in {policy['success']:.1%}): a C trained "
+        f"only in M may learn to take it; collect with a higher --epsilon-floor{had} so M "
+        "sees that action tried"
+    )
+
+
 def _summary(out: Path, cfg, report: dict, balance: float = 0.0) -> str:
     """The line train-mdn ends with: held-out figures, and the TV where it is measured (and
     for an ensemble or MC-dropout M, how well its disagreement ranks the pairs by it)."""
@@ -245,4 +280,10 @@ def _summary(out: Path, cfg, report: dict, balance: float = 0.0) -> str:
         )
     if f and "spread_tv_spearman" in f:
         line += f"; disagreement vs TV by pair: Spearman {f['spread_tv_spearman']:.2f}"
+    policy = report.get("model_policy")
+    if policy and policy["margin_state"] is not None:  # what a dream-trained C is taught
+        line += (
+            f"; M's own greedy policy {policy['success']:.1%}, smallest margin "
+            f"{policy['margin']:.2f} at {policy['margin_state']}"
+        )
     return line

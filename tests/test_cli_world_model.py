@@ -189,11 +189,47 @@ def test_train_mdn_warns_with_a_remedy_when_m_misreads_untried_actions(
     warning = report["health"]["warning"]
     assert out.exists() and report["health"]["min_any_action"] == least
     if least == 0.0:
-        assert warning == "" and "warning" not in r.stderr
+        assert warning == "" and "M's reward head" not in r.stderr
     else:
         assert report["reward_any_action"]["worst_pair"] in warning
         assert "a higher --epsilon-floor (these transitions had " in warning
         assert "warning: M's reward head" in " ".join(r.stderr.split())
+
+
+@pytest.mark.parametrize("least", [0.0, 100.0])
+def test_train_mdn_reports_what_m_would_teach_and_warns_below_min_margin(
+    cli, tiny_mdn_args, tmp_path, least
+):
+    """mdn.json and mdn.h5 carry M's own greedy policy; below --min-margin (or where that
+    policy is wrong) the command warns, naming the state, the action and the remedy."""
+    from wmhri.model import load_mdn
+
+    out = tmp_path / "m.h5"
+    r = cli(*tiny_mdn_args(out, "--min-margin", str(least)))
+    assert r.exit_code == 0, r.stderr
+    report = json.loads((tmp_path / "m.json").read_text())
+    policy, health = report["model_policy"], report["health"]
+    assert load_mdn(out)[1].attrs["model_policy"] == policy
+    shown = " ".join(cli("inspect", out).stdout.split())
+    assert f"M's own policy │ success {policy['success']:.1%}, smallest margin" in shown
+    assert health["min_margin"] == least and 0.0 <= policy["success"] <= 1.0
+    assert policy["margin"] == min(policy["margins"].values())
+    assert f"smallest margin {policy['margin']:.2f}" in " ".join(r.stderr.split())
+    if least == 0.0 and policy["margin"] >= 0:
+        assert health["policy_warning"] == ""
+    else:
+        warning = health["policy_warning"]
+        assert policy["margin_state"] in warning and policy["margin_action"] in warning
+        assert "a higher --epsilon-floor (these transitions had " in warning
+        assert "a C trained only in M" in " ".join(r.stderr.split())
+
+
+def test_the_policy_warning_is_quiet_where_no_policy_is_computed():
+    from stages.train_mdn import policy_warning
+
+    assert policy_warning(None, 100.0) == ""  # an rnn M, or a task that hides its state
+    wrong = {"margin": -1.2, "margin_state": "s", "margin_action": "a", "success": 0.5}
+    assert "worth only 1.20 below the right action" in policy_warning(wrong, 0.0, 0.1)
 
 
 def test_the_remedy_for_a_hidden_state_task_with_an_mlp_m_is_the_rnn():
@@ -419,10 +455,15 @@ def test_an_mlp_m_refit_on_all_episodes_keeps_its_held_out_report(
     cli, chain, tmp_path, uncertainty
 ):
     """--fit-on all on the MLP M (members, or MC dropout): the written M is a new fit on
-    every episode, mdn.json keeps the held-out fit's figures and records the refit."""
+    every episode, mdn.json keeps the held-out fit's figures and records the refit (M's
+    own greedy policy is the written M's: what a dream-trained C meets)."""
     members = ("--ensemble", "2", "--uncertainty", uncertainty)
     runs = _train_mdn_runs(cli, chain, tmp_path, "--fit-on", ("train", "all"), *members)
     (_, (model, art), report), (_, (split, _), held) = runs["all"], runs["train"]
+    assert art.attrs["model_policy"] == report["model_policy"]
+    for r in (report, held):
+        assert r.pop("model_policy")["samples"] == 500
+        assert isinstance(r["health"].pop("policy_warning"), str)
     assert art.params["fit_on"] == "all" and 1 <= report.pop("refit")["epochs"] <= 2
     assert held.pop("refit") is None and report == held
     assert weights_differ(model, split)

@@ -118,8 +118,8 @@ def test_every_mdn_setting_reaches_each_rounds_train_mdn():
     from stages.iterate import MDN_OPTIONS
     from wmhri.params import SCHEMA
 
-    # min_any_action: a health-check threshold; transitions: iterate passes its own
-    assert set(MDN_OPTIONS) == set(SCHEMA["mdn"]) - {"min_any_action", "transitions"}
+    # min_any_action, min_margin: health-check thresholds; transitions: iterate passes its own
+    assert set(MDN_OPTIONS) == set(SCHEMA["mdn"]) - {"min_any_action", "min_margin", "transitions"}
     # and DVC reruns the rounds when one of them changes
     stages = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
     assert {f"mdn.{k}" for k in MDN_OPTIONS} <= set(stages["iterate"]["do"]["params"])

@@ -21,6 +21,7 @@ from wmhri.model import (
     train_world_model,
     transition_batch,
 )
+from wmhri.model_policy import model_policy
 from wmhri.rnn import (
     RECURRENT,
     RNNConfig,
@@ -82,7 +83,9 @@ def learn_world_model(
 
     With `fit_on` "all" the M returned is trained again, from new initial weights, on every
     episode for the epochs the held-out split chose (`refit_on_all`); the report and curve
-    stay the held-out fit's, the only figures measured on episodes M had not seen.
+    stay the held-out fit's, the only figures measured on episodes M had not seen; the
+    MLP M's `model_policy` (what it would teach a dream-trained C, `wmhri.model_policy`,
+    from every recorded latent) is the returned M's.
 
     With `balance` above 0 each step's reward cross-entropy is weighted by its class's
     frequency ** -balance among the steps fitted (`weighted`), so the rare +5
@@ -103,6 +106,9 @@ def learn_world_model(
     if fit_on == "all":
         every = weighted(tr, np.ones(len(is_val), bool), balance)  # from every step
         model, report["refit"] = refit_on_all(every, cfg, fit_cfg, curve, gen, device)
+    report["model_policy"] = None  # the rnn M's h is not a state's: no MDP over states
+    if not isinstance(cfg, RNNConfig):  # of the M written, the one a dream-trained C meets
+        report["model_policy"] = model_policy(model, tr["mu"], tr["state"], centroids, task, gen)
     # dreams start where recorded episodes started: no label picks the start latents
     return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
 

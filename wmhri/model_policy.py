@@ -41,8 +41,10 @@ def model_policy(
     mu (N, D): recorded latents, state (N,): their true states, centroids (V, D): V's
     centroid of each view. Returns `success` (the exact success probability of M's
     greedy policy from the task's start states, a state M was never shown counting as a
-    failure), `wrong` (each state where it differs from the optimal action: the action M
-    prefers, the right one, and M's Q-values of both), `unseen` states and `gamma`.
+    failure); `margins`, per state, M's value of the right action minus that of the best
+    wrong one (below 0 where M prefers a wrong one), and the smallest, `margin`, with its
+    state and that wrong action; `wrong`, each state where M's greedy action is not the
+    optimal one; `unseen` states; `gamma` and `samples`.
     """
     if not task.observable:
         return None
@@ -51,23 +53,32 @@ def model_policy(
     q = _q_values(reward, live, seen, gamma, task.max_steps)
     policy = np.where(seen, q.argmax(1), -1)
     names, acts = task.state_names, task.action_names
-    wrong = {}
+    margins, wrong = {}, {}
     for s in np.flatnonzero(seen):
         right = task.optimal_action(int(s))
+        margins[names[s]] = float(q[s, right] - np.delete(q[s], right).max())
         if policy[s] != right:
-            wrong[names[s]] = {
-                "m_action": acts[policy[s]],
-                "right_action": acts[right],
-                "q_m_action": float(q[s, policy[s]]),
-                "q_right_action": float(q[s, right]),
-            }
+            wrong[names[s]] = {"m_action": acts[policy[s]], "right_action": acts[right]}
+    least = min(margins, key=margins.get) if margins else None
+    rival = None if least is None else _rival(q, names.index(least), task)
     return {
         "success": policy_success(task, policy),
+        "margin": margins[least] if least else float("nan"),
+        "margin_state": least,
+        "margin_action": rival,
+        "margins": margins,
         "wrong": wrong,
         "unseen": [names[s] for s in np.flatnonzero(~seen)],
         "gamma": gamma,
         "samples": samples,
     }
+
+
+def _rival(q: np.ndarray, s: int, task: Task) -> str:
+    """The wrong action M values most in state s."""
+    others = q[s].copy()
+    others[task.optimal_action(s)] = -np.inf
+    return task.action_names[int(others.argmax())]
 
 
 def _model_mdp(model, mu, state, centroids, task: Task, gen, samples: int):

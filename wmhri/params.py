@@ -85,6 +85,7 @@ SCHEMA: dict[str, Any] = {
         "arch": (str, ("mlp", "rnn")),
         "rnn_state": (int, 1, 1024),
         "min_any_action": (float, 0.0, 1.0),
+        "min_margin": (float, 0.0, None),
         "transitions": (str, ()),
     },
     "iterate": {
