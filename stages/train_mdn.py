@@ -234,13 +234,15 @@ def policy_warning(policy: dict | None, least: float, floor: float | None = None
     if policy is None or policy["margin_state"] is None or policy["margin"] >= least:
         return ""
     had = "" if floor is None else f" (these transitions had {floor:g})"
-    worse = "above" if policy["margin"] >= 0 else "below"
+    state, rival, gap = policy["margin_state"], policy["margin_action"], abs(policy["margin"])
+    if policy["margin"] >= 0:
+        how = f"in {state} the right action is worth only {gap:.2f} more than {rival}"
+    else:
+        how = f"in {state} {rival}, a wrong action, is worth {gap:.2f} more than the right one"
     return (
-        f"in the MDP M implies, {policy['margin_action']} in {policy['margin_state']} is worth "
-        f"only {abs(policy['margin']):.2f} {worse} the right action (--min-margin "
-        f"{least:g}; M's own greedy policy succeeds in {policy['success']:.1%}): a C trained "
-        f"only in M may learn to take it; collect with a higher --epsilon-floor{had} so M "
-        "sees that action tried"
+        f"in the MDP M implies, {how} (--min-margin {least:g}; M's own greedy policy "
+        f"succeeds in {policy['success']:.1%}): a C trained only in M may learn to take "
+        f"{rival} there; collect with a higher --epsilon-floor{had} so M sees it tried"
     )
 
 

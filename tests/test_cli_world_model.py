@@ -216,7 +216,7 @@ def test_train_mdn_reports_what_m_would_teach_and_warns_below_min_margin(
     assert policy["margin"] == min(policy["margins"].values())
     assert f"smallest margin {policy['margin']:.2f}" in " ".join(r.stderr.split())
     if least == 0.0 and policy["margin"] >= 0:
-        assert health["policy_warning"] == ""
+        assert health["policy_warning"] == "" and "a C trained only in M" not in r.stderr
     else:
         warning = health["policy_warning"]
         assert policy["margin_state"] in warning and policy["margin_action"] in warning
@@ -224,12 +224,28 @@ def test_train_mdn_reports_what_m_would_teach_and_warns_below_min_margin(
         assert "a C trained only in M" in " ".join(r.stderr.split())
 
 
+def test_a_recurrent_m_on_pickplace_reports_what_it_would_teach(cli, tiny_mdn_args, tmp_path):
+    from wmhri.tasks import pickplace_task
+
+    out = tmp_path / "m.h5"
+    r = cli(*tiny_mdn_args(out, "--arch", "rnn", "--rnn-state", "8"))
+    assert r.exit_code == 0, r.stderr
+    policy = json.loads((tmp_path / "m.json").read_text())["model_policy"]
+    names = set(pickplace_task().state_names)
+    assert set(policy["margins"]) | set(policy["unseen"]) == names
+    assert policy["margin"] == min(policy["margins"].values())
+
+
 def test_the_policy_warning_is_quiet_where_no_policy_is_computed():
     from stages.train_mdn import policy_warning
 
     assert policy_warning(None, 100.0) == ""  # an rnn M, or a task that hides its state
     wrong = {"margin": -1.2, "margin_state": "s", "margin_action": "a", "success": 0.5}
-    assert "worth only 1.20 below the right action" in policy_warning(wrong, 0.0, 0.1)
+    said = policy_warning(wrong, 0.0, 0.1)
+    assert "in s a, a wrong action, is worth 1.20 more than the right one" in said
+    close = wrong | {"margin": 0.5}
+    assert "in s the right action is worth only 0.50 more than a" in policy_warning(close, 1.0)
+    assert policy_warning(close, 0.5) == ""  # at the threshold: passes
 
 
 def test_the_remedy_for_a_hidden_state_task_with_an_mlp_m_is_the_rnn():

@@ -54,6 +54,29 @@ def test_an_exact_model_teaches_the_optimal_policy_with_wide_margins():
     assert r["margin"] > 5 and set(r["margins"]) == set(TASK.state_names)
 
 
+def test_an_exact_models_margins_are_the_tasks_own_at_gamma():
+    """Against value iteration on the task's exact outcomes (a wrong action ends at -5, so
+    a state's margin is its right action's value + 5; a handover's is exactly 10)."""
+    mu, state = _latents(np.random.default_rng(0))
+    gen = torch.Generator().manual_seed(0)
+    r = model_policy(TableModel(), mu, state, CENTROIDS, TASK, gen, gamma=0.9, samples=2000)
+    value = np.zeros(N)
+    for _ in range(TASK.max_steps):
+        q = np.array([[_backup(s, a, value, 0.9) for a in range(4)] for s in range(N)])
+        value = q.max(1)
+    for s, name in enumerate(TASK.state_names):
+        best_wrong = np.delete(q[s], TASK.optimal_action(s)).max()
+        assert best_wrong == -5.0
+        assert r["margins"][name] == pytest.approx(q[s].max() + 5.0, abs=0.2), name
+    assert r["margins"]["handover-holding1"] == pytest.approx(10.0)
+
+
+def _backup(s: int, a: int, value: np.ndarray, gamma: float) -> float:
+    out = TASK.outcome(s, a)
+    ahead = 0.0 if out.terminated else sum(p * value[n] for n, p in out.next_distribution.items())
+    return out.reward + gamma * ahead
+
+
 def test_a_wrong_pair_that_pays_like_a_put_back_shrinks_that_states_margin():
     """Session 33's V 10 failure: M takes object 3 in point2-holding1 for a put-back."""
     s, a = TASK.state_names.index("point2-holding1"), 2
@@ -92,6 +115,24 @@ def _episode(policy, rng: np.random.Generator) -> bool:
             return out.success
         s = sample_next(out.next_distribution, rng)
     return False
+
+
+class TableRNN(TableModel):
+    """A stand-in recurrent M that reads the state from h alone (its z is noise)."""
+
+    def step(self, z, a, h, temperature, generator) -> Step:
+        return super().step(h, a, temperature, generator)
+
+
+def test_a_recurrent_m_is_asked_at_the_h_of_each_recorded_step():
+    rng = np.random.default_rng(0)
+    mu, state = _latents(rng)
+    order = rng.permutation(len(state))  # steps in any order: h must stay with its row
+    mu, state, h = mu[order], state[order], torch.from_numpy(CENTROIDS[state[order]])
+    noise = rng.normal(0, 1, mu.shape).astype(np.float32)
+    gen = torch.Generator().manual_seed(0)
+    r = model_policy(TableRNN(), noise, state, CENTROIDS, TASK, gen, h=h)
+    assert r["success"] == pytest.approx(1.0) and r["wrong"] == {} and r["margin"] > 5
 
 
 def test_policy_success_counts_an_unknown_state_as_failing():

@@ -83,9 +83,9 @@ def learn_world_model(
 
     With `fit_on` "all" the M returned is trained again, from new initial weights, on every
     episode for the epochs the held-out split chose (`refit_on_all`); the report and curve
-    stay the held-out fit's, the only figures measured on episodes M had not seen; the
-    MLP M's `model_policy` (what it would teach a dream-trained C, `wmhri.model_policy`,
-    from every recorded latent) is the returned M's.
+    stay the held-out fit's, the only figures measured on episodes M had not seen; its
+    `model_policy` (what it would teach a dream-trained C, `wmhri.model_policy`, from
+    every recorded step) is the returned M's.
 
     With `balance` above 0 each step's reward cross-entropy is weighted by its class's
     frequency ** -balance among the steps fitted (`weighted`), so the rare +5
@@ -106,9 +106,7 @@ def learn_world_model(
     if fit_on == "all":
         every = weighted(tr, np.ones(len(is_val), bool), balance)  # from every step
         model, report["refit"] = refit_on_all(every, cfg, fit_cfg, curve, gen, device)
-    report["model_policy"] = None  # the rnn M's h is not a state's: no MDP over states
-    if not isinstance(cfg, RNNConfig):  # of the M written, the one a dream-trained C meets
-        report["model_policy"] = model_policy(model, tr["mu"], tr["state"], centroids, task, gen)
+    report["model_policy"] = _model_policy(model, tr, centroids, task, gen)
     # dreams start where recorded episodes started: no label picks the start latents
     return LearntModel(model, curve, report, tr["mu"][tr["step"] == 0])
 
@@ -126,6 +124,19 @@ def _learn_mlp(tr, cfg: MDNConfig, fit_cfg, is_val, hidden, centroids, gen, task
     report["fidelity"] = _fidelity(model, tr, is_val, centroids, task, gen)
     report["reward_any_action"] = reward_any_action(model, tr, is_val, task)
     return model, curve, report
+
+
+def _model_policy(model, tr: dict[str, np.ndarray], centroids, task: Task, gen) -> dict | None:
+    """What the written M (the one a dream-trained C meets) would teach, from every
+    recorded step (`wmhri.model_policy`; a recurrent M at its h from its own run over
+    each episode so far)."""
+    if not task.observable:
+        return None  # the frame does not show the state: no MDP over what M reads
+    if not isinstance(model, RECURRENT):
+        return model_policy(model, tr["mu"], tr["state"], centroids, task, gen)
+    h, order = episode_states(model, tr, np.ones(len(tr["state"]), bool))
+    mu, state = tr["mu"][order], tr["state"][order]
+    return model_policy(model, mu, state, centroids, task, gen, h=h)
 
 
 def weighted(tr: dict[str, np.ndarray], fitted: np.ndarray, balance: float):

@@ -34,21 +34,23 @@ def model_policy(
     gen: torch.Generator,
     gamma: float = 0.9,
     samples: int = SAMPLES,
+    h: torch.Tensor | None = None,
 ) -> dict | None:
     """M's own greedy policy and its success in the real task (None where a frame does
     not show the state, `task.observable` false: there the states are not M's inputs).
 
     mu (N, D): recorded latents, state (N,): their true states, centroids (V, D): V's
-    centroid of each view. Returns `success` (the exact success probability of M's
-    greedy policy from the task's start states, a state M was never shown counting as a
-    failure); `margins`, per state, M's value of the right action minus that of the best
-    wrong one (below 0 where M prefers a wrong one), and the smallest, `margin`, with its
-    state and that wrong action; `wrong`, each state where M's greedy action is not the
-    optimal one; `unseen` states; `gamma` and `samples`.
+    centroid of each view; for a recurrent M, h (N, H): its state before each of those
+    steps, from its own run over the recorded episode so far. Returns `success` (the
+    exact success probability of M's greedy policy from the task's start states, a state
+    M was never shown counting as a failure); `margins`, per state, M's value of the right
+    action minus that of the best wrong one (below 0 where M prefers a wrong one), and the
+    smallest, `margin`, with its state and that wrong action; `wrong`, each state where
+    M's greedy action is not the optimal one; `unseen` states; `gamma` and `samples`.
     """
     if not task.observable:
         return None
-    reward, live = _model_mdp(model, mu, state, centroids, task, gen, samples)
+    reward, live = _model_mdp(model, mu, state, centroids, task, gen, samples, h)
     seen = np.isin(np.arange(task.n_states), state)
     q = _q_values(reward, live, seen, gamma, task.max_steps)
     policy = np.where(seen, q.argmax(1), -1)
@@ -81,17 +83,24 @@ def _rival(q: np.ndarray, s: int, task: Task) -> str:
     return task.action_names[int(others.argmax())]
 
 
-def _model_mdp(model, mu, state, centroids, task: Task, gen, samples: int):
+def _model_mdp(model, mu, state, centroids, task: Task, gen, samples: int, h=None):
     """M's expected reward (S, A) and its probability of each next state without an end
-    (S, A, S), from `samples` steps of each pair drawn from the state's real latents."""
+    (S, A, S), from `samples` steps of each pair drawn from the state's real latents (and
+    a recurrent M's h at them)."""
     n, n_act = task.n_states, len(task.action_names)
-    to_state = np.argsort(task.view_of)  # view -> state: one each where observable
+    to_state = np.full(len(centroids), -1)  # view -> state: one each where observable
+    to_state[list(task.view_of)] = np.arange(n)
     reward, live = np.zeros((n, n_act)), np.zeros((n, n_act, n))
     for s in np.unique(state):
-        z = torch.from_numpy(mu[state == s])
-        z = z[torch.randint(len(z), (samples,), generator=gen)]  # (samples, D)
+        rows = torch.from_numpy(np.flatnonzero(state == s))
+        rows = rows[torch.randint(len(rows), (samples,), generator=gen)]
+        z = torch.from_numpy(mu)[rows]  # (samples, D)
         for a in range(n_act):
-            out = model.step(z, torch.full((samples,), a), 1.0, gen)
+            act = torch.full((samples,), a)
+            if h is None:
+                out = model.step(z, act, 1.0, gen)
+            else:
+                out = model.step(z, act, h[rows.to(h.device)], 1.0, gen)
             reward[s, a] = float(out.reward.float().mean())
             going = ~out.done.cpu().numpy()
             nxt = to_state[nearest(out.z.cpu().numpy()[going], centroids)]
