@@ -381,6 +381,7 @@ stages:
         - controller.act_plan
         - controller.act_plan_samples
         - controller.optimism
+        - controller.optimism_where
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -461,6 +462,7 @@ stages:
         - controller.act_plan
         - controller.act_plan_samples
         - controller.optimism
+        - controller.optimism_where
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -540,6 +542,7 @@ stages:
       - controller.act_plan
       - controller.act_plan_samples
       - controller.optimism
+      - controller.optimism_where
       - controller.restarts
       - controller.imagined_reward
       - controller.probe_every

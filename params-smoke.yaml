@@ -88,6 +88,7 @@ controller:  # train-controller (C), shared by the sources
   act_plan: 0  # mixed: plan each real action this deep in the online M (0: C's epsilon-greedy)
   act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
   optimism: 0.0  # mixed: reward imagined for an action no nearby real step took (0: off)
+  optimism_where: pair  # optimism at any untried pair, or state: only near a recorded input
   restarts: 1  # dream: C's trained (seeds seed, seed + 1, ...); the best inside M is kept
   imagined_reward: class  # dream, mixed: pay C M's likeliest reward class, or expected: its mean
   probe_every: 5

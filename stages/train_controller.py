@@ -16,7 +16,7 @@ from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.dyna import BAND_NAMES
 from wmhri.errors import UsageError, WmhriError
-from wmhri.imagination import KNOWN_RADIUS, REWARD_KINDS
+from wmhri.imagination import KNOWN_RADIUS, OPTIMISM_WHERE, REWARD_KINDS
 from wmhri.learn import (
     ONLINE_EPOCHS_REAL,
     Settings,
@@ -142,6 +142,14 @@ def command(
             "--transitions). Below 0 (above -5): only where all C knows ends in -5."
         ),
     ] = S.optimism,
+    optimism_where: Annotated[
+        choice(OPTIMISM_WHERE),
+        typer.Option(
+            help="With --optimism: pair counts every imagined (input, action) no nearby real "
+            "input took; state only those whose input itself lies near a real one (an "
+            "input M dreamt away from every recorded one keeps M's guess)."
+        ),
+    ] = S.optimism_where,
     transitions: Annotated[
         Path | None,
         typer.Option(

@@ -321,8 +321,18 @@ def test_dream_optimism_needs_the_transitions_m_learnt_from(cli, controllers, tm
             "--metrics", tmp_path / "c.json")  # fmt: skip
     assert r.exit_code == 0, r.output
     art = artefacts.read(out, "controller")
-    assert art.params["optimism"] == 1.0
+    assert art.params["optimism"] == 1.0 and art.params["optimism_where"] == "pair"
     assert {i["role"] for i in art.inputs} >= {"mdn", "transitions"}
+    state = tmp_path / "state.h5"
+    r = cli(*args, "--transitions", c["transitions"], "--optimism-where", "state",
+            "--out", state, "--metrics", tmp_path / "s.json")  # fmt: skip
+    assert r.exit_code == 0, r.output
+    assert artefacts.read(state, "controller").params["optimism_where"] == "state"
+    r = cli(*args, "--transitions", c["transitions"], "--optimism-where", "near",
+            "--out", tmp_path / "bad.h5")  # fmt: skip
+    assert (
+        r.exit_code == 2 and "--optimism-where" in r.stderr and not (tmp_path / "bad.h5").exists()
+    )
 
 
 def _dream(cli, c, tmp_path, name, *extra):

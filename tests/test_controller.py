@@ -366,6 +366,13 @@ def test_untried_pairs_compares_each_action_with_its_own_known_inputs():
     assert untried_pairs(known, took, z, a).tolist() == brute
     assert 0 < sum(brute) < 64  # both kinds present
     assert untried_pairs(known[:0], took[:0], z, a).all()  # nothing known: all untried
+    # where "state": only at inputs near some known one, whatever action it took
+    seen = (torch.cdist(z, known) <= KNOWN_RADIUS).any(1)
+    at_known = untried_pairs(known, took, z, a, where="state")
+    assert at_known.tolist() == [b and bool(s) for b, s in zip(brute, seen, strict=True)]
+    assert 0 < int(at_known.sum()) < sum(brute)  # some untried pairs lie at unknown inputs
+    with pytest.raises(ValueError, match="where must be one of"):
+        untried_pairs(known, took, z, a, where="anywhere")
 
 
 def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():

@@ -226,6 +226,14 @@ def test_optimism_imagines_the_optimistic_reward_on_untried_pairs_and_ends_them(
     real = second.obs.abs().max(1).values <= 1
     assert (real == new).all()
     assert (second.reward[~real] == 5.0).all()
+    # where "state": at M's next latents, far from every real input, M's guess stands
+    learnt.clear()
+    at_known = DynaConfig(imagined_per_real=2, horizon=3, optimism=5.0, optimism_where="state")
+    imagine(agent, MovesAway(), at_known, epsilon=1.0)
+    first, second = learnt
+    assert (first.reward[first.action != 0] == 5.0).all()  # at real latents: as before
+    away = second.obs.abs().max(1).values > 1
+    assert away.any() and (second.reward[away] == 1.0).all() and (second.done[away] == 0).all()
     off = DynaConfig(imagined_per_real=2, horizon=3)  # the default: M's guess everywhere
     learnt.clear()
     imagine(agent, MovesAway(), off, epsilon=1.0)

@@ -71,6 +71,7 @@ class DynaConfig:
     # tries it for real (0: off; measured to hurt on pickplace). With a gate, rows out of
     # the gate are dropped, optimistic or not.
     optimism: float = 0.0
+    optimism_where: str = "pair"  # pair: any untried pair; state: only at known inputs
     # What an imagined step pays C: M's likeliest reward class, or its expected reward
     # under M's reward head (`wmhri.imagination.REWARD_KINDS`)
     reward: str = "class"
@@ -317,7 +318,7 @@ def imagine(
         paid = out.reward if dyna.reward == "class" else expected_reward(model, z, a)
         reward, done = paid.clone(), out.done
         if dyna.optimism:
-            new[:] = untried(agent.buffer, z, a)
+            new[:] = untried(agent.buffer, z, a, dyna.optimism_where)
             reward[new], done = dyna.optimism, done | new
         batch = Transitions(z, a, reward, out.z.clone(), done.float())
         if gate is not None:
@@ -338,10 +339,13 @@ def imagine(
     return used
 
 
-def untried(buffer: ReplayBuffer, z: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+def untried(
+    buffer: ReplayBuffer, z: torch.Tensor, a: torch.Tensor, where: str = "pair"
+) -> torch.Tensor:
     """(B,) bool: the pairs (z, a) for which no real latent in `buffer` within
     `KNOWN_RADIUS` of z took action a: R-MAX's unknown pairs, on which M's reward is a
-    guess from other states (most often the commonest reward, -5)."""
+    guess from other states (most often the commonest reward, -5); `where` as
+    `untried_pairs`."""
     n = len(buffer)
     obs, action = torch.from_numpy(buffer.obs[:n]), torch.from_numpy(buffer.action[:n])
-    return untried_pairs(obs, action, z, a)
+    return untried_pairs(obs, action, z, a, where=where)

@@ -22,6 +22,9 @@ from wmhri.task import REWARD_HANDOVER
 # on the sequence task's [z, h] it flags the right give M's data never held on 98% of its
 # visits, and the optimal action elsewhere on 0.7%: scripts/known_pairs.py).
 KNOWN_RADIUS = 1.0
+# Where an untried pair counts: at any input (pair), or only at inputs near a recorded one
+# (state: an input M dreamt away from them all keeps M's guess)
+OPTIMISM_WHERE = ("pair", "state")
 # What an imagined step pays C: the value of M's likeliest reward class (the paper's), or
 # the classes' values weighted by M's reward head (where two classes are near even, C
 # learns the odds, not the tie-break)
@@ -104,11 +107,13 @@ def first_perfect(curve: Curve) -> int | None:
 class Optimism(NamedTuple):
     """R-MAX in the dream: an imagined action that no `known` real input (N, D) near this
     one took (`known_actions`, (N,)) pays `reward` and ends the imagined episode, instead
-    of M's guess for a pair its data never held."""
+    of M's guess for a pair its data never held (`where` "state": only where the imagined
+    input itself is near a known one, `untried_pairs`)."""
 
     known: torch.Tensor
     known_actions: torch.Tensor
     reward: float
+    where: str = "pair"
 
 
 @dataclass(frozen=True)
@@ -187,7 +192,9 @@ def train_in_dream(
         won = done & (r == REWARD_HANDOVER)  # an optimistic end is no success
         paid = r if cfg.reward == "class" else expected_reward(model, z, a, gen).numpy()
         if optimism is not None:
-            new = untried_pairs(optimism.known, optimism.known_actions, z, a).numpy()
+            new = untried_pairs(
+                optimism.known, optimism.known_actions, z, a, where=optimism.where
+            ).numpy()
             hope = np.float32(optimism.reward)
             r, paid = np.where(new, hope, r), np.where(new, hope, paid)
             done, won = done | new, won & ~new
@@ -266,14 +273,22 @@ def untried_pairs(
     z: torch.Tensor,
     a: torch.Tensor,
     radius: float = KNOWN_RADIUS,
+    where: str = "pair",
 ) -> torch.Tensor:
     """(B,) bool: the pairs (z, a) for which no `known` input (N, D) within `radius` of z
     took action a (`known_actions`, (N,)); each action's rows are compared with that
-    action's known inputs only."""
+    action's known inputs only. With `where` "state", only where z itself lies within
+    `radius` of some known input (R-MAX's untried action at a known state): an input M
+    dreamt away from every recorded one keeps M's guess, so pessimism does not fire on
+    the right action there."""
+    if where not in OPTIMISM_WHERE:
+        raise ValueError(f"where must be one of {OPTIMISM_WHERE}, got {where!r}")
     out = torch.ones(len(a), dtype=torch.bool)
     for action in torch.unique(a).tolist():
         rows, took = a == action, known[known_actions == action]
         if len(took):
             near = torch.cdist(z[rows].float(), took.float()) <= radius  # (b, n)
             out[rows] = ~near.any(1)
+    if where == "state" and len(known):
+        out &= torch.cdist(z.float(), known.float()).amin(1) <= radius
     return out

@@ -76,6 +76,7 @@ class Settings:
     act_plan: int = DynaConfig.act_depth  # mixed: plan real actions this deep in M (0: C's)
     act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
     optimism: float = DynaConfig.optimism  # mixed, dream: reward for an untried pair (0: off)
+    optimism_where: str = DynaConfig.optimism_where  # untried anywhere, or at known inputs
     train_model: bool = False  # real: also grow M online, as the paper did
     restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
     imagined_reward: str = DreamConfig.reward  # dream, mixed: M's likeliest class, or its mean
@@ -268,7 +269,7 @@ def learn(
         if s.optimism and known is None:
             raise UsageError("dream with optimism needs the pairs M's data tried (known)")
         if s.optimism:
-            hope = Optimism(*map(torch.from_numpy, known), s.optimism)
+            hope = Optimism(*map(torch.from_numpy, known), s.optimism, s.optimism_where)
         curve, imagined = train_in_dream(
             agent, dynamics, start, s.episodes, dream, gen, bar, probe, s.probe_every, hope
         )
@@ -296,6 +297,7 @@ def learn(
             act_depth=s.act_plan,
             act_samples=s.act_plan_samples,
             optimism=s.optimism,
+            optimism_where=s.optimism_where,
             reward=s.imagined_reward,
         )
     env = HRIEnv(task=bank.task, image_bank=bank)
