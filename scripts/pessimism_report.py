@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-ARMS = ("plain", "pessimism", "floor")
+ARMS = ("plain", "pessimism", "floor", "pessimism-state")
 FLAG = 1.5  # train-mdn --min-margin's default
 
 
