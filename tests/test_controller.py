@@ -371,6 +371,7 @@ def test_untried_pairs_compares_each_action_with_its_own_known_inputs():
     at_known = untried_pairs(known, took, z, a, where="state")
     assert at_known.tolist() == [b and bool(s) for b, s in zip(brute, seen, strict=True)]
     assert 0 < int(at_known.sum()) < sum(brute)  # some untried pairs lie at unknown inputs
+    assert not untried_pairs(known[:0], took[:0], z, a, where="state").any()  # none known
     with pytest.raises(ValueError, match="where must be one of"):
         untried_pairs(known, took, z, a, where="anywhere")
 
@@ -410,6 +411,42 @@ def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():
                               optimism=hope._replace(reward=2.0))  # fmt: skip
     assert set(curve.returns) == {5.0, 2.0}
     assert curve.successes == [r == 5.0 for r in curve.returns]
+    # where "state": the input far from the known one keeps M's step; at the known input
+    # an untried action still pays R
+    seen.clear()
+    agent = DQN(dataclasses.replace(STATE_CFG, obs_dim=2), np.random.default_rng(0))
+    agent.observe = lambda *args: seen.append(args) or observe(*args)
+    at_known = hope._replace(where="state")
+    train_in_dream(agent, Steady(), initial, 60, cfg, torch.Generator(), optimism=at_known)
+    z, a, r, _, done = map(np.concatenate, zip(*seen, strict=True))
+    far, known = np.abs(z).max(1) == 3, np.abs(z).max(1) == 0
+    assert far.any() and (r[far] == 1).all() and (done[far] == 0).all()
+    assert (r[known & (a != 0)] == 5).all() and (r[known & (a == 0)] == 1).all()
+
+
+@pytest.mark.parametrize("source", ["dream", "mixed"])
+def test_the_optimism_rule_reaches_what_each_source_imagines_with(monkeypatch, chain, source):
+    """`Settings.optimism_where` is handed to the dream's Optimism and to mixed's DynaConfig."""
+    import wmhri.learn as learn
+    from stages._shared import load_vae_and_bank
+    from wmhri.model import load_mdn
+
+    got = {}
+
+    def capture(*args, **kwargs):
+        got["where"] = args[-1].where if source == "dream" else args[6].optimism_where
+        raise RuntimeError("captured")
+
+    name = "train_in_dream" if source == "dream" else "train_in_env"
+    monkeypatch.setattr(learn, name, capture)
+    v, bank = load_vae_and_bank(chain["vae"], chain["images"])
+    model, art = load_mdn(chain["mdn"])
+    s = learn.Settings(source=source, episodes=20, optimism=-4.9, optimism_where="state")
+    known = (art["initial_latents"][:2], np.zeros(2, np.int64))
+    with pytest.raises(RuntimeError, match="captured"):
+        learn.learn(s.resolved(), v, bank, torch.Generator(), "cpu", model,
+                    art["initial_latents"], known=known)  # fmt: skip
+    assert got == {"where": "state"}
 
 
 class _TwoHandovers:

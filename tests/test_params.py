@@ -195,3 +195,10 @@ def test_every_stage_command_is_thin():
                 body = node.body[1:] if isinstance(node.body[0], ast.Expr) else node.body
                 lines = body[-1].end_lineno - body[0].lineno + 1
                 assert lines <= 40, f"{path}: command body is {lines} lines"
+
+
+def test_the_optimism_rules_in_the_schema_are_the_imaginations():
+    from wmhri.imagination import OPTIMISM_WHERE
+    from wmhri.params import SCHEMA
+
+    assert SCHEMA["controller"]["optimism_where"][1] == OPTIMISM_WHERE

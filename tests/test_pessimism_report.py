@@ -55,3 +55,16 @@ def test_the_committed_record_is_what_its_rows_give():
         assert row["flagged"] == (row["margin"] < REPORT["FLAG"])
         for arm in row["arms"].values():
             assert arm["mean"] == pytest.approx(np.mean(arm["per_seed"]))
+
+
+def test_untried_check_counts_each_rule_on_the_inputs_given():
+    import sys
+
+    import torch
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    check = runpy.run_path(str(ROOT / "scripts" / "untried_check.py"))
+    known, acts = torch.zeros(3, 2), torch.tensor([0, 0, 1])
+    z = torch.tensor([[0.1, 0.0], [5.0, 5.0]])  # near the known inputs, and far from them
+    assert check["fractions"](known, acts, z, 0) == {"pair": 0.5, "state": 0.0}
+    assert check["fractions"](known, acts, z, 2) == {"pair": 1.0, "state": 0.5}

@@ -289,6 +289,6 @@ def untried_pairs(
         if len(took):
             near = torch.cdist(z[rows].float(), took.float()) <= radius  # (b, n)
             out[rows] = ~near.any(1)
-    if where == "state" and len(known):
-        out &= torch.cdist(z.float(), known.float()).amin(1) <= radius
+    if where == "state":  # nothing known: no input is near one, so nothing fires
+        out &= len(known) > 0 and torch.cdist(z.float(), known.float()).amin(1) <= radius
     return out

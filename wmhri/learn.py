@@ -142,10 +142,12 @@ class Settings:
 def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     """The settings a params file gives for `source`: the shared `controller` keys and
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
-    `controller.optimism` is mixed's: the dream source takes optimism on the command line
-    only (`iterate --optimism`), with the transitions M learnt from. `controller.restarts`
-    is the dream source's alone, `controller.imagined_reward` the sources' that imagine."""
-    skip = {"sources", "optimism"} if source == "dream" else {"sources", "restarts"}
+    `controller.optimism` and `optimism_where` are mixed's: the dream source takes
+    optimism on the command line only (`iterate --optimism`), with the transitions M learnt
+    from. `controller.restarts` is the dream source's alone, `controller.imagined_reward`
+    the sources' that imagine."""
+    not_dream = {"sources", "optimism", "optimism_where"}  # dream: optimism by hand only
+    skip = not_dream if source == "dream" else {"sources", "restarts"}
     if source not in IMAGINES:
         skip.add("imagined_reward")
     shared = {k: v for k, v in params["controller"].items() if k not in skip}

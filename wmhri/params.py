@@ -119,7 +119,7 @@ SCHEMA: dict[str, Any] = {
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
         "optimism": (float, -5.0, 100.0, OPEN),  # above a wrong action's -5 (0: off)
-        "optimism_where": (str, ("pair", "state")),
+        "optimism_where": (str, ("pair", "state")),  # wmhri.imagination.OPTIMISM_WHERE
         "restarts": (int, 1, 64),
         "imagined_reward": (str, ("class", "expected")),
         "probe_every": (int, 1, None),
