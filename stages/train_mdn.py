@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Annotated
 
@@ -158,7 +157,7 @@ def command(
     data = {"centroids": centroids, "initial_latents": m.initial, "loss_curve": m.curve}
     inputs = {"transitions": transitions, "vae": vae, "images": images}
     diagnostics = {k: m.report[k] for k in ("fidelity", "reward_any_action", "model_policy")}
-    attrs = {"task": bank.task, "arch": arch, **copy.deepcopy(diagnostics)}
+    attrs = {"task": bank.task, "arch": arch, **diagnostics}  # written before reports trim
     checkpoints.save(out, "mdn", m.model, data, params=params, inputs=inputs, attrs=attrs)
     health = _health(m.report, health, task, arch, tr.params.get("epsilon_floor"))
     _write_reports(m.report, health, metrics, plots, m.curve, {"task": bank.task, "arch": arch})
@@ -213,7 +212,7 @@ def any_action_warning(
     if not task.observable and arch == "mlp":
         remedy = "the task hides its state from one frame: train M with --arch rnn"
     else:
-        had = "" if floor is None else f" (these transitions had {floor:g})"
+        had = _had(floor)
         remedy = (
             f"its data rarely tries some actions: collect with a higher --epsilon-floor{had}; "
             "0.1 lifted the pickplace rnn M from 87.5 to 99.1% and its dream-trained C from "
@@ -233,7 +232,7 @@ def policy_warning(policy: dict | None, least: float, floor: float | None = None
     does not, or where no such policy is computed: an rnn M, a task that hides its state)."""
     if policy is None or policy["margin_state"] is None or policy["margin"] >= least:
         return ""
-    had = "" if floor is None else f" (these transitions had {floor:g})"
+    had = _had(floor)
     state, rival, gap = policy["margin_state"], policy["margin_action"], abs(policy["margin"])
     if policy["margin"] >= 0:
         how = f"in {state} the right action is worth only {gap:.2f} more than {rival}"
@@ -244,6 +243,11 @@ def policy_warning(policy: dict | None, least: float, floor: float | None = None
         f"succeeds in {policy['success']:.1%}): a C trained only in M may learn to take "
         f"{rival} there; collect with a higher --epsilon-floor{had} so M sees it tried"
     )
+
+
+def _had(floor: float | None) -> str:
+    """The exploration the transitions were collected with, for a remedy's wording."""
+    return "" if floor is None else f" (these transitions had {floor:g})"
 
 
 def _summary(out: Path, cfg, report: dict, balance: float = 0.0) -> str:
