@@ -82,7 +82,7 @@ def main() -> None:
             solved = summary["episodes_to_solve"] or s.episodes
             other = None
             if extra:
-                other = evaluate_on_bank(policy, *extra, 10, 100, TUNING_EVAL_SEED)["success_rate"]
+                other = evaluate_on_bank(policy, *extra, 10, 100, TUNING_EVAL_SEED)
             per_seed.append(
                 (ev["success_rate"], solved, summary["episodes_to_solve"], seconds, other)
             )
@@ -95,13 +95,23 @@ def main() -> None:
             "seconds": [round(p[3], 1) for p in per_seed],
         }
         if extra:
-            row |= {"eval_bank": str(args.eval_bank), "eval_bank_success": [p[4] for p in per_seed]}
+            row |= {
+                "eval_bank": str(args.eval_bank),
+                "eval_bank_success": [p[4]["success_rate"] for p in per_seed],
+                # one decision per image of the bank; None where C reads a recurrent M's h
+                "eval_bank_policy_accuracy": [p[4]["policy_accuracy"] for p in per_seed],
+            }
         rows.append(row)
         print(
             f"{setting}: success {success.mean():.3f} (worst {success.min():.3f}), "
             f"episodes to solve {np.mean(solved):.0f} {solved}, "
             f"training {[round(p[3], 1) for p in per_seed]} s"
-            + (f", on {args.eval_bank}: {row['eval_bank_success']}" if extra else ""),
+            + (
+                f", on {args.eval_bank}: {row['eval_bank_success']} "
+                f"(policy accuracy {row['eval_bank_policy_accuracy']})"
+                if extra
+                else ""
+            ),
             flush=True,
         )
     out = Path(args.out)
