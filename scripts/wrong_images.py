@@ -28,7 +28,7 @@ from stages._shared import load_controller_for, load_vae_and_bank
 from wmhri.env import ImageBank
 from wmhri.rollout import Observer
 from wmhri.task import optimal_action
-from wmhri.vision import state_centroids
+from wmhri.vision import nearest, state_centroids
 
 VAE = Path("data/vae.h5")
 
@@ -86,6 +86,9 @@ def main() -> None:
             actions.append(q(torch.from_numpy(latents.astype(np.float32))).argmax(1).numpy())
     actions = np.stack(actions)
     rows = wrong_table(actions, bank.states, optimal, margin)
+    probe = nearest(latents, centroids)
+    for r in rows:  # the state V's probe reads the image as
+        r["probe_state"] = int(probe[r["image"]])
     per_c = (actions != optimal[bank.states][None]).sum(1)
     n = len(bank.states)
     for path, k in zip(args.controllers, per_c, strict=True):
@@ -94,7 +97,8 @@ def main() -> None:
     for r in rows:
         print(
             f"  image {r['image']} ({bank.names[r['state']]}): wrong in {r['wrong_in']} of "
-            f"{len(actions)} controllers, margin {r['margin']:.2f} (rank {r['margin_rank']})"
+            f"{len(actions)} controllers, margin {r['margin']:.2f} (rank {r['margin_rank']}), "
+            f"probe reads {bank.names[r['probe_state']]}"
         )
     if args.out:
         record = {
@@ -103,7 +107,11 @@ def main() -> None:
             "controllers": [str(p) for p in args.controllers],
             "wrong_per_controller": per_c.tolist(),
             "probe_errors": int((margin < 1).sum()),
-            "wrong_images": [r | {"state_name": bank.names[r["state"]]} for r in rows],
+            "wrong_images": [
+                r
+                | {"state_name": bank.names[r["state"]], "probe_name": bank.names[r["probe_state"]]}  # noqa: E501
+                for r in rows
+            ],
         }
         args.out.write_text(json.dumps(record, indent=1) + "\n")
 
