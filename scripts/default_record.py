@@ -1,0 +1,119 @@
+"""The records of pickplace-mixed-default-prereg.md and pickplace-dream-default-prereg.md.
+
+    .venv/bin/python scripts/default_record.py mixed RUN_DIR OUT.json
+    .venv/bin/python scripts/default_record.py dream RUN_DIR OUT.json
+
+RUN_DIR holds one folder per arm (mixed: `default/`, `plain-end/`, `pessimism-end/`; dream:
+`plain/`, `pessimism/`), each with `SOURCE-N.json` (train-controller's metrics) and
+`eval-N.json` (`wmhri evaluate --json` on the test bank) for N = 10..14, and `times`, one
+"ARM SEED SECONDS" line per training run. Applies the pre-registered decision rule.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from wmhri.report import t_interval
+
+SEEDS = range(10, 15)
+ARMS = {"mixed": ("default", "plain-end", "pessimism-end"), "dream": ("plain", "pessimism")}
+
+
+def times(run: Path) -> dict[str, dict[int, float]]:
+    """{arm: {seed: seconds}} from the run's `times` file."""
+    out: dict[str, dict[int, float]] = {}
+    for line in (run / "times").read_text().split("\n"):
+        if line.strip():
+            arm, seed, seconds = line.split()
+            out.setdefault(arm, {})[int(seed)] = float(seconds)
+    return out
+
+
+def arm(folder: Path, source: str, seconds: dict[int, float]) -> dict:
+    """One arm's seeds: test-bank success, episodes to solve (an unsolved run counted at its
+    budget, as `wmhri report` does), and training time."""
+    rows = []
+    for n in SEEDS:
+        e = json.loads((folder / f"eval-{n}.json").read_text())
+        m = json.loads((folder / f"{source}-{n}.json").read_text())
+        solve = m.get("episodes_to_solve")
+        rows.append(
+            {
+                "seed": n,
+                "success": e["success_rate"],
+                "episodes_to_solve": solve,
+                "episodes_to_solve_counted": solve if solve is not None else m["episodes"],
+                "real_steps_to_solve": m.get("real_steps_to_solve"),
+                "seconds": seconds.get(n),
+            }
+        )
+    s = np.array([r["success"] for r in rows])
+    return {
+        "per_seed": rows,
+        "success_mean": float(s.mean()),
+        "success_std": float(s.std(ddof=1)),
+        "success_t95": t_interval(s),
+        "success_worst": float(s.min()),
+        "all_100": bool((s >= 1.0).all()),
+        "episodes_to_solve_mean": float(np.mean([r["episodes_to_solve_counted"] for r in rows])),
+        "seconds_mean": float(np.mean([r["seconds"] for r in rows])),
+    }
+
+
+def paired(a: dict, b: dict) -> dict:
+    d = np.array([x["success"] - y["success"] for x, y in zip(a["per_seed"], b["per_seed"])])
+    return {"diffs": d.tolist(), "mean": float(d.mean()), "t95": t_interval(d)}
+
+
+def decide(kind: str, arms: dict[str, dict]) -> dict:
+    """The pre-registered rule, clause by clause."""
+    if kind == "mixed":
+        new, old = arms["pessimism-end"], arms["default"]
+        rules = {
+            "mean_no_lower": new["success_mean"] >= old["success_mean"],
+            "worst_no_lower": new["success_worst"] >= old["success_worst"],
+            "episodes_within_10": new["episodes_to_solve_mean"]
+            <= old["episodes_to_solve_mean"] + 10,
+        }
+    else:
+        new, old = arms["pessimism"], arms["plain"]
+        gaps = [y["success"] - x["success"] for x, y in zip(new["per_seed"], old["per_seed"])]
+        rules = {
+            "mean_no_lower": new["success_mean"] >= old["success_mean"],
+            "no_seed_1_point_below": max(gaps) <= 0.01 + 1e-9,
+        }
+    return rules | {"becomes_default": all(rules.values())}
+
+
+def main() -> None:
+    kind, run, out = sys.argv[1], Path(sys.argv[2]), Path(sys.argv[3])
+    if kind not in ARMS:
+        raise SystemExit(f"first argument must be mixed or dream, got {kind!r}")
+    secs = times(run)
+    arms = {a: arm(run / a, kind, secs.get(a, {})) for a in ARMS[kind]}
+    names = ARMS[kind]
+    record = {
+        "arms": arms,
+        "paired_vs_first": {a: paired(arms[a], arms[names[0]]) for a in names[1:]},
+        "time_vs_first": {
+            a: arms[a]["seconds_mean"] / arms[names[0]]["seconds_mean"] for a in names[1:]
+        },
+        "decision": decide(kind, arms),
+    }
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print(json.dumps({k: v for k, v in record.items() if k != "arms"}, indent=1))
+    for a in names:
+        r = arms[a]
+        print(
+            f"{a}: {[round(100 * x['success'], 1) for x in r['per_seed']]} "
+            f"mean {100 * r['success_mean']:.1f} worst {100 * r['success_worst']:.1f} "
+            f"episodes {r['episodes_to_solve_mean']:.1f} s {r['seconds_mean']:.1f}"
+        )
+
+
+if __name__ == "__main__":
+    main()
