@@ -65,7 +65,8 @@ def arm(folder: Path, source: str, seconds: dict[int, float]) -> dict:
 
 
 def paired(a: dict, b: dict) -> dict:
-    d = np.array([x["success"] - y["success"] for x, y in zip(a["per_seed"], b["per_seed"])])
+    pairs = zip(a["per_seed"], b["per_seed"], strict=True)
+    d = np.array([x["success"] - y["success"] for x, y in pairs])
     return {"diffs": d.tolist(), "mean": float(d.mean()), "t95": t_interval(d)}
 
 
@@ -81,7 +82,8 @@ def decide(kind: str, arms: dict[str, dict]) -> dict:
         }
     else:
         new, old = arms["pessimism"], arms["plain"]
-        gaps = [y["success"] - x["success"] for x, y in zip(new["per_seed"], old["per_seed"])]
+        pairs = zip(new["per_seed"], old["per_seed"], strict=True)
+        gaps = [y["success"] - x["success"] for x, y in pairs]
         rules = {
             "mean_no_lower": new["success_mean"] >= old["success_mean"],
             "no_seed_1_point_below": max(gaps) <= 0.01 + 1e-9,
