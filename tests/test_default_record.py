@@ -1,0 +1,42 @@
+"""scripts/default_record.py applies the pre-registered rules clause by clause, and the
+committed mixed record is what its rule says of its own figures."""
+
+import json
+import runpy
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = runpy.run_path(str(ROOT / "scripts" / "default_record.py"))
+decide = SCRIPT["decide"]
+
+
+def _arm(success, episodes=100.0):
+    rows = [{"success": s} for s in success]
+    return {"per_seed": rows, "success_mean": sum(success) / len(success),
+            "success_worst": min(success), "episodes_to_solve_mean": episodes}  # fmt: skip
+
+
+def test_mixed_rule_needs_mean_worst_and_episodes():
+    old = _arm([1.0, 0.9, 1.0, 1.0, 1.0], 100)
+    assert decide("mixed", {"default": old, "pessimism-end": _arm([1.0] * 5, 110)})[
+        "becomes_default"
+    ]
+    slower = decide("mixed", {"default": old, "pessimism-end": _arm([1.0] * 5, 110.5)})
+    assert not slower["becomes_default"] and not slower["episodes_within_10"]
+    worse_worst = _arm([1.0, 1.0, 1.0, 1.0, 0.89])  # a higher mean, a lower worst seed
+    assert not decide("mixed", {"default": old, "pessimism-end": worse_worst})["becomes_default"]
+
+
+def test_dream_rule_refuses_a_seed_more_than_a_point_below():
+    plain = _arm([0.99, 0.99, 0.99, 0.99, 0.99])
+    fine = _arm([1.0, 1.0, 1.0, 1.0, 0.98])  # exactly one point below on one seed
+    assert decide("dream", {"plain": plain, "pessimism": fine})["becomes_default"]
+    worse = _arm([1.0, 1.0, 1.0, 1.0, 0.979])
+    assert not decide("dream", {"plain": plain, "pessimism": worse})["becomes_default"]
+
+
+def test_the_committed_mixed_record_follows_its_rule():
+    record = json.loads(
+        (ROOT / "data" / "metrics" / "variants" / "pickplace-mixed-default.json").read_text()
+    )
+    assert decide("mixed", record["arms"]) == record["decision"]
