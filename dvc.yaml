@@ -369,7 +369,6 @@ stages:
         - controller.temperature
         - controller.parallel
         - controller.imagined_per_real
-        - controller.imagine_until
         - controller.model_epochs
         - controller.model_refit_steps
         - controller.model_batch_size
@@ -380,8 +379,6 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
-        - controller.optimism
-        - controller.optimism_where
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -450,7 +447,6 @@ stages:
         - controller.temperature
         - controller.parallel
         - controller.imagined_per_real
-        - controller.imagine_until
         - controller.model_epochs
         - controller.model_refit_steps
         - controller.model_batch_size
@@ -461,8 +457,6 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
-        - controller.optimism
-        - controller.optimism_where
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -479,11 +473,14 @@ stages:
   train-controller-dream:  # learns inside M alone: no real interaction
     matrix:
       seed: ${seeds}
-    cmd: wmhri train-controller --params params.yaml --source dream --seed ${item.seed}
+    cmd: >-
+      wmhri train-controller --params params.yaml --source dream --seed ${item.seed}
+      --transitions ${mdn.transitions}
     deps:
       - data/images.h5
       - data/vae.h5
       - data/mdn.h5
+      - ${mdn.transitions}
       - stages/_mdn.py
       - stages/_options.py
       - stages/_shared.py
@@ -530,7 +527,6 @@ stages:
       - controller.temperature
       - controller.parallel
       - controller.imagined_per_real
-      - controller.imagine_until
       - controller.model_epochs
       - controller.model_refit_steps
       - controller.model_batch_size
@@ -541,8 +537,6 @@ stages:
       - controller.imagine_epsilon
       - controller.act_plan
       - controller.act_plan_samples
-      - controller.optimism
-      - controller.optimism_where
       - controller.restarts
       - controller.imagined_reward
       - controller.probe_every

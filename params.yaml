@@ -76,7 +76,6 @@ controller:  # train-controller (C), shared by the sources
   temperature: 1.0
   parallel: 32
   imagined_per_real: 6
-  imagine_until: 0.6  # mixed: after this fraction of the episodes, real steps only
   model_epochs: 10
   model_refit_steps: 0  # M online: at most this many minibatches a refit (0: model_epochs)
   model_batch_size: 64  # M online (mixed, real --train-model): minibatch
@@ -87,8 +86,6 @@ controller:  # train-controller (C), shared by the sources
   imagine_epsilon: 1.0  # mixed: epsilon of imagined actions (1: random)
   act_plan: 0  # mixed: plan each real action this deep in the online M (0: C's epsilon-greedy)
   act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
-  optimism: 0.0  # mixed: reward imagined for an action no nearby real step took (0: off)
-  optimism_where: pair  # optimism at any untried pair, or state: only near a recorded input
   restarts: 1  # dream: C's trained (seeds seed, seed + 1, ...); the best inside M is kept
   imagined_reward: class  # dream, mixed: pay C M's likeliest reward class, or expected: its mean
   probe_every: 5
@@ -104,12 +101,19 @@ controller:  # train-controller (C), shared by the sources
       epsilon_decay: 300
       replay_ratio: 0.25
       epsilon_end: 0.05
+      optimism: -4.9  # an imagined action no real step near a known input took: read as a
+      #   failure (needs M's transitions: dvc.yaml passes mdn.transitions; 0: M's guess)
+      optimism_where: state  # state: only where the imagined input is near a real one; pair: any
       needs: data/mdn.h5  # learns inside M alone
     mixed:
       episodes: 150
       epsilon_decay: 30
       replay_ratio: 1.0
       epsilon_end: 0.0
+      imagine_until: 1.0  # after this fraction of the episodes, real steps only (1: never)
+      optimism: -4.9  # an imagined action no real step near a known input took: read as a
+      #   failure (0: M's guess; above 0: R-MAX optimism)
+      optimism_where: state  # state: only where the imagined input is near a real one; pair: any
       needs: stages/train_controller.py  # learns its own M online (mdn.arch rnn: data/mdn.h5)
     baseline:  # mixed's matched model-free DQN: same episodes, schedule, updates per step
       episodes: 150

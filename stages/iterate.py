@@ -100,7 +100,8 @@ def command(
         t = out / ("transitions.h5" if last else f"transitions-{k + 1}.h5")
         _run(train_mdn, "--transitions", made, *common, *mdn, "--seed", seed, "--out", m,
              "--metrics", out / f"mdn-{k}.json", "--plots", out / f"plots-{k}")  # fmt: skip
-        hope = ["--optimism", optimism, *(["--transitions", made] if optimism else [])]
+        # optimism at any untried pair, as the rounds were measured (the dream default is state)
+        hope = ["--optimism", optimism, "--optimism-where", "pair", "--transitions", made]
         _run(train_controller, "--params", params, "--source", "dream", "--seed", seed,
              "--episodes", budget[0], "--epsilon-decay", budget[1], *common, *hope,
              "--mdn", m, "--out", c, "--metrics", out / f"dream-{k}.json",

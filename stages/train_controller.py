@@ -82,9 +82,12 @@ def command(
         int, typer.Option(help="Mixed: imagined DQN updates after each real step.")
     ] = S.imagined_per_real,
     imagine_until: Annotated[
-        float,
-        typer.Option(help="Mixed: fraction of the episodes after which C learns from real only."),
-    ] = S.imagine_until,
+        float | None,
+        typer.Option(
+            help="Mixed: fraction of the episodes after which C learns from real only "
+            "[default: 1, imagination to the end]."
+        ),
+    ] = None,
     model_epochs: Annotated[
         int, typer.Option(help="Mixed: epochs of M on all real data after each real episode.")
     ] = S.model_epochs,
@@ -134,27 +137,30 @@ def command(
         int, typer.Option(help="Mixed, --act-plan: next latents drawn from M per branch.")
     ] = S.act_plan_samples,
     optimism: Annotated[
-        float,
+        float | None,
         typer.Option(
             help="Mixed and dream: R-MAX optimism: an imagined action that no real input of "
             f"C's within distance {KNOWN_RADIUS:g} took pays this reward and ends the "
             "rollout (dream: the episode), so C tries it for real (0: M's guess; dream needs "
-            "--transitions). Below 0 (above -5): only where all C knows ends in -5."
+            "--transitions). Below 0 (above -5): pessimism, an untried action read as a "
+            f"failure [default: {SOURCE_DEFAULTS['mixed'].optimism:g} mixed and dream]."
         ),
-    ] = S.optimism,
+    ] = None,
     optimism_where: Annotated[
-        choice(OPTIMISM_WHERE),
+        choice(OPTIMISM_WHERE) | None,
         typer.Option(
             help="With --optimism: pair counts every imagined (input, action) no nearby real "
             "input took; state only those whose input itself lies near a real one (an "
-            "input M dreamt away from every recorded one keeps M's guess)."
+            "input M dreamt away from every recorded one keeps M's guess) [default: "
+            f"{SOURCE_DEFAULTS['mixed'].optimism_where} mixed and dream]."
         ),
-    ] = S.optimism_where,
+    ] = None,
     transitions: Annotated[
         Path | None,
         typer.Option(
             help="Dream with --optimism: the real transitions --mdn learnt from, whose "
-            "(input, action) pairs are the tried ones."
+            "(input, action) pairs are the tried ones [default: the file --mdn records "
+            "as its transitions]."
         ),
     ] = None,
     model_out: Annotated[
@@ -240,6 +246,7 @@ def command(
         model, art = _load_mdn(mdn, vae, v, arch, task)
         initial, inputs["mdn"] = art["initial_latents"], mdn
     if s.source == "dream" and s.optimism:
+        transitions = transitions or _recorded_transitions(art, mdn)
         known = _known_pairs(transitions, art, mdn, model, vae, v)
         inputs["transitions"] = transitions
     set_threads()
@@ -331,18 +338,25 @@ def _load_mdn(mdn: Path, vae: Path, v, arch: str, task: str):
 
 
 def _check_known(s, transitions: Path | None, mdn: Path) -> None:
-    """--transitions goes with dream's --optimism, and that with it."""
-    wanted = s.source == "dream" and bool(s.optimism)
-    if wanted and transitions is None:
+    """--transitions goes with the dream source (its optimism reads it; with --optimism 0
+    it is not read, so the pipeline can always pass it)."""
+    if transitions is not None and s.source != "dream":
         raise UsageError(
-            "--optimism with --source dream needs --transitions, the real transitions "
-            f"{mdn} learnt from (or set --optimism 0)"
+            "--transitions applies to --source dream (the pairs M's data tried, for "
+            "--optimism); leave it out"
         )
-    if transitions is not None and not wanted:
+
+
+def _recorded_transitions(art, mdn: Path) -> Path:
+    """Dream with optimism and no --transitions: the file M records it learnt from."""
+    recorded = [i["path"] for i in art.inputs if i.get("role") == "transitions"]
+    if not recorded or not Path(recorded[0]).exists():
+        where = f" ({recorded[0]} is gone)" if recorded else ""
         raise UsageError(
-            "--transitions applies to --source dream with --optimism (the pairs M's data "
-            "tried); leave it out"
+            f"--optimism with --source dream needs --transitions, the real transitions "
+            f"{mdn} learnt from{where}; give it (or set --optimism 0)"
         )
+    return Path(recorded[0])
 
 
 def _known_pairs(transitions: Path, art, mdn: Path, model, vae: Path, v):

@@ -294,17 +294,20 @@ def test_mixed_that_would_never_imagine_is_refused(
 
 
 def test_dream_optimism_needs_the_transitions_m_learnt_from(cli, controllers, tmp_path):
-    """Dream with --optimism reads the pairs M's data tried from --transitions: without it,
-    or with transitions M did not learn from, a one-line error and nothing written; with
-    them, the controller records them as an input."""
+    """Dream with --optimism reads the pairs M's data tried from --transitions (by default
+    the file M records it learnt from); with transitions M did not learn from, a one-line
+    error and nothing written; with them, the controller records them as an input."""
     c = controllers
     args = ["train-controller", "--source", "dream", "--episodes", "12", "--optimism", "1",
             "--vae", c["vae"], "--mdn", c["mdn"], "--images", c["images"],
             "--plots", tmp_path / "plots"]  # fmt: skip
+    by_default = tmp_path / "default.h5"
+    r = cli(*args, "--out", by_default, "--metrics", tmp_path / "default.json")
+    assert r.exit_code == 0, r.output
+    recorded = [i for i in artefacts.read(by_default, "controller").inputs
+                if i["role"] == "transitions"]  # fmt: skip
+    assert recorded and recorded[0]["sha256"] == artefacts.sha256(c["transitions"])
     out = tmp_path / "c.h5"
-    r = cli(*args, "--out", out)
-    assert r.exit_code == 2 and "--optimism with --source dream needs --transitions" in r.stderr
-    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
     r = cli(*args, "--transitions", tmp_path / "none.h5", "--out", out)
     assert r.exit_code == 1 and "none.h5" in r.stderr and "Traceback" not in r.output
     assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
@@ -317,14 +320,14 @@ def test_dream_optimism_needs_the_transitions_m_learnt_from(cli, controllers, tm
     assert made.exit_code == 0, made.output
     r = cli(*args, "--transitions", other, "--out", out)
     assert r.exit_code == 1 and "provenance" in r.stderr and not out.exists()
-    r = cli(*args, "--transitions", c["transitions"], "--out", out,
-            "--metrics", tmp_path / "c.json")  # fmt: skip
+    r = cli(*args, "--transitions", c["transitions"], "--optimism-where", "pair",
+            "--out", out, "--metrics", tmp_path / "c.json")  # fmt: skip
     assert r.exit_code == 0, r.output
     art = artefacts.read(out, "controller")
     assert art.params["optimism"] == 1.0 and art.params["optimism_where"] == "pair"
     assert {i["role"] for i in art.inputs} >= {"mdn", "transitions"}
-    state = tmp_path / "state.h5"
-    r = cli(*args, "--transitions", c["transitions"], "--optimism-where", "state",
+    state = tmp_path / "state.h5"  # the dream source's default rule
+    r = cli(*args, "--transitions", c["transitions"],
             "--out", state, "--metrics", tmp_path / "s.json")  # fmt: skip
     assert r.exit_code == 0, r.output
     assert artefacts.read(state, "controller").params["optimism_where"] == "state"
@@ -419,3 +422,19 @@ def test_imagined_reward_is_for_the_sources_that_imagine(cli, controllers, tmp_p
         r = cli("train-controller", *args, "--out", out)
         assert r.exit_code == 2 and message in r.stderr, r.output
         assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
+
+
+def test_dream_optimism_without_transitions_names_what_is_missing():
+    """No --transitions and M's recorded file gone (or none recorded): a usage error that
+    says to give --transitions, naming the lost file."""
+    from pathlib import Path
+    from types import SimpleNamespace
+
+    from stages.train_controller import _recorded_transitions
+    from wmhri.errors import UsageError
+
+    gone = SimpleNamespace(inputs=[{"role": "transitions", "path": "/nowhere/t.h5"}])
+    with pytest.raises(UsageError, match=r"needs --transitions.*/nowhere/t.h5 is gone"):
+        _recorded_transitions(gone, Path("m.h5"))
+    with pytest.raises(UsageError, match="needs --transitions"):
+        _recorded_transitions(SimpleNamespace(inputs=[]), Path("m.h5"))

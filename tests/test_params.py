@@ -51,6 +51,9 @@ def test_per_source_defaults_equal_params_yaml():
         assert sources[name]["epsilon_decay"] == d.epsilon_decay
         assert sources[name]["replay_ratio"] == d.replay_ratio
         assert sources[name]["epsilon_end"] == d.epsilon_end
+        for key in ("imagine_until", "optimism", "optimism_where"):  # mixed's entry alone
+            assert sources[name].get(key, getattr(d, key)) == getattr(d, key), (name, key)
+    assert set(sources["mixed"]) >= {"imagine_until", "optimism", "optimism_where"}
 
 
 def _stages() -> dict:
@@ -201,4 +204,4 @@ def test_the_optimism_rules_in_the_schema_are_the_imaginations():
     from wmhri.imagination import OPTIMISM_WHERE
     from wmhri.params import SCHEMA
 
-    assert SCHEMA["controller"]["optimism_where"][1] == OPTIMISM_WHERE
+    assert SCHEMA["controller"]["sources"]["mixed"]["optimism_where"][1] == OPTIMISM_WHERE

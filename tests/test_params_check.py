@@ -111,7 +111,12 @@ def test_check_params_accepts_an_rnn_variant_with_its_needs(cli, tmp_path):
 def test_check_params_refuses_a_mixed_source_that_would_never_imagine(cli, tmp_path):
     """params-smoke.yaml once had mixed at 8 episodes imagining until 0.6 of them (4.8,
     within the 5 warm-up episodes): check-params must catch it before any stage runs."""
-    path = _write(tmp_path, lambda p: p["controller"]["sources"]["mixed"].update(episodes=8))
+
+    def mutate(p):
+        p["controller"]["sources"]["mixed"].update(episodes=8, imagine_until=0.6)
+        p["controller"]["sources"]["baseline"].update(episodes=8)  # still mixed's match
+
+    path = _write(tmp_path, mutate)
     r = cli("check-params", path)
     assert r.exit_code == 1
     assert r.stderr.startswith(f"error: {path}: controller.sources.mixed: --source mixed")
@@ -151,15 +156,26 @@ def test_a_variant_changing_both_budgets_passes_and_the_stage_refuses_one(cli, t
     assert not (tmp_path / "data").exists()
 
 
-def test_controller_optimism_is_mixeds_and_never_reaches_dream_from_the_file():
-    """`controller.optimism` set for a mixed experiment must not turn the pipeline's dream
-    stage (or iterate's rounds) into an optimistic run that then needs --transitions."""
-    from wmhri.learn import from_params
+def test_each_imagining_source_takes_its_own_optimism_from_the_file():
+    """Mixed's and dream's optimism are their own entries: one set for a mixed experiment
+    must not move the dream stage (nor iterate's rounds, which pass theirs), and the
+    sources that do not imagine get none."""
+    from wmhri.learn import Settings, from_params
 
     p = yaml.safe_load((ROOT / "params.yaml").read_text())
-    p["controller"]["optimism"] = 3.0
+    sources = p["controller"]["sources"]
+    assert sources["mixed"]["optimism"] == sources["dream"]["optimism"] == -4.9
+    sources["mixed"]["optimism"] = 3.0
     assert from_params(p, "mixed")["optimism"] == 3.0
-    assert "optimism" not in from_params(p, "dream")
+    assert from_params(p, "dream")["optimism"] == -4.9
+    sources["dream"]["optimism"] = 0.0
+    dream = Settings(source="dream", **from_params(p, "dream")).resolved()
+    assert dream.optimism == 0.0 and dream.optimism_where == "state"
+    for source in ("real", "baseline"):
+        assert "optimism" not in from_params(p, source)
+    mixed = Settings(source="mixed").resolved()  # no file: the source's defaults
+    assert (mixed.imagine_until, mixed.optimism, mixed.optimism_where) == (1.0, -4.9, "state")
+    assert Settings(source="real").resolved().optimism == 0.0
 
 
 def test_restarts_need_the_pipeline_seeds_that_far_apart(cli, tmp_path):

@@ -34,7 +34,7 @@ from wmhri.params import SEED_MAX, check_options
 from wmhri.rnn import RECURRENT, RecurrentM, WithState
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.runtime import seed_everything
-from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
+from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES, SourceDefaults
 from wmhri.tasks import get_task
 from wmhri.training import FitConfig
 from wmhri.vision import VAE
@@ -64,7 +64,7 @@ class Settings:
     temperature: float = DreamConfig.temperature  # M's sampling temperature
     parallel: int = DreamConfig.parallel  # dream: imagined episodes stepped together
     imagined_per_real: int = DynaConfig.imagined_per_real  # mixed: imagined updates per step
-    imagine_until: float = DynaConfig.imagine_until  # mixed: imagination stops after this
+    imagine_until: float | None = None  # mixed: imagination stops after this (1: never)
     model_epochs: int = DynaConfig.model_epochs  # mixed: epochs of M after each episode
     model_refit_steps: int = 0  # M online: at most this many minibatches a refit (0: no cap)
     model_batch_size: int = DynaConfig.model_batch_size  # M online: minibatch
@@ -75,8 +75,8 @@ class Settings:
     imagine_epsilon: float = DynaConfig.imagine_epsilon  # mixed: imagined actions' epsilon
     act_plan: int = DynaConfig.act_depth  # mixed: plan real actions this deep in M (0: C's)
     act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
-    optimism: float = DynaConfig.optimism  # mixed, dream: reward for an untried pair (0: off)
-    optimism_where: str = DynaConfig.optimism_where  # untried anywhere, or at known inputs
+    optimism: float | None = None  # mixed, dream: reward for an untried pair (0: off)
+    optimism_where: str | None = None  # untried anywhere, or at known inputs
     train_model: bool = False  # real: also grow M online, as the paper did
     restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
     imagined_reward: str = DreamConfig.reward  # dream, mixed: M's likeliest class, or its mean
@@ -105,7 +105,7 @@ class Settings:
             )
         d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
         s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
-        per_source = ("episodes", "epsilon_decay", "replay_ratio", "epsilon_end")
+        per_source = tuple(f.name for f in dataclasses.fields(SourceDefaults))
         check_options("source", **{k: getattr(s, k) for k in per_source})
         skip = {*per_source, "source", "seed", "train_model"}
         shared = [f.name for f in dataclasses.fields(s) if f.name not in skip]
@@ -142,12 +142,10 @@ class Settings:
 def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     """The settings a params file gives for `source`: the shared `controller` keys and
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
-    `controller.optimism` and `optimism_where` are mixed's: the dream source takes
-    optimism on the command line only (`iterate --optimism`), with the transitions M learnt
-    from. `controller.restarts` is the dream source's alone, `controller.imagined_reward`
-    the sources' that imagine."""
-    not_dream = {"sources", "optimism", "optimism_where"}  # dream: optimism by hand only
-    skip = not_dream if source == "dream" else {"sources", "restarts"}
+    `optimism` and `optimism_where` live in the entries of the sources that imagine (dream
+    and mixed, each its own), `imagine_until` in mixed's. `controller.restarts` is the
+    dream source's alone, `controller.imagined_reward` the sources' that imagine."""
+    skip = {"sources"} if source == "dream" else {"sources", "restarts"}
     if source not in IMAGINES:
         skip.add("imagined_reward")
     shared = {k: v for k, v in params["controller"].items() if k not in skip}

@@ -23,6 +23,11 @@ _SOURCE: dict[str, Rule] = {
     "epsilon_end": (float, 0.0, 1.0),
     "needs": (str, ()),
 }
+_DREAM: dict[str, Rule] = _SOURCE | {  # what the sources that imagine set
+    "optimism": (float, -5.0, 100.0, OPEN),  # above a wrong action's -5 (0: off)
+    "optimism_where": (str, ("pair", "state")),  # wmhri.imagination.OPTIMISM_WHERE
+}
+_MIXED: dict[str, Rule] = _DREAM | {"imagine_until": (float, 0.0, 1.0)}
 SEEDS = "seeds"  # a non-empty list of distinct seeds, each an int >= 0: checked below
 TARGETS = "targets"  # a list of {source, metric, min | max}: checked below
 ROUNDS = "rounds"  # a list (maybe empty) of distinct ints >= 1: checked below
@@ -107,7 +112,6 @@ SCHEMA: dict[str, Any] = {
         "temperature": (float, 0.0, None, OPEN),
         "parallel": (int, 1, None),
         "imagined_per_real": (int, 0, None),
-        "imagine_until": (float, 0.0, 1.0),
         "model_epochs": (int, 1, None),
         "model_refit_steps": (int, 0, None),
         "model_batch_size": (int, 1, None),
@@ -118,12 +122,10 @@ SCHEMA: dict[str, Any] = {
         "imagine_epsilon": (float, 0.0, 1.0),
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
-        "optimism": (float, -5.0, 100.0, OPEN),  # above a wrong action's -5 (0: off)
-        "optimism_where": (str, ("pair", "state")),  # wmhri.imagination.OPTIMISM_WHERE
         "restarts": (int, 1, 64),
         "imagined_reward": (str, ("class", "expected")),
         "probe_every": (int, 1, None),
-        "sources": {"real": _SOURCE, "dream": _SOURCE, "mixed": _SOURCE, "baseline": _SOURCE},
+        "sources": {"real": _SOURCE, "dream": _DREAM, "mixed": _MIXED, "baseline": _SOURCE},
     },
     "dream": {
         "rollouts": (int, 1, None),
@@ -220,7 +222,7 @@ def rule_of(section: str, key: str) -> Rule:
     """The rule of `section.key` (`section` "" for a top-level key, "source" for a key of
     `controller.sources.<source>`)."""
     if section == "source":
-        return _SOURCE[key]
+        return _MIXED[key]
     return SCHEMA[key] if not section else SCHEMA[section][key]
 
 

@@ -16,6 +16,10 @@ class SourceDefaults:
     epsilon_decay: int  # episodes over which epsilon decays from 1 to its floor
     replay_ratio: float  # gradient updates per stored transition
     epsilon_end: float  # exploration left after the decay
+    # what only an imagining source uses: mixed's by default, dream's given by hand
+    imagine_until: float = 1.0  # mixed: the fraction of episodes C imagines in (then real only)
+    optimism: float = 0.0  # reward imagined for an action no real input nearby took (0: off)
+    optimism_where: str = "pair"  # pair: any untried pair; state: only at known inputs
 
 
 SOURCE_DEFAULTS = {
@@ -24,8 +28,30 @@ SOURCE_DEFAULTS = {
     # a wrong action whose untried alternative the network values below it.
     # One update per 4 imagined transitions: imagined data is free to regenerate, so fewer,
     # fresher updates suffice (100% on 4 seeds at 0.25, as at 0.5 and 1.0).
-    "dream": SourceDefaults(episodes=1000, epsilon_decay=300, replay_ratio=0.25, epsilon_end=0.05),
-    "mixed": SourceDefaults(episodes=150, epsilon_decay=30, replay_ratio=1.0, epsilon_end=0.0),
+    # An imagined action no real step near a known input took is read as a failure
+    # (pessimism at known inputs): M's guess at a pair its data never tried is not taught
+    # (README, "Pessimism at known inputs by default"; it needs M's transitions).
+    "dream": SourceDefaults(
+        episodes=1000,
+        epsilon_decay=300,
+        replay_ratio=0.25,
+        epsilon_end=0.05,
+        optimism=-4.9,
+        optimism_where="state",
+    ),
+    # Mixed imagines to the end and treats an action no real step near a known input took as
+    # a failure: on two data draws (README, "Mixed learning's default") that beat stopping
+    # imagination at 0.6 of the episodes, whose C's could lose in the real-only tail what
+    # imagination had taught them (a seed at 57.4%).
+    "mixed": SourceDefaults(
+        episodes=150,
+        epsilon_decay=30,
+        replay_ratio=1.0,
+        epsilon_end=0.0,
+        imagine_until=1.0,
+        optimism=-4.9,
+        optimism_where="state",
+    ),
     # Mixed's matched model-free baseline: its episodes and epsilon schedule, and as many
     # gradient updates per real step as mixed takes (1 real + 6 imagined), with no model.
     # The replay ratio was chosen by a sweep on the tuning seeds (README, Results).
