@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from wmhri.report import t_interval
 from wmhri.vision import probe_confusions
 
 
@@ -24,4 +25,15 @@ def probe_fields(predicted: np.ndarray, states: np.ndarray, names: tuple[str, ..
     return {
         "val_probe": float((predicted == states).mean()),
         "confusions": [[names[t], names[p], round(f, 3)] for t, p, f in pairs],
+    }
+
+
+def success_spread(success: np.ndarray) -> dict:
+    """Seeds' test success in a record: mean, std, t 95% interval, worst, all at 100%."""
+    return {
+        "success_mean": float(success.mean()),
+        "success_std": float(success.std(ddof=1)),
+        "success_t95": t_interval(success),
+        "success_worst": float(success.min()),
+        "all_100": bool((success >= 1.0).all()),
     }

@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+from _runs import success_spread
 
 from wmhri.report import t_interval
 
@@ -54,11 +55,7 @@ def arm(folder: Path, source: str, seconds: dict[int, float]) -> dict:
     s = np.array([r["success"] for r in rows])
     return {
         "per_seed": rows,
-        "success_mean": float(s.mean()),
-        "success_std": float(s.std(ddof=1)),
-        "success_t95": t_interval(s),
-        "success_worst": float(s.min()),
-        "all_100": bool((s >= 1.0).all()),
+        **success_spread(s),
         "episodes_to_solve_mean": float(np.mean([r["episodes_to_solve_counted"] for r in rows])),
         "seconds_mean": float(np.mean([r["seconds"] for r in rows])),
     }

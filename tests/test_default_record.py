@@ -3,9 +3,11 @@ committed mixed record is what its rule says of its own figures."""
 
 import json
 import runpy
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))  # the script imports its sibling _runs, as when run
 SCRIPT = runpy.run_path(str(ROOT / "scripts" / "default_record.py"))
 decide = SCRIPT["decide"]
 
