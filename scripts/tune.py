@@ -26,6 +26,7 @@ import yaml
 
 from stages._mdn import load_mdn_for
 from stages._shared import load_vae_and_bank
+from stages.train_controller import _known_pairs, _recorded_transitions
 from wmhri.controller import greedy_policy
 from wmhri.evaluation import evaluate_on_bank
 from wmhri.learn import Settings, from_params, learn
@@ -57,10 +58,14 @@ def main() -> None:
     dev = resolve_device("cpu")
     v, bank = load_vae_and_bank(Path("data/vae.h5"), Path("data/images.h5"))
     _, val_bank = load_vae_and_bank(Path("data/vae.h5"), Path("data/images.h5"), VAL)
-    model = initial = None
+    model = initial = known = None
     if args.source == "dream":
         model, art = load_mdn_for(Path("data/mdn.h5"), Path("data/vae.h5"), v)
         initial = art["initial_latents"]
+        # the dream default reads an untried action at a known input as a failure: the
+        # pairs M's data tried, from the transitions M records it learnt from
+        where = _recorded_transitions(art, Path("data/mdn.h5"))
+        known = _known_pairs(where, art, Path("data/mdn.h5"), model, Path("data/vae.h5"), v)
     set_threads()
     val_observer = Observer(v, val_bank.images)
     extra = None
@@ -74,7 +79,7 @@ def main() -> None:
             s = dataclasses.replace(base, seed=seed, **setting).resolved()
             gen = seed_everything(seed)
             start = time.perf_counter()
-            run = learn(s, v, bank, gen, dev, model, initial)
+            run = learn(s, v, bank, gen, dev, model, initial, known=known if s.optimism else None)
             seconds = time.perf_counter() - start
             policy = greedy_policy(run.agent.q)
             ev = evaluate_on_bank(policy, val_observer, val_bank, 10, 100, TUNING_EVAL_SEED)

@@ -106,6 +106,9 @@ def main() -> None:
             "n_images": n,
             "controllers": [str(p) for p in args.controllers],
             "wrong_per_controller": per_c.tolist(),
+            "wrong_ids_per_controller": [
+                np.flatnonzero(a != optimal[bank.states]).tolist() for a in actions
+            ],
             "probe_errors": int((margin < 1).sum()),
             "wrong_images": [
                 r

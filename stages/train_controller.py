@@ -141,8 +141,9 @@ def command(
         typer.Option(
             help="Mixed and dream: R-MAX optimism: an imagined action that no real input of "
             f"C's within distance {KNOWN_RADIUS:g} took pays this reward and ends the "
-            "rollout (dream: the episode), so C tries it for real (0: M's guess; dream needs "
-            "--transitions). Below 0 (above -5): pessimism, an untried action read as a "
+            "rollout (dream: the episode), so C tries it for real (0: M's guess; dream reads "
+            "the tried pairs from --transitions). Below 0 (above -5): pessimism, an untried "
+            "action read as a "
             f"failure [default: {SOURCE_DEFAULTS['mixed'].optimism:g} mixed and dream]."
         ),
     ] = None,

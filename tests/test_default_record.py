@@ -25,8 +25,10 @@ def test_mixed_rule_needs_mean_worst_and_episodes():
     ]
     slower = decide("mixed", {"default": old, "pessimism-end": _arm([1.0] * 5, 110.5)})
     assert not slower["becomes_default"] and not slower["episodes_within_10"]
-    worse_worst = _arm([1.0, 1.0, 1.0, 1.0, 0.89])  # a higher mean, a lower worst seed
-    assert not decide("mixed", {"default": old, "pessimism-end": worse_worst})["becomes_default"]
+    low = _arm([0.95] * 5)
+    worse_worst = _arm([1.0, 1.0, 1.0, 1.0, 0.94])  # a higher mean, a lower worst seed
+    got = decide("mixed", {"default": low, "pessimism-end": worse_worst})
+    assert got["mean_no_lower"] and not got["worst_no_lower"] and not got["becomes_default"]
 
 
 def test_dream_rule_refuses_a_seed_more_than_a_point_below():
@@ -37,8 +39,9 @@ def test_dream_rule_refuses_a_seed_more_than_a_point_below():
     assert not decide("dream", {"plain": plain, "pessimism": worse})["becomes_default"]
 
 
-def test_the_committed_mixed_record_follows_its_rule():
-    record = json.loads(
-        (ROOT / "data" / "metrics" / "variants" / "pickplace-mixed-default.json").read_text()
-    )
-    assert decide("mixed", record["arms"]) == record["decision"]
+def test_the_committed_records_follow_their_rules():
+    for kind in ("mixed", "dream"):
+        name = f"pickplace-{kind}-default.json"
+        record = json.loads((ROOT / "data" / "metrics" / "variants" / name).read_text())
+        assert decide(kind, record["arms"]) == record["decision"]
+        assert record["decision"]["becomes_default"]

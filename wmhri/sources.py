@@ -16,7 +16,7 @@ class SourceDefaults:
     epsilon_decay: int  # episodes over which epsilon decays from 1 to its floor
     replay_ratio: float  # gradient updates per stored transition
     epsilon_end: float  # exploration left after the decay
-    # what only an imagining source uses: mixed's by default, dream's given by hand
+    # what only the sources that imagine use (dream and mixed set their own below)
     imagine_until: float = 1.0  # mixed: the fraction of episodes C imagines in (then real only)
     optimism: float = 0.0  # reward imagined for an action no real input nearby took (0: off)
     optimism_where: str = "pair"  # pair: any untried pair; state: only at known inputs
