@@ -85,7 +85,7 @@ def command(
         float | None,
         typer.Option(
             help="Mixed: fraction of the episodes after which C learns from real only "
-            "[default: 1, imagination to the end]."
+            "[default: 0.6]."
         ),
     ] = None,
     model_epochs: Annotated[

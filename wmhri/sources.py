@@ -39,16 +39,17 @@ SOURCE_DEFAULTS = {
         optimism=-4.9,
         optimism_where="state",
     ),
-    # Mixed imagines to the end and treats an action no real step near a known input took as
-    # a failure: on two data draws (README, "Mixed learning's default") that beat stopping
-    # imagination at 0.6 of the episodes, whose C's could lose in the real-only tail what
-    # imagination had taught them (a seed at 57.4%).
+    # Mixed treats an imagined action no real step near a known input took as a failure: on
+    # two data draws (README, "Pessimism at known inputs by default") that kept C's from
+    # losing in the real-only tail what imagination had taught them (a seed at 57.4%
+    # without it); stopping imagination at 0.6 of the episodes then did as well as imagining
+    # to the end, at less than half the time.
     "mixed": SourceDefaults(
         episodes=150,
         epsilon_decay=30,
         replay_ratio=1.0,
         epsilon_end=0.0,
-        imagine_until=1.0,
+        imagine_until=0.6,
         optimism=-4.9,
         optimism_where="state",
     ),
