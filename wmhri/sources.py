@@ -22,6 +22,11 @@ class SourceDefaults:
     optimism_where: str = "pair"  # pair: any untried pair; state: only at known inputs
 
 
+# Pessimism at known inputs, the imagining sources' default: an imagined action that no real
+# step near a known input took pays -4.9 and ends the rollout (README, "Pessimism at known
+# inputs by default"; chosen on photo tuning Ms, kept on two render draws).
+PESSIMISM = {"optimism": -4.9, "optimism_where": "state"}
+
 SOURCE_DEFAULTS = {
     "real": SourceDefaults(episodes=1000, epsilon_decay=200, replay_ratio=1.0, epsilon_end=0.0),
     # In a dream exploring costs nothing, so it never stops: a greedy dreamer can lock onto
@@ -32,12 +37,7 @@ SOURCE_DEFAULTS = {
     # (pessimism at known inputs): M's guess at a pair its data never tried is not taught
     # (README, "Pessimism at known inputs by default"; it needs M's transitions).
     "dream": SourceDefaults(
-        episodes=1000,
-        epsilon_decay=300,
-        replay_ratio=0.25,
-        epsilon_end=0.05,
-        optimism=-4.9,
-        optimism_where="state",
+        episodes=1000, epsilon_decay=300, replay_ratio=0.25, epsilon_end=0.05, **PESSIMISM
     ),
     # Mixed treats an imagined action no real step near a known input took as a failure: on
     # two data draws (README, "Pessimism at known inputs by default") that kept C's from
@@ -50,8 +50,7 @@ SOURCE_DEFAULTS = {
         replay_ratio=1.0,
         epsilon_end=0.0,
         imagine_until=0.6,
-        optimism=-4.9,
-        optimism_where="state",
+        **PESSIMISM,
     ),
     # Mixed's matched model-free baseline: its episodes and epsilon schedule, and as many
     # gradient updates per real step as mixed takes (1 real + 6 imagined), with no model.
