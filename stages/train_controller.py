@@ -141,9 +141,9 @@ def command(
         typer.Option(
             help="Mixed and dream: R-MAX optimism: an imagined action that no real input of "
             f"C's within distance {KNOWN_RADIUS:g} took pays this reward and ends the "
-            "rollout (dream: the episode), so C tries it for real (0: M's guess; dream reads "
-            "the tried pairs from --transitions). Below 0 (above -5): pessimism, an untried "
-            "action read as a "
+            "rollout (dream: the episode), so C tries it for real (0: M's guess; dream, and "
+            "mixed with --arch rnn, read the tried pairs from --transitions). Below 0 "
+            "(above -5): pessimism, an untried action read as a "
             f"failure [default: {SOURCE_DEFAULTS['mixed'].optimism:g} mixed and dream]."
         ),
     ] = None,
@@ -159,7 +159,8 @@ def command(
     transitions: Annotated[
         Path | None,
         typer.Option(
-            help="Dream with --optimism: the real transitions --mdn learnt from, whose "
+            help="Dream, or mixed with --arch rnn, with --optimism: the real transitions "
+            "--mdn learnt from, whose "
             "(input, action) pairs are the tried ones [default: the file --mdn records "
             "as its transitions]."
         ),
@@ -234,7 +235,7 @@ def command(
     """Train the Q-network controller (C) on real, imagined, mixed or baseline experience."""
     given = {k: v for k, v in locals().items() if k in SETTING_NAMES}
     s, task, arch = _settings(ctx, params, given, task, arch, mdn)
-    _check_known(s, transitions, mdn)
+    _check_known(s, arch, transitions)
     out = out or Path(f"data/controllers/{s.source}-{s.seed}.h5")
     metrics = metrics or Path(f"data/metrics/controllers/{s.source}-{s.seed}.json")
     curve_csv = plots / f"{s.source}-{s.seed}.csv"
@@ -246,7 +247,7 @@ def command(
     if s.source == "dream" or (arch == "rnn" and s.source in READS_M):
         model, art = _load_mdn(mdn, vae, v, arch, task)
         initial, inputs["mdn"] = art["initial_latents"], mdn
-    if s.source == "dream" and s.optimism:
+    if s.optimism and (s.source == "dream" or (arch == "rnn" and s.source == "mixed")):
         transitions = transitions or _recorded_transitions(art, mdn)
         known = _known_pairs(transitions, art, mdn, model, vae, v)
         inputs["transitions"] = transitions
@@ -338,31 +339,35 @@ def _load_mdn(mdn: Path, vae: Path, v, arch: str, task: str):
     return model, art
 
 
-def _check_known(s, transitions: Path | None, mdn: Path) -> None:
-    """--transitions goes with the dream source (its optimism reads it; with --optimism 0
-    it is not read, so the pipeline can always pass it)."""
-    if transitions is not None and s.source != "dream":
+def _check_known(s, arch: str, transitions: Path | None) -> None:
+    """--transitions goes with the sources that imagine in --mdn's M, dream and (--arch
+    rnn) mixed: their optimism reads it; with --optimism 0 it is not read, so the pipeline
+    can always pass it."""
+    if transitions is not None and not (
+        s.source == "dream" or (s.source == "mixed" and arch == "rnn")
+    ):
         raise UsageError(
-            "--transitions applies to --source dream (the pairs M's data tried, for "
-            "--optimism); leave it out"
+            "--transitions applies to --source dream, and mixed with --arch rnn (the pairs "
+            "M's data tried, for --optimism); leave it out"
         )
 
 
 def _recorded_transitions(art, mdn: Path) -> Path:
-    """Dream with optimism and no --transitions: the file M records it learnt from."""
+    """Optimism in --mdn's M and no --transitions: the file M records it learnt from."""
     recorded = [i["path"] for i in art.inputs if i.get("role") == "transitions"]
     if not recorded or not Path(recorded[0]).exists():
         where = f" ({recorded[0]} is gone)" if recorded else ""
         raise UsageError(
-            f"--optimism with --source dream needs --transitions, the real transitions "
+            f"--optimism in --mdn's M needs --transitions, the real transitions "
             f"{mdn} learnt from{where}; give it (or set --optimism 0)"
         )
     return Path(recorded[0])
 
 
 def _known_pairs(transitions: Path, art, mdn: Path, model, vae: Path, v):
-    """Dream with optimism: C's inputs at the real steps M learnt from ([z, h] with an rnn
-    M, h from M run over each episode) and the actions taken there: R-MAX's known pairs
+    """Optimism in --mdn's M (dream; mixed with an rnn M): C's inputs at the real steps M
+    learnt from ([z, h] with an rnn M, h from M run over each episode) and the actions
+    taken there: R-MAX's known pairs
     with m = 1 (one step within the radius makes a pair tried, from M's training or
     held-out episodes alike)."""
     artefacts.read(transitions, "transitions")  # a missing or wrong file: its own error

@@ -70,6 +70,11 @@ def test_rnn_m_and_controllers_record_task_arch_and_memory(memory_chain):
         assert any(i["role"] == "mdn" for i in art.inputs)
     mixed = json.loads((memory_chain["dir"] / "mixed.json").read_text())
     assert mixed["imagined_transitions"] > 0 and mixed["real_steps"] > 0  # imagined in M
+    # its pessimism counts what M learnt from as tried: it records M's transitions
+    art = artefacts.read(memory_chain["mixed"], "controller")
+    tried = [i for i in art.inputs if i["role"] == "transitions"]
+    assert tried and tried[0]["sha256"] == artefacts.sha256(memory_chain["transitions"])
+    assert art.params["optimism"] == -4.9
 
 
 def test_mixed_with_an_rnn_m_refuses_what_needs_an_online_m(cli, memory_chain, tmp_path):

@@ -240,6 +240,24 @@ def test_optimism_imagines_the_optimistic_reward_on_untried_pairs_and_ends_them(
     assert (torch.cat([b.reward for b in learnt]) == 1.0).all()
 
 
+def test_optimism_in_a_trained_m_counts_m_s_data_not_c_s_buffer():
+    """Mixed in a trained M (`known` given): a pair is tried when M's data took it, whatever
+    C's own buffer holds; C's buffer took action 0 only, M's data action 1 only."""
+    agent = _agent_with_data()
+    learnt = []
+    real_update = agent.update
+    agent.update = lambda batch: learnt.append(batch) or real_update(batch)
+    eye = torch.eye(N_STATES)
+    known = (eye, torch.ones(N_STATES, dtype=torch.int64))
+    dyna = DynaConfig(imagined_per_real=1, optimism=-4.9, optimism_where="state")
+    imagine(agent, MovesAway(), dyna, epsilon=1.0, known=known)
+    (batch,) = learnt
+    by_m = batch.action == 1
+    assert by_m.any() and (~by_m).any()
+    assert (batch.reward[by_m] == 1.0).all() and (batch.done[by_m] == 0).all()  # M's step
+    assert (batch.reward[~by_m] == -4.9).all() and (batch.done[~by_m] == 1).all()
+
+
 class SureOfAction0:
     """An M whose reward head, at a real latent (|z| <= 1), is sure of action 0's +1 and
     near even on the others: P(+1) 0.6 against P(-5) 0.4, so their likeliest class is +1

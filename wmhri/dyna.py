@@ -192,17 +192,20 @@ def train_in_env(
     probe: Probe | None = None,
     probe_every: int = 5,
     fixed: Dynamics | None = None,
+    known: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> tuple[Curve, int, np.ndarray | None]:
     """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M
     (the mixed source; without either it is the real or baseline source). With `fixed`
     (dynamics over C's inputs, such as a trained recurrent M's `WithState`), `dyna`
-    imagines in it instead of in an online M.
+    imagines in it instead of in an online M, and `known` (the inputs, (N, D), and actions,
+    (N,), of the data `fixed` learnt from) is what `dyna.optimism` counts as tried; without
+    it, C's own replay buffer, which is what the online M learns from.
 
     Returns the curve, the number of imagined transitions learnt from, and with a gate the
     audit: per episode since the first gate, the episode and its imagined transitions
     counted per disagreement band (`BAND_NAMES`).
     """
-    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every, fixed)
+    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every, fixed, known)
     rec = run_episodes(
         env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar
     )
@@ -224,6 +227,7 @@ class _EnvLearner:
     probe: Probe | None
     probe_every: int
     fixed: Dynamics | None = None  # trained dynamics to imagine in, instead of `online`'s M
+    known: tuple[torch.Tensor, torch.Tensor] | None = None  # what `fixed` learnt from
     episode: int = 0  # real episodes finished
     model_ready: bool = False  # M can be imagined in: trained once, or a fixed M past warm-up
     imagined: int = 0  # imagined transitions learnt from
@@ -265,7 +269,7 @@ class _EnvLearner:
         if self.model_ready and self.imagining(self.episode):
             epsilon = max(self.dyna.imagine_epsilon, self.agent.epsilon(self.episode))
             model = self.fixed if self.fixed is not None else self.online.model
-            self.imagined += imagine(self.agent, model, self.dyna, epsilon, self.gate)
+            self.imagined += imagine(self.agent, model, self.dyna, epsilon, self.gate, self.known)
 
     def on_episode(self, ep: int) -> None:
         self.episode = ep + 1
@@ -292,7 +296,12 @@ class _EnvLearner:
 
 
 def imagine(
-    agent: DQN, model, dyna: DynaConfig, epsilon: float = 1.0, gate: Gate | None = None
+    agent: DQN,
+    model,
+    dyna: DynaConfig,
+    epsilon: float = 1.0,
+    gate: Gate | None = None,
+    known: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> int:
     """Dyna planning: imagined rollouts of `horizon` steps from real latents in the replay
     buffer, each step one DQN update. Rolling on past the first step reaches states that
@@ -318,7 +327,10 @@ def imagine(
         paid = out.reward if dyna.reward == "class" else expected_reward(model, z, a)
         reward, done = paid.clone(), out.done
         if dyna.optimism:
-            new[:] = untried(agent.buffer, z, a, dyna.optimism_where)
+            if known is None:
+                new[:] = untried(agent.buffer, z, a, dyna.optimism_where)
+            else:
+                new[:] = untried_pairs(*known, z, a, where=dyna.optimism_where)
             reward[new], done = dyna.optimism, done | new
         batch = Transitions(z, a, reward, out.z.clone(), done.float())
         if gate is not None:

@@ -244,9 +244,10 @@ def learn(
     mixed); mixed then imagines in `model` from the real [z, h] it saw (no online M).
     Every `probe_every` episodes the greedy policy is checked on the bank's images against
     the optimal action, a diagnostic that learns nothing (and that only a task whose every
-    state is its own view, read by a C without memory, allows). Dream with `s.optimism`:
-    `known` holds the real inputs M learnt from (C's, [z, h] with a recurrent M) and their
-    actions, and an imagined pair none of them took pays `s.optimism` (R-MAX)."""
+    state is its own view, read by a C without memory, allows). Dream, and mixed in a
+    recurrent `model`, with `s.optimism`: `known` holds the real inputs M learnt from (C's,
+    [z, h] with a recurrent M) and their actions, and an imagined pair none of them took
+    pays `s.optimism` (R-MAX). Mixed in its online M counts C's own real steps instead."""
     recurrent = isinstance(model, RECURRENT)
     observer = Observer(v, bank.images)
     if recurrent and s.source != "dream":
@@ -276,10 +277,14 @@ def learn(
         draws = torch.Generator().manual_seed(CHECK_SEED), np.random.default_rng(CHECK_SEED)
         check = imagined_success(agent.greedy, dynamics, start, IMAGINED_CHECK, dream, *draws)
         return Learnt(agent, curve, imagined, None, in_model=check)
-    online = fixed = None
+    online = fixed = tried = None
     if s.source == "mixed" and recurrent:  # imagine in the trained recurrent M itself
         check_recurrent_mixed(s)
         fixed = WithState(model)
+        if s.optimism and known is None:
+            raise UsageError("mixed in a trained M with optimism needs the pairs M's data tried")
+        if s.optimism:  # what M knows is its own data, not C's buffer
+            tried = tuple(map(torch.from_numpy, known))
     elif s.source == "mixed" or s.train_model:
         epochs = s.model_epochs if s.source == "mixed" else ONLINE_EPOCHS_REAL
         fit_cfg = FitConfig(epochs, s.model_batch_size, s.model_lr, s.model_refit_steps)
@@ -302,7 +307,18 @@ def learn(
         )
     env = HRIEnv(task=bank.task, image_bank=bank)
     curve, imagined, audit = train_in_env(
-        agent, env, observer, s.episodes, s.seed, online, dyna, bar, probe, s.probe_every, fixed
+        agent,
+        env,
+        observer,
+        s.episodes,
+        s.seed,
+        online,
+        dyna,
+        bar,
+        probe,
+        s.probe_every,
+        fixed,
+        tried,
     )
     return Learnt(agent, curve, imagined, online, audit)
 
