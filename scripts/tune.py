@@ -24,9 +24,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from stages._mdn import load_mdn_for
+from stages._mdn import known_pairs, load_mdn_for, recorded_transitions
 from stages._shared import load_vae_and_bank
-from stages.train_controller import _known_pairs, _recorded_transitions
 from wmhri.controller import greedy_policy
 from wmhri.evaluation import evaluate_on_bank
 from wmhri.learn import Settings, from_params, learn
@@ -64,8 +63,8 @@ def main() -> None:
         initial = art["initial_latents"]
         # the dream default reads an untried action at a known input as a failure: the
         # pairs M's data tried, from the transitions M records it learnt from
-        where = _recorded_transitions(art, Path("data/mdn.h5"))
-        known = _known_pairs(where, art, Path("data/mdn.h5"), model, Path("data/vae.h5"), v)
+        where = recorded_transitions(art, Path("data/mdn.h5"))
+        known = known_pairs(where, art, Path("data/mdn.h5"), model, Path("data/vae.h5"), v)
     set_threads()
     val_observer = Observer(v, val_bank.images)
     extra = None

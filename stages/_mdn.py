@@ -8,8 +8,9 @@ import numpy as np
 
 from stages._shared import made_for
 from wmhri import artefacts, checkpoints
-from wmhri.errors import WmhriError
+from wmhri.errors import UsageError, WmhriError
 from wmhri.model import load_mdn
+from wmhri.rnn import RECURRENT, inputs_along
 from wmhri.vision import VAE
 
 
@@ -67,3 +68,28 @@ def memory_model_for(art, controller: Path, mdn: Path, vae: Path, v: VAE, cache:
     if model.memory != memory:
         raise WmhriError(f"{mdn}: h has {model.memory} dimensions, C reads {memory}; {hint}")
     return model
+
+
+def recorded_transitions(art, mdn: Path) -> Path:
+    """Optimism in --mdn's M and no --transitions: the file M records it learnt from."""
+    recorded = [i["path"] for i in art.inputs if i.get("role") == "transitions"]
+    if not recorded or not Path(recorded[0]).exists():
+        where = f" ({recorded[0]} is gone)" if recorded else ""
+        raise UsageError(
+            f"--optimism in --mdn's M needs --transitions, the real transitions "
+            f"{mdn} learnt from{where}; give it (or set --optimism 0)"
+        )
+    return Path(recorded[0])
+
+
+def known_pairs(transitions: Path, art, mdn: Path, model, vae: Path, v):
+    """Optimism in --mdn's M (dream; mixed with an rnn M): C's inputs at the real steps M
+    learnt from ([z, h] with an rnn M, h from M run over each episode) and the actions
+    taken there: R-MAX's known pairs with m = 1 (one step within the radius makes a pair
+    tried, from M's training or held-out episodes alike)."""
+    artefacts.read(transitions, "transitions")  # a missing or wrong file: its own error
+    hint = "give the transitions M learnt from"
+    checkpoints.check_made_from(art, "transitions", transitions, hint)
+    tr = load_transitions_for(transitions, vae, v)
+    x = inputs_along(model, tr.data) if isinstance(model, RECURRENT) else tr["mu"]
+    return x.astype(np.float32), tr["action"].astype(np.int64)

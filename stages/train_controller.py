@@ -6,10 +6,9 @@ import dataclasses
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 
-from stages._mdn import load_mdn_for, load_transitions_for
+from stages._mdn import known_pairs, load_mdn_for, recorded_transitions
 from stages._options import DeviceOption, TaskOption, choice, on_command_line
 from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
@@ -31,7 +30,7 @@ from wmhri.learn import (
 from wmhri.model import UNCERTAINTIES
 from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
-from wmhri.rnn import ARCHS, RECURRENT, inputs_along
+from wmhri.rnn import ARCHS
 from wmhri.runtime import resolve_device, seed_everything, set_threads
 from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
 
@@ -248,8 +247,8 @@ def command(
         model, art = _load_mdn(mdn, vae, v, arch, task)
         initial, inputs["mdn"] = art["initial_latents"], mdn
     if s.optimism and (s.source == "dream" or (arch == "rnn" and s.source == "mixed")):
-        transitions = transitions or _recorded_transitions(art, mdn)
-        known = _known_pairs(transitions, art, mdn, model, vae, v)
+        transitions = transitions or recorded_transitions(art, mdn)
+        known = known_pairs(transitions, art, mdn, model, vae, v)
         inputs["transitions"] = transitions
     set_threads()
     run = _learn(s, v, bank, dev, model, initial, known)
@@ -350,32 +349,6 @@ def _check_known(s, arch: str, transitions: Path | None) -> None:
             "--transitions applies to --source dream, and mixed with --arch rnn (the pairs "
             "M's data tried, for --optimism); leave it out"
         )
-
-
-def _recorded_transitions(art, mdn: Path) -> Path:
-    """Optimism in --mdn's M and no --transitions: the file M records it learnt from."""
-    recorded = [i["path"] for i in art.inputs if i.get("role") == "transitions"]
-    if not recorded or not Path(recorded[0]).exists():
-        where = f" ({recorded[0]} is gone)" if recorded else ""
-        raise UsageError(
-            f"--optimism in --mdn's M needs --transitions, the real transitions "
-            f"{mdn} learnt from{where}; give it (or set --optimism 0)"
-        )
-    return Path(recorded[0])
-
-
-def _known_pairs(transitions: Path, art, mdn: Path, model, vae: Path, v):
-    """Optimism in --mdn's M (dream; mixed with an rnn M): C's inputs at the real steps M
-    learnt from ([z, h] with an rnn M, h from M run over each episode) and the actions
-    taken there: R-MAX's known pairs
-    with m = 1 (one step within the radius makes a pair tried, from M's training or
-    held-out episodes alike)."""
-    artefacts.read(transitions, "transitions")  # a missing or wrong file: its own error
-    hint = "give the transitions M learnt from"
-    checkpoints.check_made_from(art, "transitions", transitions, hint)
-    tr = load_transitions_for(transitions, vae, v)
-    x = inputs_along(model, tr.data) if isinstance(model, RECURRENT) else tr["mu"]
-    return x.astype(np.float32), tr["action"].astype(np.int64)
 
 
 def _save_online_model(online, v, bank, path: Path, inputs: dict, seed: int) -> None:

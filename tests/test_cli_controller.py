@@ -430,11 +430,11 @@ def test_dream_optimism_without_transitions_names_what_is_missing():
     from pathlib import Path
     from types import SimpleNamespace
 
-    from stages.train_controller import _recorded_transitions
+    from stages._mdn import recorded_transitions
     from wmhri.errors import UsageError
 
     gone = SimpleNamespace(inputs=[{"role": "transitions", "path": "/nowhere/t.h5"}])
     with pytest.raises(UsageError, match=r"needs --transitions.*/nowhere/t.h5 is gone"):
-        _recorded_transitions(gone, Path("m.h5"))
+        recorded_transitions(gone, Path("m.h5"))
     with pytest.raises(UsageError, match="needs --transitions"):
-        _recorded_transitions(SimpleNamespace(inputs=[]), Path("m.h5"))
+        recorded_transitions(SimpleNamespace(inputs=[]), Path("m.h5"))
