@@ -188,3 +188,14 @@ def controllers(chain) -> dict[str, Path]:
         assert result.exit_code == 0, (source, result.output)
         paths[source] = out
     return paths
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_test_writes_into_the_repo():
+    """A CLI call that forgets an --out or --metrics writes into the repo's own data/; fail
+    the session, naming the files, instead of leaving them there unseen."""
+    data = Path(__file__).resolve().parents[1] / "data"
+    before = {p for p in data.rglob("*") if p.is_file()}
+    yield
+    made = sorted(str(p) for p in data.rglob("*") if p.is_file() and p not in before)
+    assert not made, f"tests wrote into the repo's data/: {made}; give them tmp_path outputs"
