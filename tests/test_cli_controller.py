@@ -314,6 +314,9 @@ def test_dream_optimism_needs_the_transitions_m_learnt_from(cli, controllers, tm
     real = cli("train-controller", "--source", "real", "--transitions", c["transitions"],
                "--out", out)  # fmt: skip
     assert real.exit_code == 2 and "--transitions applies to --source dream" in real.stderr
+    mixed = cli("train-controller", "--source", "mixed", "--transitions", c["transitions"],
+                "--out", out)  # fmt: skip
+    assert mixed.exit_code == 2 and "mixed with --arch rnn" in mixed.stderr  # mlp arch here
     other = tmp_path / "other.h5"
     made = cli("collect", "--images", c["images"], "--vae", c["vae"], "--episodes", "4",
                "--seed", "3", "--out", other)  # fmt: skip

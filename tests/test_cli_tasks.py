@@ -77,6 +77,36 @@ def test_rnn_m_and_controllers_record_task_arch_and_memory(memory_chain):
     assert art.params["optimism"] == -4.9
 
 
+def test_mixed_in_an_rnn_m_hands_the_pairs_m_learnt_from_to_its_pessimism(
+    monkeypatch, memory_chain
+):
+    """learn() passes `known` on to mixed's imagination in a trained rnn M (else it would
+    fall back to C's buffer unseen), and refuses pessimism there without it."""
+    import wmhri.learn as learn
+    from stages._shared import load_vae_and_bank
+    from wmhri.errors import UsageError
+
+    got = {}
+
+    def capture(*args, **kwargs):
+        got["known"] = args[-1]
+        raise RuntimeError("captured")
+
+    monkeypatch.setattr(learn, "train_in_env", capture)
+    v, bank = load_vae_and_bank(memory_chain["vae"], memory_chain["images"], task="memory")
+    model, art = load_mdn(memory_chain["mdn"])
+    s = learn.Settings(source="mixed", episodes=20, optimism=-4.9).resolved()
+    x = np.zeros((3, 4 + model.memory), np.float32)
+    known = (x, np.array([0, 1, 2]))
+    run = (s, v, bank, torch.Generator(), "cpu", model, art["initial_latents"])
+    with pytest.raises(RuntimeError, match="captured"):
+        learn.learn(*run, known=known)
+    assert torch.equal(got["known"][0], torch.from_numpy(x))
+    assert got["known"][1].tolist() == [0, 1, 2]
+    with pytest.raises(UsageError, match="pairs M's data tried"):
+        learn.learn(*run)
+
+
 def test_mixed_with_an_rnn_m_refuses_what_needs_an_online_m(cli, memory_chain, tmp_path):
     out = tmp_path / "c.h5"
     base = ("train-controller", "--task", "memory", "--arch", "rnn", "--source", "mixed",
