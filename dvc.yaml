@@ -207,6 +207,7 @@ stages:
         - wmhri/fidelity.py
         - wmhri/floor.py
         - wmhri/imagination.py
+        - wmhri/known.py
         - wmhri/learn.py
         - wmhri/learn_model.py
         - wmhri/model.py
@@ -340,6 +341,7 @@ stages:
       - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
+      - wmhri/known.py
       - wmhri/learn.py
       - wmhri/model.py
       - wmhri/optim.py
@@ -418,6 +420,7 @@ stages:
       - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
+      - wmhri/known.py
       - wmhri/learn.py
       - wmhri/model.py
       - wmhri/optim.py
@@ -498,6 +501,7 @@ stages:
       - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
+      - wmhri/known.py
       - wmhri/learn.py
       - wmhri/model.py
       - wmhri/optim.py
@@ -575,6 +579,7 @@ stages:
       - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
+      - wmhri/known.py
       - wmhri/model.py
       - wmhri/optim.py
       - wmhri/params.py
@@ -625,6 +630,7 @@ stages:
       - wmhri/fast_members.py
       - wmhri/fast_step.py
       - wmhri/imagination.py
+      - wmhri/known.py
       - wmhri/model.py
       - wmhri/optim.py
       - wmhri/params.py

@@ -24,7 +24,7 @@ import torch
 from stages._shared import load_vae_and_bank
 from wmhri import artefacts
 from wmhri.env import HRIEnv
-from wmhri.imagination import untried_pairs
+from wmhri.known import untried_pairs
 from wmhri.model import load_mdn
 from wmhri.rnn import RECURRENT, inputs_along
 from wmhri.rollout import Observer, RecurrentObserver, run_episodes

@@ -24,7 +24,8 @@ import yaml
 import wmhri.dyna as dyna
 import wmhri.env as env
 from stages._shared import load_vae_and_bank
-from wmhri.imagination import KNOWN_RADIUS, expected_reward
+from wmhri.imagination import expected_reward
+from wmhri.known import KNOWN_RADIUS
 from wmhri.learn import Settings, from_params, learn
 from wmhri.runtime import seed_everything, set_threads
 from wmhri.task import REWARD_HANDOVER, REWARD_WRONG

@@ -22,7 +22,7 @@ import torch
 
 from stages._shared import latent_landmarks, load_vae_and_bank
 from wmhri import artefacts
-from wmhri.imagination import OPTIMISM_WHERE, untried_pairs
+from wmhri.known import OPTIMISM_WHERE, untried_pairs
 from wmhri.model import load_mdn
 from wmhri.runtime import set_threads
 from wmhri.tasks import get_task

@@ -15,7 +15,8 @@ from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
 from wmhri.dyna import BAND_NAMES
 from wmhri.errors import UsageError, WmhriError
-from wmhri.imagination import KNOWN_RADIUS, OPTIMISM_WHERE, REWARD_KINDS
+from wmhri.imagination import REWARD_KINDS
+from wmhri.known import KNOWN_RADIUS, OPTIMISM_WHERE
 from wmhri.learn import (
     ONLINE_EPOCHS_REAL,
     Settings,

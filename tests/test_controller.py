@@ -10,13 +10,11 @@ from wmhri.dyna import train_in_env
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.evaluation import evaluate_policy
 from wmhri.imagination import (
-    KNOWN_RADIUS,
     DreamConfig,
     Optimism,
     episodes_to_solve,
     imagined_success,
     train_in_dream,
-    untried_pairs,
 )
 from wmhri.model import REWARDS, Step
 from wmhri.rollout import Observer
@@ -355,25 +353,6 @@ def test_recorded_transitions_carry_their_step_and_image_indices(tiny_bank):
     assert (cols["image_index"] >= 0).all() and (cols["next_image_index"] >= 0).all()
     assert (cols["image_index"][1:] == cols["next_image_index"][:-1])[cols["step"][1:] > 0].all()
     assert rec.successes == [True] * 5 and len(rec.real_steps) == 5
-
-
-def test_untried_pairs_compares_each_action_with_its_own_known_inputs():
-    g = torch.Generator().manual_seed(0)
-    known, took = torch.randn(200, 3, generator=g), torch.randint(0, 4, (200,), generator=g)
-    z, a = 1.5 * torch.randn(64, 3, generator=g), torch.randint(0, 4, (64,), generator=g)
-    near = torch.cdist(z, known) <= KNOWN_RADIUS
-    brute = [not (near[i] & (took == a[i])).any() for i in range(64)]
-    assert untried_pairs(known, took, z, a).tolist() == brute
-    assert 0 < sum(brute) < 64  # both kinds present
-    assert untried_pairs(known[:0], took[:0], z, a).all()  # nothing known: all untried
-    # where "state": only at inputs near some known one, whatever action it took
-    seen = (torch.cdist(z, known) <= KNOWN_RADIUS).any(1)
-    at_known = untried_pairs(known, took, z, a, where="state")
-    assert at_known.tolist() == [b and bool(s) for b, s in zip(brute, seen, strict=True)]
-    assert 0 < int(at_known.sum()) < sum(brute)  # some untried pairs lie at unknown inputs
-    assert not untried_pairs(known[:0], took[:0], z, a, where="state").any()  # none known
-    with pytest.raises(ValueError, match="where must be one of"):
-        untried_pairs(known, took, z, a, where="anywhere")
 
 
 def test_dream_optimism_pays_untried_pairs_and_ends_their_episodes():

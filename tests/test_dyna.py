@@ -183,7 +183,7 @@ def test_mixed_settings_refused_exactly_when_m_is_never_used(changes, uses_m):
 def test_a_pair_is_untried_until_a_nearby_real_latent_took_that_action():
     from wmhri.controller import ReplayBuffer
     from wmhri.dyna import untried
-    from wmhri.imagination import KNOWN_RADIUS
+    from wmhri.known import KNOWN_RADIUS
 
     buffer = ReplayBuffer(100, 2)
     # a cluster at the origin where only action 0 was taken, one far off with 0..3

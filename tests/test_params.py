@@ -201,7 +201,7 @@ def test_every_stage_command_is_thin():
 
 
 def test_the_optimism_rules_in_the_schema_are_the_imaginations():
-    from wmhri.imagination import OPTIMISM_WHERE
+    from wmhri.known import OPTIMISM_WHERE
     from wmhri.params import SCHEMA
 
     assert SCHEMA["controller"]["sources"]["mixed"]["optimism_where"][1] == OPTIMISM_WHERE

@@ -25,8 +25,8 @@ from wmhri.imagination import (
     check_reward_kind,
     expected_reward,
     rollout,
-    untried_pairs,
 )
+from wmhri.known import KnownInputs, untried_pairs
 from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
 from wmhri.optim import Adam
 from wmhri.planning import PlanConfig, planning_policy
@@ -205,7 +205,8 @@ def train_in_env(
     audit: per episode since the first gate, the episode and its imagined transitions
     counted per disagreement band (`BAND_NAMES`).
     """
-    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every, fixed, known)
+    index = None if known is None else KnownInputs(*known)  # once: M's data can be many
+    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every, fixed, index)
     rec = run_episodes(
         env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar
     )
@@ -227,7 +228,7 @@ class _EnvLearner:
     probe: Probe | None
     probe_every: int
     fixed: Dynamics | None = None  # trained dynamics to imagine in, instead of `online`'s M
-    known: tuple[torch.Tensor, torch.Tensor] | None = None  # what `fixed` learnt from
+    known: KnownInputs | None = None  # the inputs and actions `fixed` learnt from
     episode: int = 0  # real episodes finished
     model_ready: bool = False  # M can be imagined in: trained once, or a fixed M past warm-up
     imagined: int = 0  # imagined transitions learnt from
@@ -301,16 +302,19 @@ def imagine(
     dyna: DynaConfig,
     epsilon: float = 1.0,
     gate: Gate | None = None,
-    known: tuple[torch.Tensor, torch.Tensor] | None = None,
+    known: tuple[torch.Tensor, torch.Tensor] | KnownInputs | None = None,
 ) -> int:
     """Dyna planning: imagined rollouts of `horizon` steps from real latents in the replay
     buffer, each step one DQN update. Rolling on past the first step reaches states that
     real experience rarely shows (those after rarer gestures). Actions are random at
     `epsilon` 1, else epsilon-greedy in C. With a `gate`, only the rows it passes are learnt
     from, and the others restart from real latents. `dyna.reward` "expected" pays each
-    imagined step M's expected reward in place of its likeliest class. Returns the
-    transitions learnt from.
+    imagined step M's expected reward in place of its likeliest class. `known`: what
+    optimism counts as tried (default C's replay buffer). Returns the transitions learnt
+    from.
     """
+    if isinstance(known, tuple):
+        known = KnownInputs(*known)
     n, k = agent.cfg.batch_size, dyna.imagined_per_real
     used = 0
     out_of_gate = torch.zeros(n, dtype=torch.bool)  # the rows the gate turned away last step
@@ -330,7 +334,7 @@ def imagine(
             if known is None:
                 new[:] = untried(agent.buffer, z, a, dyna.optimism_where)
             else:
-                new[:] = untried_pairs(*known, z, a, where=dyna.optimism_where)
+                new[:] = known.untried(z, a, dyna.optimism_where)
             reward[new], done = dyna.optimism, done | new
         batch = Transitions(z, a, reward, out.z.clone(), done.float())
         if gate is not None:

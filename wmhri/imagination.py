@@ -14,17 +14,10 @@ import numpy as np
 import torch
 
 from wmhri.controller import DQN
+from wmhri.known import KnownInputs
 from wmhri.model import REWARDS, Step
 from wmhri.task import REWARD_HANDOVER
 
-# Optimism: an imagined (z, a) is untried when no real latent this close to z took a (on
-# the render bank 98% of latent pairs this close show one state, covering 43% of a state's;
-# on the sequence task's [z, h] it flags the right give M's data never held on 98% of its
-# visits, and the optimal action elsewhere on 0.7%: scripts/known_pairs.py).
-KNOWN_RADIUS = 1.0
-# Where an untried pair counts: at any input (pair), or only at inputs near a recorded one
-# (state: an input M dreamt away from them all keeps M's guess)
-OPTIMISM_WHERE = ("pair", "state")
 # What an imagined step pays C: the value of M's likeliest reward class (the paper's), or
 # the classes' values weighted by M's reward head (where two classes are near even, C
 # learns the odds, not the tie-break)
@@ -183,6 +176,7 @@ def train_in_dream(
     ret, t, finished = np.zeros(b), np.zeros(b, np.int64), np.zeros(b, bool)
     curve, imagined = Curve(), [0]
     ticker = bar(range(episodes), episodes) if bar else None
+    index = None if optimism is None else KnownInputs(optimism.known, optimism.known_actions)
 
     def choose(z: torch.Tensor) -> torch.Tensor:
         return torch.from_numpy(agent.act(z.numpy(), agent.epsilon(len(curve.returns))))
@@ -192,9 +186,7 @@ def train_in_dream(
         won = done & (r == REWARD_HANDOVER)  # an optimistic end is no success
         paid = r if cfg.reward == "class" else expected_reward(model, z, a, gen).numpy()
         if optimism is not None:
-            new = untried_pairs(
-                optimism.known, optimism.known_actions, z, a, where=optimism.where
-            ).numpy()
+            new = index.untried(z, a, optimism.where).numpy()
             hope = np.float32(optimism.reward)
             r, paid = np.where(new, hope, r), np.where(new, hope, paid)
             done, won = done | new, won & ~new
@@ -265,30 +257,3 @@ def imagined_success(
 
     rollout(model, torch.from_numpy(z0), choose, cfg.temperature, gen, on_step)
     return float(won.mean())
-
-
-def untried_pairs(
-    known: torch.Tensor,
-    known_actions: torch.Tensor,
-    z: torch.Tensor,
-    a: torch.Tensor,
-    radius: float = KNOWN_RADIUS,
-    where: str = "pair",
-) -> torch.Tensor:
-    """(B,) bool: the pairs (z, a) for which no `known` input (N, D) within `radius` of z
-    took action a (`known_actions`, (N,)); each action's rows are compared with that
-    action's known inputs only. With `where` "state", only where z itself lies within
-    `radius` of some known input (R-MAX's untried action at a known state): an input M
-    dreamt away from every recorded one keeps M's guess, so pessimism does not fire on
-    the right action there."""
-    if where not in OPTIMISM_WHERE:
-        raise ValueError(f"where must be one of {OPTIMISM_WHERE}, got {where!r}")
-    out = torch.ones(len(a), dtype=torch.bool)
-    for action in torch.unique(a).tolist():
-        rows, took = a == action, known[known_actions == action]
-        if len(took):
-            near = torch.cdist(z[rows].float(), took.float()) <= radius  # (b, n)
-            out[rows] = ~near.any(1)
-    if where == "state":  # nothing known: no input is near one, so nothing fires
-        out &= len(known) > 0 and torch.cdist(z.float(), known.float()).amin(1) <= radius
-    return out
