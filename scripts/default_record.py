@@ -1,12 +1,15 @@
-"""The records of pickplace-mixed-default-prereg.md and pickplace-dream-default-prereg.md.
+"""The records of pickplace-mixed-default-prereg.md, pickplace-dream-default-prereg.md and
+pickplace-mixed-draw3-prereg.md.
 
     .venv/bin/python scripts/default_record.py mixed RUN_DIR OUT.json
     .venv/bin/python scripts/default_record.py dream RUN_DIR OUT.json
+    .venv/bin/python scripts/default_record.py draw3 RUN_DIR OUT.json
 
 RUN_DIR holds one folder per arm (mixed: `default/`, `plain-end/`, `pessimism-end/`; dream:
-`plain/`, `pessimism/`), each with `SOURCE-N.json` (train-controller's metrics) and
-`eval-N.json` (`wmhri evaluate --json` on the test bank) for N = 10..14, and `times`, one
-"ARM SEED SECONDS" line per training run. Applies the pre-registered decision rule.
+`plain/`, `pessimism/`; draw3: `old/`, `now/`, both mixed), each with `SOURCE-N.json`
+(train-controller's metrics) and `eval-N.json` (`wmhri evaluate --json` on the test bank)
+for N = 10..14, and `times`, one "ARM SEED SECONDS" line per training run. Applies the
+pre-registered decision rule.
 """
 
 from __future__ import annotations
@@ -21,7 +24,12 @@ from _runs import success_spread
 from wmhri.report import t_interval
 
 SEEDS = range(10, 15)
-ARMS = {"mixed": ("default", "plain-end", "pessimism-end"), "dream": ("plain", "pessimism")}
+ARMS = {
+    "mixed": ("default", "plain-end", "pessimism-end"),
+    "dream": ("plain", "pessimism"),
+    "draw3": ("old", "now"),
+}
+SOURCE = {"mixed": "mixed", "dream": "dream", "draw3": "mixed"}
 
 
 def times(run: Path) -> dict[str, dict[int, float]]:
@@ -77,6 +85,13 @@ def decide(kind: str, arms: dict[str, dict]) -> dict:
             "episodes_within_10": new["episodes_to_solve_mean"]
             <= old["episodes_to_solve_mean"] + 10,
         }
+    elif kind == "draw3":  # the default stands unless it loses 0.2 points or its worst 1
+        new, old = arms["now"], arms["old"]
+        rules = {
+            "mean_within_0.2": new["success_mean"] >= old["success_mean"] - 0.002 - 1e-9,
+            "worst_within_1": new["success_worst"] >= old["success_worst"] - 0.01 - 1e-9,
+        }
+        return rules | {"default_stands": all(rules.values())}
     else:
         new, old = arms["pessimism"], arms["plain"]
         pairs = zip(new["per_seed"], old["per_seed"], strict=True)
@@ -91,9 +106,9 @@ def decide(kind: str, arms: dict[str, dict]) -> dict:
 def main() -> None:
     kind, run, out = sys.argv[1], Path(sys.argv[2]), Path(sys.argv[3])
     if kind not in ARMS:
-        raise SystemExit(f"first argument must be mixed or dream, got {kind!r}")
+        raise SystemExit(f"first argument must be one of {sorted(ARMS)}, got {kind!r}")
     secs = times(run)
-    arms = {a: arm(run / a, kind, secs.get(a, {})) for a in ARMS[kind]}
+    arms = {a: arm(run / a, SOURCE[kind], secs.get(a, {})) for a in ARMS[kind]}
     names = ARMS[kind]
     record = {
         "arms": arms,
