@@ -381,6 +381,7 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
+        - controller.explore
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -460,6 +461,7 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
+        - controller.explore
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -541,6 +543,7 @@ stages:
       - controller.imagine_epsilon
       - controller.act_plan
       - controller.act_plan_samples
+      - controller.explore
       - controller.restarts
       - controller.imagined_reward
       - controller.probe_every

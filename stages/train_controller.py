@@ -13,7 +13,7 @@ from stages._options import DeviceOption, TaskOption, choice, on_command_line
 from stages._shared import check_task, latent_landmarks, load_vae_and_bank
 from wmhri import artefacts, checkpoints
 from wmhri.console import err, progress
-from wmhri.dyna import BAND_NAMES
+from wmhri.dyna import BAND_NAMES, EXPLORE
 from wmhri.errors import UsageError, WmhriError
 from wmhri.imagination import REWARD_KINDS
 from wmhri.known import KNOWN_RADIUS, OPTIMISM_WHERE
@@ -198,6 +198,14 @@ def command(
             "whose greedy success inside M is highest (label-free; ties to the lower seed)."
         ),
     ] = S.restarts,
+    explore: Annotated[
+        choice(EXPLORE),
+        typer.Option(
+            help="Real, mixed and baseline: how a real step explores, with C's epsilon: "
+            "uniform (epsilon-greedy) or untried (among the actions no real step of C's near "
+            "this input took; greedy where all were)."
+        ),
+    ] = S.explore,
     imagined_reward: Annotated[
         choice(REWARD_KINDS),
         typer.Option(

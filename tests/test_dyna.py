@@ -12,7 +12,7 @@ from wmhri.ensemble import EnsembleStep
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.model import REWARDS, MDNConfig, Step
 from wmhri.rollout import Observer
-from wmhri.task import N_STATES
+from wmhri.task import N_ACTIONS, N_STATES
 from wmhri.training import FitConfig
 
 CFG = ControllerConfig(obs_dim=N_STATES, batch_size=16, learning_starts=1)
@@ -317,3 +317,70 @@ def test_a_capped_refit_takes_at_most_its_minibatches_however_much_data(uncertai
         online.train()
         assert sum(calls) == 3  # three training minibatches, at 20 rows as at 220
     assert len(online.loss_curve) == 2 + 1  # 20 rows: 2 epochs (2 + 1 steps); 220: 1 epoch
+
+
+def _explorer(explore: str, seed: int = 0):
+    """A real-source learner (no M) that explores on every step (epsilon stays near 1)."""
+    from wmhri.dyna import _EnvLearner
+    from wmhri.imagination import Curve
+
+    cfg = dataclasses.replace(CFG, epsilon_decay=10**9, learning_starts=10**9)
+    agent = DQN(cfg, np.random.default_rng(seed))
+    return _EnvLearner(agent, None, None, 10, Curve(), None, 5, explore=explore), agent
+
+
+def test_untried_exploration_picks_only_actions_not_taken_near_the_input():
+    """At an input where actions 0 and 1 were taken, untried exploration draws 2 or 3 (both);
+    once all four were taken nearby it acts greedily; far from every known input, any
+    action. Uniform exploration keeps drawing all four."""
+    from wmhri.known import KNOWN_RADIUS
+
+    eye = np.eye(N_STATES, dtype=np.float32)
+    learner, agent = _explorer("untried")
+    near = eye[0] + 0.5 * KNOWN_RADIUS / N_STATES
+    for a in (0, 1):
+        agent.buffer.add(eye[0], np.array([a]), np.zeros(1), eye[0], np.zeros(1))
+    assert {learner.choose(near, 0, 0) for _ in range(60)} == {2, 3}
+    assert {learner.choose(eye[5], 5, 0) for _ in range(80)} == {0, 1, 2, 3}
+    for a in (2, 3):
+        agent.buffer.add(eye[0], np.array([a]), np.zeros(1), eye[0], np.zeros(1))
+    assert {learner.choose(eye[0], 0, 0) for _ in range(20)} == {int(agent.greedy(eye[0])[0])}
+    uniform, other = _explorer("uniform")
+    for a in (0, 1, 2, 3):
+        other.buffer.add(eye[0], np.array([a]), np.zeros(1), eye[0], np.zeros(1))
+    assert {uniform.choose(eye[0], 0, 0) for _ in range(80)} == {0, 1, 2, 3}
+
+
+def test_untried_exploration_never_pays_twice_for_a_failure_in_a_state():
+    """In the env, exploring on every step: with untried exploration no action is taken
+    again in a state while another is still untried there (the greedy action comes only
+    once all four were), which uniform exploration does within the same episodes."""
+    retried = {}
+    for explore in ("untried", "uniform"):
+        agent = DQN(dataclasses.replace(CFG, epsilon_decay=10**9), np.random.default_rng(0))
+        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 200, 0,
+                     explore=explore)  # fmt: skip
+        n, tried, retried[explore] = len(agent.buffer), {}, 0
+        states, actions = agent.buffer.obs[:n].argmax(1), agent.buffer.action[:n]
+        for state, action in zip(states, actions, strict=True):
+            seen = tried.setdefault(int(state), set())
+            retried[explore] += int(action) in seen and len(seen) < N_ACTIONS
+            seen.add(int(action))
+        assert sum(len(t) == N_ACTIONS for t in tried.values()) >= 3  # states fully tried
+    assert retried["untried"] == 0 and retried["uniform"] > 10
+
+
+def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
+    from wmhri.errors import UsageError
+    from wmhri.learn import Settings, from_params
+
+    agent = DQN(CFG, np.random.default_rng(0))
+    with pytest.raises(ValueError, match="explore must be one of"):
+        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 1, 0, explore="ucb")
+    with pytest.raises(UsageError, match="--explore applies to the sources with real steps"):
+        Settings(source="dream", explore="untried").resolved()
+    for source in ("real", "mixed", "baseline"):
+        assert Settings(source=source, explore="untried").resolved().explore == "untried"
+    params = {"controller": {"explore": "untried", "sources": {"dream": {}, "real": {}}}}
+    assert "explore" not in from_params(params, "dream")  # a params file's: real steps only
+    assert from_params(params, "real")["explore"] == "untried"

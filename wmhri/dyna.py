@@ -38,6 +38,11 @@ from wmhri.training import FitConfig, evaluate, fit
 BAND_EDGES = (0.5, 1.0, 2.0, 4.0)
 BAND_NAMES = ("below_0.5", "0.5_to_1", "1_to_2", "2_to_4", "above_4")
 SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
+# How a real step explores, when it does (with C's epsilon): uniform over the actions (DQN's
+# epsilon-greedy), or untried: uniform over the actions no real input of C's near this one
+# took (`KNOWN_RADIUS`), and greedy where every action has been tried nearby, so a failure
+# already seen is not paid for again by a random action
+EXPLORE = ("uniform", "untried")
 
 
 @dataclass(frozen=True)
@@ -193,20 +198,26 @@ def train_in_env(
     probe_every: int = 5,
     fixed: Dynamics | None = None,
     known: tuple[torch.Tensor, torch.Tensor] | None = None,
+    explore: str = "uniform",
 ) -> tuple[Curve, int, np.ndarray | None]:
     """DQN in the real env; with `online`, M learns from it; with `dyna`, C also learns in M
     (the mixed source; without either it is the real or baseline source). With `fixed`
     (dynamics over C's inputs, such as a trained recurrent M's `WithState`), `dyna`
     imagines in it instead of in an online M, and `known` (the inputs, (N, D), and actions,
     (N,), of the data `fixed` learnt from) is what `dyna.optimism` counts as tried; without
-    it, C's own replay buffer, which is what the online M learns from.
+    it, C's own replay buffer, which is what the online M learns from. `explore` is how a
+    real step explores (`EXPLORE`).
 
     Returns the curve, the number of imagined transitions learnt from, and with a gate the
     audit: per episode since the first gate, the episode and its imagined transitions
     counted per disagreement band (`BAND_NAMES`).
     """
+    if explore not in EXPLORE:
+        raise ValueError(f"explore must be one of {EXPLORE}, got {explore!r}")
     index = None if known is None else KnownInputs(*known)  # once: M's data can be many
-    learner = _EnvLearner(agent, online, dyna, episodes, Curve(), probe, probe_every, fixed, index)
+    learner = _EnvLearner(
+        agent, online, dyna, episodes, Curve(), probe, probe_every, fixed, index, explore
+    )
     rec = run_episodes(
         env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar
     )
@@ -229,6 +240,7 @@ class _EnvLearner:
     probe_every: int
     fixed: Dynamics | None = None  # trained dynamics to imagine in, instead of `online`'s M
     known: KnownInputs | None = None  # the inputs and actions `fixed` learnt from
+    explore: str = "uniform"  # how a real step explores (`EXPLORE`)
     episode: int = 0  # real episodes finished
     model_ready: bool = False  # M can be imagined in: trained once, or a fixed M past warm-up
     imagined: int = 0  # imagined transitions learnt from
@@ -246,6 +258,12 @@ class _EnvLearner:
 
     def choose(self, x, state, ep: int) -> int:
         epsilon = self.agent.epsilon(ep)
+        if self.explore == "untried":  # explore among the actions not tried near x, if any
+            if self.agent.rng.random() < epsilon:
+                fresh = untried_actions(self.agent.buffer, x)
+                if len(fresh):
+                    return int(self.agent.rng.choice(fresh))
+            epsilon = 0.0  # the greedy (or planned) action
         if self.dyna is None or not self.model_ready or self.dyna.act_depth == 0:
             return int(self.agent.act(x, epsilon)[0])
         if self.agent.rng.random() < epsilon:  # explore as C's epsilon-greedy would
@@ -353,6 +371,15 @@ def imagine(
     z0 = agent.buffer.sample(n, agent.rng).obs
     rollout(model, z0, choose, dyna.temperature, None, on_step, restart, steps=k)
     return used
+
+
+def untried_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
+    """The actions that no real input in `buffer` within `KNOWN_RADIUS` of x took, in order
+    (every action while the buffer is empty)."""
+    n = len(buffer)
+    obs, action = torch.from_numpy(buffer.obs[:n]), torch.from_numpy(buffer.action[:n])
+    z = torch.from_numpy(np.asarray(x, np.float32).reshape(1, -1)).expand(N_ACTIONS, -1)
+    return untried_pairs(obs, action, z, torch.arange(N_ACTIONS)).nonzero().squeeze(1).numpy()
 
 
 def untried(

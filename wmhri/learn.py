@@ -77,6 +77,7 @@ class Settings:
     act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
     optimism: float | None = None  # mixed, dream: reward for an untried pair (0: off)
     optimism_where: str | None = None  # untried anywhere, or at known inputs
+    explore: str = "uniform"  # real, mixed, baseline: a real step's exploration (EXPLORE)
     train_model: bool = False  # real: also grow M online, as the paper did
     restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
     imagined_reward: str = DreamConfig.reward  # dream, mixed: M's likeliest class, or its mean
@@ -96,6 +97,12 @@ class Settings:
             raise UsageError(
                 f"--restarts applies to --source dream only (it keeps the C that does best "
                 f"inside M); give --source dream or leave --restarts at 1, got {self.restarts}"
+            )
+        if self.explore != "uniform" and self.source == "dream":
+            raise UsageError(
+                f"--explore applies to the sources with real steps (real, mixed, baseline); "
+                f"a dream's exploration is free: leave --explore at uniform, got "
+                f"{self.explore!r}"
             )
         if self.imagined_reward != "class" and self.source not in IMAGINES:
             raise UsageError(
@@ -144,8 +151,9 @@ def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
     `optimism` and `optimism_where` live in the entries of the sources that imagine (dream
     and mixed, each its own), `imagine_until` in mixed's. `controller.restarts` is the
-    dream source's alone, `controller.imagined_reward` the sources' that imagine."""
-    skip = {"sources"} if source == "dream" else {"sources", "restarts"}
+    dream source's alone, `controller.explore` the sources' with real steps,
+    `controller.imagined_reward` the sources' that imagine."""
+    skip = {"sources", "explore"} if source == "dream" else {"sources", "restarts"}
     if source not in IMAGINES:
         skip.add("imagined_reward")
     shared = {k: v for k, v in params["controller"].items() if k not in skip}
@@ -319,6 +327,7 @@ def learn(
         s.probe_every,
         fixed,
         tried,
+        s.explore,
     )
     return Learnt(agent, curve, imagined, online, audit)
 
