@@ -384,3 +384,23 @@ def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
     params = {"controller": {"explore": "untried", "sources": {"dream": {}, "real": {}}}}
     assert "explore" not in from_params(params, "dream")  # a params file's: real steps only
     assert from_params(params, "real")["explore"] == "untried"
+
+
+def test_untried_actions_agree_with_the_untried_pair_rule():
+    """The explorer's one-pass check names exactly the actions `untried` (the pessimism's
+    pair rule, the same radius) calls untried at that input."""
+    from wmhri.controller import ReplayBuffer
+    from wmhri.dyna import untried, untried_actions
+
+    g = np.random.default_rng(3)
+    buffer = ReplayBuffer(500, 3)
+    obs = g.normal(size=(300, 3)).astype(np.float32)
+    buffer.add(obs, g.integers(0, 4, 300), np.zeros(300), obs, np.zeros(300))
+    probes = g.normal(scale=1.5, size=(40, 3)).astype(np.float32)
+    sizes = set()
+    for x in probes:
+        z = torch.from_numpy(np.repeat(x[None], N_ACTIONS, 0))
+        want = untried(buffer, z, torch.arange(N_ACTIONS)).nonzero().squeeze(1).tolist()
+        assert untried_actions(buffer, x).tolist() == want
+        sizes.add(len(want))
+    assert {0, N_ACTIONS} < sizes  # inputs with every action tried, none, and some

@@ -26,7 +26,7 @@ from wmhri.imagination import (
     expected_reward,
     rollout,
 )
-from wmhri.known import KnownInputs, untried_pairs
+from wmhri.known import KNOWN_RADIUS, KnownInputs, untried_pairs
 from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
 from wmhri.optim import Adam
 from wmhri.planning import PlanConfig, planning_policy
@@ -375,11 +375,10 @@ def imagine(
 
 def untried_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
     """The actions that no real input in `buffer` within `KNOWN_RADIUS` of x took, in order
-    (every action while the buffer is empty)."""
+    (every action while the buffer is empty). One pass over the buffer's inputs."""
     n = len(buffer)
-    obs, action = torch.from_numpy(buffer.obs[:n]), torch.from_numpy(buffer.action[:n])
-    z = torch.from_numpy(np.asarray(x, np.float32).reshape(1, -1)).expand(N_ACTIONS, -1)
-    return untried_pairs(obs, action, z, torch.arange(N_ACTIONS)).nonzero().squeeze(1).numpy()
+    near = ((buffer.obs[:n] - np.asarray(x, np.float32)) ** 2).sum(1) <= KNOWN_RADIUS**2
+    return np.setdiff1d(np.arange(N_ACTIONS), buffer.action[:n][near])
 
 
 def untried(
