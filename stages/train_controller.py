@@ -33,7 +33,7 @@ from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
 from wmhri.rnn import ARCHS
 from wmhri.runtime import resolve_device, seed_everything, set_threads
-from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES
+from wmhri.sources import EXPLORE_DEFAULT, READS_M, SOURCE_DEFAULTS, SOURCES
 
 S = Settings()  # the defaults, in one place
 AUDIT_COLUMNS = ["episode", *BAND_NAMES]
@@ -199,13 +199,14 @@ def command(
         ),
     ] = S.restarts,
     explore: Annotated[
-        choice(EXPLORE),
+        choice(EXPLORE) | None,
         typer.Option(
             help="Real, mixed and baseline: how a real step explores, with C's epsilon: "
-            "uniform (epsilon-greedy) or untried (among the actions no real step of C's near "
-            "this input took; greedy where all were)."
+            "untried (among the actions no real step of C's within distance "
+            f"{KNOWN_RADIUS:g} of this input took; greedy where all were) or uniform "
+            f"(DQN's epsilon-greedy) [default: {EXPLORE_DEFAULT}; dream: uniform]."
         ),
-    ] = S.explore,
+    ] = None,
     imagined_reward: Annotated[
         choice(REWARD_KINDS),
         typer.Option(

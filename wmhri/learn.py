@@ -34,7 +34,7 @@ from wmhri.params import SEED_MAX, check_options
 from wmhri.rnn import RECURRENT, RecurrentM, WithState
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.runtime import seed_everything
-from wmhri.sources import READS_M, SOURCE_DEFAULTS, SOURCES, SourceDefaults
+from wmhri.sources import EXPLORE_DEFAULT, READS_M, SOURCE_DEFAULTS, SOURCES, SourceDefaults
 from wmhri.tasks import get_task
 from wmhri.training import FitConfig
 from wmhri.vision import VAE
@@ -77,7 +77,7 @@ class Settings:
     act_plan_samples: int = DynaConfig.act_samples  # mixed: planning's samples per branch
     optimism: float | None = None  # mixed, dream: reward for an untried pair (0: off)
     optimism_where: str | None = None  # untried anywhere, or at known inputs
-    explore: str = "uniform"  # real, mixed, baseline: a real step's exploration (EXPLORE)
+    explore: str | None = None  # real, mixed, baseline: a real step's exploration (EXPLORE)
     train_model: bool = False  # real: also grow M online, as the paper did
     restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
     imagined_reward: str = DreamConfig.reward  # dream, mixed: M's likeliest class, or its mean
@@ -98,11 +98,10 @@ class Settings:
                 f"--restarts applies to --source dream only (it keeps the C that does best "
                 f"inside M); give --source dream or leave --restarts at 1, got {self.restarts}"
             )
-        if self.explore != "uniform" and self.source == "dream":
+        if self.explore not in (None, "uniform") and self.source == "dream":
             raise UsageError(
                 f"--explore applies to the sources with real steps (real, mixed, baseline); "
-                f"a dream's exploration is free: leave --explore at uniform, got "
-                f"{self.explore!r}"
+                f"a dream's exploration is free: leave --explore out, got {self.explore!r}"
             )
         if self.imagined_reward != "class" and self.source not in IMAGINES:
             raise UsageError(
@@ -112,6 +111,9 @@ class Settings:
             )
         d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
         s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
+        if s.explore is None:  # a dream explores for free, uniformly
+            explore = "uniform" if s.source == "dream" else EXPLORE_DEFAULT
+            s = dataclasses.replace(s, explore=explore)
         per_source = tuple(f.name for f in dataclasses.fields(SourceDefaults))
         check_options("source", **{k: getattr(s, k) for k in per_source})
         skip = {*per_source, "source", "seed", "train_model"}
@@ -327,7 +329,7 @@ def learn(
         s.probe_every,
         fixed,
         tried,
-        s.explore,
+        explore=s.explore,
     )
     return Learnt(agent, curve, imagined, online, audit)
 

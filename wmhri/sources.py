@@ -5,6 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 SOURCES = ("real", "dream", "mixed", "baseline")
+# How the sources with real steps explore (`wmhri.dyna.EXPLORE`): among the actions no real
+# step of C's near this input took, greedy where all were. Real solved sooner and no source
+# lost success on two data draws (README, "Untried exploration by default"); a dream's
+# exploration is free and stays uniform.
+EXPLORE_DEFAULT = "untried"
 READS_M = ("real", "mixed")  # with the rnn arch these act reading --mdn's h (dream: its M)
 
 

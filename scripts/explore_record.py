@@ -1,0 +1,66 @@
+"""The record of explore-default-prereg.md: uniform against untried exploration for the
+sources with real steps, on two data draws, and the pre-registered rule.
+
+    .venv/bin/python scripts/explore_record.py OUT.json DRAW=RUN_DIR ...
+
+Each RUN_DIR holds `SOURCE-ARM/` folders (SOURCE real, mixed or baseline; ARM old for
+`--explore uniform`, new for `--explore untried`), each with train-controller's
+`SOURCE-N.json` and `eval-N.json` (`wmhri evaluate --json` on the draw's test bank) for
+N = 10..14, and `times` ("SOURCE-ARM SEED SECONDS" lines).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from default_record import arm, paired, times
+
+SOURCES = ("real", "mixed", "baseline")
+RULED = ("real", "mixed")  # the rule reads these; the baseline is reported either way
+
+
+def rule(old: dict, new: dict) -> dict:
+    """The pre-registered clauses for one source on one draw."""
+    return {
+        "mean_within_0.2": new["success_mean"] >= old["success_mean"] - 0.002 - 1e-9,
+        "worst_within_1": new["success_worst"] >= old["success_worst"] - 0.01 - 1e-9,
+        "episodes_within_10": new["episodes_to_solve_mean"] <= old["episodes_to_solve_mean"] + 10,
+    }
+
+
+def main() -> None:
+    out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
+    record, passed = {"draws": {}}, []
+    for draw, folder in draws.items():
+        run, rows = Path(folder), {}
+        secs = times(run)
+        for source in SOURCES:
+            arms = {a: arm(run / f"{source}-{a}", source, secs.get(f"{source}-{a}", {}))
+                    for a in ("old", "new")}  # fmt: skip
+            rows[source] = {
+                **arms,
+                "paired_new_minus_old": paired(arms["new"], arms["old"]),
+                "time_new_over_old": arms["new"]["seconds_mean"] / arms["old"]["seconds_mean"],
+            }
+            if source in RULED:
+                rows[source]["rule"] = rule(arms["old"], arms["new"])
+                passed.append(all(rows[source]["rule"].values()))
+            for a in ("old", "new"):
+                r = arms[a]
+                print(
+                    f"{draw} {source} {a}: "
+                    f"{[round(100 * x['success'], 1) for x in r['per_seed']]} "
+                    f"mean {100 * r['success_mean']:.1f} worst {100 * r['success_worst']:.1f} "
+                    f"episodes {r['episodes_to_solve_mean']:.1f} "
+                    f"{[x['episodes_to_solve'] for x in r['per_seed']]} s {r['seconds_mean']:.1f}"
+                )
+        record["draws"][draw] = rows
+    record["untried_becomes_default"] = all(passed)
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print("untried becomes the default:", all(passed))
+
+
+if __name__ == "__main__":
+    main()
