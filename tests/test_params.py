@@ -8,6 +8,7 @@ from typer.main import get_command
 
 from wmhri import artefacts
 from wmhri.cli import app
+from wmhri.learn import Settings
 from wmhri.sources import SOURCE_DEFAULTS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,6 +39,11 @@ def test_cli_defaults_equal_params_yaml(command, section):
         if key in ("sources", "test_seed", "rounds", "transitions"):
             continue
         assert key in defaults, f"params.yaml {section}.{key} is no option of {command}"
+        if (section, key) == ("controller", "explore"):  # the CLI leaves it to the source
+            assert defaults[key] is None
+            for source in ("real", "mixed", "baseline"):  # a dream's stays uniform
+                assert Settings(source=source).resolved().explore == value, source
+            continue
         assert defaults[key] == value, f"{command} --{key}: {defaults[key]} != {value}"
     if section != "evaluate":  # evaluation seeds its runs apart from training
         assert defaults["seed"] == PARAMS["seed"]
