@@ -10,6 +10,7 @@ from wmhri.controller import DQN, ControllerConfig
 from wmhri.dyna import BAND_NAMES, DynaConfig, Gate, OnlineModel, imagine, train_in_env
 from wmhri.ensemble import EnsembleStep
 from wmhri.env import HRIPickPlaceEnv
+from wmhri.known import KnownInputs
 from wmhri.model import REWARDS, MDNConfig, Step
 from wmhri.rollout import Observer
 from wmhri.task import N_ACTIONS, N_STATES
@@ -248,7 +249,7 @@ def test_optimism_in_a_trained_m_counts_m_s_data_not_c_s_buffer():
     real_update = agent.update
     agent.update = lambda batch: learnt.append(batch) or real_update(batch)
     eye = torch.eye(N_STATES)
-    known = (eye, torch.ones(N_STATES, dtype=torch.int64))
+    known = KnownInputs(eye, torch.ones(N_STATES, dtype=torch.int64))
     dyna = DynaConfig(imagined_per_real=1, optimism=-4.9, optimism_where="state")
     imagine(agent, MovesAway(), dyna, epsilon=1.0, known=known)
     (batch,) = learnt

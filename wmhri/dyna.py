@@ -320,7 +320,7 @@ def imagine(
     dyna: DynaConfig,
     epsilon: float = 1.0,
     gate: Gate | None = None,
-    known: tuple[torch.Tensor, torch.Tensor] | KnownInputs | None = None,
+    known: KnownInputs | None = None,
 ) -> int:
     """Dyna planning: imagined rollouts of `horizon` steps from real latents in the replay
     buffer, each step one DQN update. Rolling on past the first step reaches states that
@@ -331,8 +331,6 @@ def imagine(
     optimism counts as tried (default C's replay buffer). Returns the transitions learnt
     from.
     """
-    if isinstance(known, tuple):
-        known = KnownInputs(*known)
     n, k = agent.cfg.batch_size, dyna.imagined_per_real
     used = 0
     out_of_gate = torch.zeros(n, dtype=torch.bool)  # the rows the gate turned away last step
