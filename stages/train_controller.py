@@ -203,8 +203,10 @@ def command(
         typer.Option(
             help="Real, mixed and baseline: how a real step explores, with C's epsilon: "
             "untried (among the actions no real step of C's within distance "
-            f"{KNOWN_RADIUS:g} of this input took; greedy where all were) or uniform "
-            f"(DQN's epsilon-greedy) [default: {EXPLORE_DEFAULT}; dream: uniform]."
+            f"{KNOWN_RADIUS:g} of this input took; greedy where all were), avoid (untried, "
+            "and a greedy step takes no action that failed within that distance while "
+            "another did not) or uniform (DQN's epsilon-greedy) "
+            f"[default: {EXPLORE_DEFAULT}; dream: uniform]."
         ),
     ] = None,
     imagined_reward: Annotated[

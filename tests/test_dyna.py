@@ -371,6 +371,61 @@ def test_untried_exploration_never_pays_twice_for_a_failure_in_a_state():
     assert retried["untried"] == 0 and retried["uniform"] > 10
 
 
+def test_avoid_never_greedily_repeats_a_failure_near_the_input():
+    """With avoid, a greedy step whose action failed (-5) within KNOWN_RADIUS of the input
+    takes C's best other action; an action that failed far away, or one that paid, is
+    still taken; where all four failed nearby, C's greedy action. Untried takes the failed
+    greedy action again."""
+    from wmhri.dyna import failed_actions
+    from wmhri.known import KNOWN_RADIUS
+    from wmhri.task import REWARD_PICK, REWARD_WRONG
+
+    eye = np.eye(N_STATES, dtype=np.float32)
+    learner, agent = _explorer("avoid")
+    agent.epsilon = lambda ep: 0.0  # greedy steps only
+    q = agent.q(torch.from_numpy(eye[:1]))[0].detach().numpy()
+    best, second = np.argsort(-q)[:2]
+    near = eye[0] + 0.5 * KNOWN_RADIUS / N_STATES
+
+    def add(x, a, r):
+        agent.buffer.add(x, np.array([a]), np.array([r]), x, np.array([float(r == -5)]))
+
+    add(eye[3], best, REWARD_WRONG)  # a failure at another state
+    add(eye[0], best, REWARD_PICK)  # a success here
+    assert learner.choose(near, 0, 0) == best
+    add(eye[0], best, REWARD_WRONG)
+    assert failed_actions(agent.buffer, near).tolist() == [best]
+    assert learner.choose(near, 0, 0) == second
+    plain, plain_agent = _explorer("untried")
+    plain_agent.q.load_state_dict(agent.q.state_dict())
+    plain_agent.epsilon = lambda ep: 0.0
+    plain_agent.buffer = agent.buffer
+    assert plain.choose(near, 0, 0) == best
+    for a in range(N_ACTIONS):
+        add(eye[0], a, REWARD_WRONG)
+    assert learner.choose(near, 0, 0) == best  # every action failed here: C's own choice
+
+
+def test_avoid_never_fails_twice_with_a_pair_in_a_state():
+    """In the env, with exact state inputs and greedy C (epsilon 0 from the start): avoid
+    never fails again with a (state, action) it failed with while another action had not
+    failed there; untried, whose greedy C learns slowly, does."""
+    repeats = {}
+    for explore in ("avoid", "untried"):
+        cfg = dataclasses.replace(CFG, epsilon_decay=1, epsilon_end=0.0)
+        agent = DQN(cfg, np.random.default_rng(0))
+        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 60, 0,
+                     explore=explore)  # fmt: skip
+        n, failed, repeats[explore] = len(agent.buffer), {}, 0
+        states, actions = agent.buffer.obs[:n].argmax(1), agent.buffer.action[:n]
+        for state, action, r in zip(states, actions, agent.buffer.reward[:n], strict=True):
+            bad = failed.setdefault(int(state), set())
+            repeats[explore] += int(action) in bad and len(bad) < N_ACTIONS
+            if r == -5:
+                bad.add(int(action))
+    assert repeats["avoid"] == 0 and repeats["untried"] > 0
+
+
 def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
     from wmhri.errors import UsageError
     from wmhri.learn import Settings, from_params

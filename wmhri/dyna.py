@@ -31,7 +31,7 @@ from wmhri.model import MDNConfig, Step, build_world_model, world_model_loss
 from wmhri.optim import Adam
 from wmhri.planning import PlanConfig, planning_policy
 from wmhri.rollout import Observer, run_episodes
-from wmhri.task import N_ACTIONS
+from wmhri.task import N_ACTIONS, REWARD_WRONG
 from wmhri.training import FitConfig, evaluate, fit
 
 # Audit bands, as multiples of the gate's threshold: the first two pass, the rest do not.
@@ -41,8 +41,11 @@ SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
 # How a real step explores, when it does (with C's epsilon): uniform over the actions (DQN's
 # epsilon-greedy), or untried: uniform over the actions no real input of C's near this one
 # took (`KNOWN_RADIUS`), and greedy where every action has been tried nearby, so a failure
-# already seen is not paid for again by a random action
-EXPLORE = ("uniform", "untried")
+# already seen is not paid for again by a random action; avoid: as untried, and a greedy
+# step takes no action that ended a real episode of C's in failure near this input
+# (`KNOWN_RADIUS`) while another action has not: a wrong action's value is exactly its -5,
+# which C's Q-network, among close values, may not yet rank below the others
+EXPLORE = ("uniform", "untried", "avoid")
 
 
 @dataclass(frozen=True)
@@ -258,14 +261,16 @@ class _EnvLearner:
 
     def choose(self, x, state, ep: int) -> int:
         epsilon = self.agent.epsilon(ep)
-        if self.explore == "untried":  # explore among the actions not tried near x, if any
+        if self.explore != "uniform":  # explore among the actions not tried near x, if any
             if self.agent.rng.random() < epsilon:
                 fresh = untried_actions(self.agent.buffer, x)
                 if len(fresh):
                     return int(self.agent.rng.choice(fresh))
             epsilon = 0.0  # the greedy (or planned) action
-        if self.dyna is None or not self.model_ready or self.dyna.act_depth == 0:
-            return int(self.agent.act(x, epsilon)[0])
+        planned = self.dyna is not None and self.model_ready and self.dyna.act_depth > 0
+        if not planned:
+            a = int(self.agent.act(x, epsilon)[0])
+            return avoiding_failures(self.agent, x, a) if self.explore == "avoid" else a
         if self.agent.rng.random() < epsilon:  # explore as C's epsilon-greedy would
             return int(self.agent.rng.integers(0, N_ACTIONS))
         if self.planner is None:  # the online M is trained in place: one planner serves
@@ -369,6 +374,28 @@ def imagine(
     z0 = agent.buffer.sample(n, agent.rng).obs
     rollout(model, z0, choose, dyna.temperature, None, on_step, restart, steps=k)
     return used
+
+
+def failed_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
+    """The actions that ended a real episode in failure (`REWARD_WRONG`) at an input in
+    `buffer` within `KNOWN_RADIUS` of x, in order. One pass over the buffer's inputs."""
+    n = len(buffer)
+    near = ((buffer.obs[:n] - np.asarray(x, np.float32)) ** 2).sum(1) <= KNOWN_RADIUS**2
+    near &= buffer.reward[:n] == REWARD_WRONG
+    return np.unique(buffer.action[:n][near])
+
+
+def avoiding_failures(agent: DQN, x: np.ndarray, greedy: int) -> int:
+    """`greedy`, C's greedy action at x, unless it failed near x (`failed_actions`) while
+    another action did not: then C's best among those."""
+    failed = failed_actions(agent.buffer, x)
+    if greedy not in failed or len(failed) == N_ACTIONS:
+        return greedy
+    with torch.inference_mode():
+        q = agent.q(torch.from_numpy(np.asarray(x, np.float32)[None]).to(agent.device))[0]
+    q = q.cpu().numpy().copy()
+    q[failed] = -np.inf
+    return int(q.argmax())
 
 
 def untried_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:

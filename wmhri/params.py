@@ -122,7 +122,7 @@ SCHEMA: dict[str, Any] = {
         "imagine_epsilon": (float, 0.0, 1.0),
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
-        "explore": (str, ("uniform", "untried")),  # wmhri.dyna.EXPLORE
+        "explore": (str, ("uniform", "untried", "avoid")),  # wmhri.dyna.EXPLORE
         "restarts": (int, 1, 64),
         "imagined_reward": (str, ("class", "expected")),
         "probe_every": (int, 1, None),
