@@ -86,8 +86,9 @@ controller:  # train-controller (C), shared by the sources
   imagine_epsilon: 1.0  # mixed: epsilon of imagined actions (1: random)
   act_plan: 0  # mixed: plan each real action this deep in the online M (0: C's epsilon-greedy)
   act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
-  explore: untried  # real, mixed, baseline: a real step explores among the actions no real
-  #   step of C's near this input took, greedy where all were (uniform: epsilon-greedy)
+  explore: avoid  # real, mixed, baseline: a real step explores among the actions no real
+  #   step of C's near this input took, and acts greedily among those that did not fail
+  #   near it (untried: greedy among all four; uniform: epsilon-greedy)
   restarts: 1  # dream: C's trained (seeds seed, seed + 1, ...); the best inside M is kept
   imagined_reward: class  # dream, mixed: pay C M's likeliest reward class, or expected: its mean
   probe_every: 5

@@ -436,7 +436,7 @@ def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
     with pytest.raises(UsageError, match="--explore applies to the sources with real steps"):
         Settings(source="dream", explore="untried").resolved()
     for source in ("real", "mixed", "baseline"):  # the default, and uniform when asked
-        assert Settings(source=source).resolved().explore == "untried"
+        assert Settings(source=source).resolved().explore == "avoid"
         assert Settings(source=source, explore="uniform").resolved().explore == "uniform"
     assert Settings(source="dream").resolved().explore == "uniform"
     params = {"controller": {"explore": "untried", "sources": {"dream": {}, "real": {}}}}

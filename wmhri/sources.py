@@ -6,10 +6,11 @@ from dataclasses import dataclass
 
 SOURCES = ("real", "dream", "mixed", "baseline")
 # How the sources with real steps explore (`wmhri.dyna.EXPLORE`): among the actions no real
-# step of C's near this input took, greedy where all were. Real solved sooner and no source
-# lost success on two data draws (README, "Untried exploration by default"); a dream's
-# exploration is free and stays uniform.
-EXPLORE_DEFAULT = "untried"
+# step of C's near this input took, greedy where all were (README, "Untried exploration by
+# default"), and a greedy step does not retake an action that failed near the input while
+# another has not (README, "Avoiding a failure seen": mixed and the baseline solved sooner
+# on two data draws); a dream's exploration is free and stays uniform.
+EXPLORE_DEFAULT = "avoid"
 READS_M = ("real", "mixed")  # with the rnn arch these act reading --mdn's h (dream: its M)
 
 
