@@ -1,0 +1,60 @@
+"""The record of real-epsilon-avoid-prereg.md: real-trained C with epsilon over 200 episodes
+against over 50, both exploring with `avoid`, on two data draws, and the pre-registered rule.
+
+    .venv/bin/python scripts/real_epsilon_record.py OUT.json DRAW=RUN_DIR ...
+
+Each RUN_DIR is what `scripts/real_epsilon_arms.sh RUN_DIR` wrote: `real-old/` (epsilon over
+200) and `real-new/` (over 50) with train-controller's `real-N.json` and `eval-N.json` for
+N = 10..14, and `times`.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+from default_record import arm, paired, times
+
+
+def rule(old: dict, new: dict) -> dict:
+    """The pre-registered clauses on one draw."""
+    return {
+        "mean_within_0.2": new["success_mean"] >= old["success_mean"] - 0.002 - 1e-9,
+        "worst_within_1": new["success_worst"] >= old["success_worst"] - 0.01 - 1e-9,
+        "episodes_fewer": new["episodes_to_solve_mean"] < old["episodes_to_solve_mean"],
+    }
+
+
+def main() -> None:
+    out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
+    record, passed = {"draws": {}}, []
+    for draw, folder in draws.items():
+        run = Path(folder)
+        secs = times(run)
+        arms = {
+            a: arm(run / f"real-{a}", "real", secs.get(f"real-{a}", {})) for a in ("old", "new")
+        }
+        row = {
+            **arms,
+            "paired_new_minus_old": paired(arms["new"], arms["old"]),
+            "rule": rule(arms["old"], arms["new"]),
+        }
+        passed.append(all(row["rule"].values()))
+        for a in ("old", "new"):
+            r = arms[a]
+            print(
+                f"{draw} real {a}: {[round(100 * x['success'], 1) for x in r['per_seed']]} "
+                f"mean {100 * r['success_mean']:.1f} worst {100 * r['success_worst']:.1f} "
+                f"episodes {r['episodes_to_solve_mean']:.1f} "
+                f"{[x['episodes_to_solve'] for x in r['per_seed']]} "
+                f"steps {[x['real_steps_to_solve'] for x in r['per_seed']]}"
+            )
+        record["draws"][draw] = row
+    record["epsilon_decay_50_becomes_default"] = all(passed)
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    print("epsilon over 50 becomes real's default:", all(passed))
+
+
+if __name__ == "__main__":
+    main()
