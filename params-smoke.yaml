@@ -113,7 +113,7 @@ controller:  # train-controller (C), shared by the sources
       epsilon_decay: 4
       replay_ratio: 1.0
       epsilon_end: 0.0
-      imagine_until: 0.6  # after this fraction of the episodes, real steps only (1: never)
+      imagine_until: 1.0  # after this fraction of the episodes, real steps only (1: never)
       optimism: -4.9  # an imagined action no real step near a known input took: read as a
       #   failure (0: M's guess; above 0: R-MAX optimism)
       optimism_where: state  # state: only where the imagined input is near a real one; pair: any

@@ -174,7 +174,7 @@ def test_each_imagining_source_takes_its_own_optimism_from_the_file():
     for source in ("real", "baseline"):
         assert "optimism" not in from_params(p, source)
     mixed = Settings(source="mixed").resolved()  # no file: the source's defaults
-    assert (mixed.imagine_until, mixed.optimism, mixed.optimism_where) == (0.6, -4.9, "state")
+    assert (mixed.imagine_until, mixed.optimism, mixed.optimism_where) == (1.0, -4.9, "state")
     assert Settings(source="real").resolved().optimism == 0.0
 
 

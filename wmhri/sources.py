@@ -48,14 +48,15 @@ SOURCE_DEFAULTS = {
     # Mixed treats an imagined action no real step near a known input took as a failure: on
     # two data draws (README, "Pessimism at known inputs by default") that kept C's from
     # losing in the real-only tail what imagination had taught them (a seed at 57.4%
-    # without it); stopping imagination at 0.6 of the episodes then did as well as imagining
-    # to the end, at less than half the time.
+    # without it). Imagination stays on to the end: with `avoid` exploration it did as well
+    # as stopping at 0.6 of the episodes on two data draws (README, "Imagination on to the
+    # end, with avoid"), at about twice the time, and needs no stop chosen by hand.
     "mixed": SourceDefaults(
         episodes=150,
         epsilon_decay=30,
         replay_ratio=1.0,
         epsilon_end=0.0,
-        imagine_until=0.6,
+        imagine_until=1.0,
         **PESSIMISM,
     ),
     # Mixed's matched model-free baseline: its episodes and epsilon schedule, and as many
