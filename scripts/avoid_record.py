@@ -16,41 +16,16 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from default_record import arm, paired, times
-from explore_record import RULED, SOURCES, rule
+from explore_record import draw_rows
 
 
 def main() -> None:
     out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
     record, passed, real_gain = {"draws": {}}, [], []
     for draw, folder in draws.items():
-        run, rows = Path(folder), {}
-        secs = times(run)
-        for source in SOURCES:
-            arms = {a: arm(run / f"{source}-{a}", source, secs.get(f"{source}-{a}", {}))
-                    for a in ("old", "new")}  # fmt: skip
-            rows[source] = {
-                **arms,
-                "paired_new_minus_old": paired(arms["new"], arms["old"]),
-                "time_new_over_old": arms["new"]["seconds_mean"] / arms["old"]["seconds_mean"],
-            }
-            if source in RULED:
-                rows[source]["rule"] = rule(arms["old"], arms["new"])
-                passed.append(all(rows[source]["rule"].values()))
-            if source == "real":
-                real_gain.append(
-                    arms["old"]["episodes_to_solve_mean"] - arms["new"]["episodes_to_solve_mean"]
-                )
-            for a in ("old", "new"):
-                r = arms[a]
-                print(
-                    f"{draw} {source} {a}: "
-                    f"{[round(100 * x['success'], 1) for x in r['per_seed']]} "
-                    f"mean {100 * r['success_mean']:.1f} worst {100 * r['success_worst']:.1f} "
-                    f"episodes {r['episodes_to_solve_mean']:.1f} "
-                    f"{[x['episodes_to_solve'] for x in r['per_seed']]} s {r['seconds_mean']:.1f}"
-                )
-        record["draws"][draw] = rows
+        rows = record["draws"][draw] = draw_rows(draw, folder, passed)
+        old, new = rows["real"]["old"], rows["real"]["new"]
+        real_gain.append(old["episodes_to_solve_mean"] - new["episodes_to_solve_mean"])
     record["real_episodes_saved_mean"] = float(np.mean(real_gain))
     clauses = all(passed) and record["real_episodes_saved_mean"] > 0
     record["avoid_becomes_default"] = clauses

@@ -75,6 +75,32 @@ def paired(a: dict, b: dict) -> dict:
     return {"diffs": d.tolist(), "mean": float(d.mean()), "t95": t_interval(d)}
 
 
+def two_arms(run: Path, source: str) -> dict:
+    """OLD and NEW of one source in a RUN_DIR of `scripts/arms.sh` (`SOURCE-old/`,
+    `SOURCE-new/`, `times`), with NEW's paired success difference and time ratio."""
+    secs = times(run)
+    arms = {a: arm(run / f"{source}-{a}", source, secs.get(f"{source}-{a}", {}))
+            for a in ("old", "new")}  # fmt: skip
+    return {
+        **arms,
+        "paired_new_minus_old": paired(arms["new"], arms["old"]),
+        "time_new_over_old": arms["new"]["seconds_mean"] / arms["old"]["seconds_mean"],
+    }
+
+
+def print_arms(draw: str, source: str, row: dict) -> None:
+    """One line per arm: success per seed, mean, worst, episodes to solve, seconds."""
+    for a in ("old", "new"):
+        r = row[a]
+        print(
+            f"{draw} {source} {a}: "
+            f"{[round(100 * x['success'], 1) for x in r['per_seed']]} "
+            f"mean {100 * r['success_mean']:.2f} worst {100 * r['success_worst']:.1f} "
+            f"episodes {r['episodes_to_solve_mean']:.1f} "
+            f"{[x['episodes_to_solve'] for x in r['per_seed']]} s {r['seconds_mean']:.1f}"
+        )
+
+
 def decide(kind: str, arms: dict[str, dict]) -> dict:
     """The pre-registered rule, clause by clause."""
     if kind == "mixed":

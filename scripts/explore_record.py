@@ -15,7 +15,7 @@ import json
 import sys
 from pathlib import Path
 
-from default_record import arm, paired, times
+from default_record import print_arms, two_arms
 
 SOURCES = ("real", "mixed", "baseline")
 RULED = ("real", "mixed")  # the rule reads these; the baseline is reported either way
@@ -30,33 +30,24 @@ def rule(old: dict, new: dict) -> dict:
     }
 
 
+def draw_rows(draw: str, folder: str, passed: list[bool]) -> dict:
+    """One draw's sources, old against new, each ruled source's verdict appended to
+    `passed`; printed as they come."""
+    rows = {}
+    for source in SOURCES:
+        rows[source] = row = two_arms(Path(folder), source)
+        if source in RULED:
+            row["rule"] = rule(row["old"], row["new"])
+            passed.append(all(row["rule"].values()))
+        print_arms(draw, source, row)
+    return rows
+
+
 def main() -> None:
     out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
     record, passed = {"draws": {}}, []
     for draw, folder in draws.items():
-        run, rows = Path(folder), {}
-        secs = times(run)
-        for source in SOURCES:
-            arms = {a: arm(run / f"{source}-{a}", source, secs.get(f"{source}-{a}", {}))
-                    for a in ("old", "new")}  # fmt: skip
-            rows[source] = {
-                **arms,
-                "paired_new_minus_old": paired(arms["new"], arms["old"]),
-                "time_new_over_old": arms["new"]["seconds_mean"] / arms["old"]["seconds_mean"],
-            }
-            if source in RULED:
-                rows[source]["rule"] = rule(arms["old"], arms["new"])
-                passed.append(all(rows[source]["rule"].values()))
-            for a in ("old", "new"):
-                r = arms[a]
-                print(
-                    f"{draw} {source} {a}: "
-                    f"{[round(100 * x['success'], 1) for x in r['per_seed']]} "
-                    f"mean {100 * r['success_mean']:.1f} worst {100 * r['success_worst']:.1f} "
-                    f"episodes {r['episodes_to_solve_mean']:.1f} "
-                    f"{[x['episodes_to_solve'] for x in r['per_seed']]} s {r['seconds_mean']:.1f}"
-                )
-        record["draws"][draw] = rows
+        record["draws"][draw] = draw_rows(draw, folder, passed)
     record["untried_becomes_default"] = all(passed)
     out.write_text(json.dumps(record, indent=2) + "\n")
     print("untried becomes the default:", all(passed))

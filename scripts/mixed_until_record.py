@@ -13,7 +13,7 @@ import json
 import sys
 from pathlib import Path
 
-from default_record import arm, paired, times
+from default_record import print_arms, two_arms
 
 
 def rule(old: dict, new: dict) -> dict:
@@ -29,27 +29,11 @@ def main() -> None:
     out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
     record, passed, every = {"draws": {}}, [], []
     for draw, folder in draws.items():
-        run = Path(folder)
-        secs = times(run)
-        arms = {
-            a: arm(run / f"mixed-{a}", "mixed", secs.get(f"mixed-{a}", {})) for a in ("old", "new")
-        }
-        row = {
-            **arms,
-            "paired_new_minus_old": paired(arms["new"], arms["old"]),
-            "time_new_over_old": arms["new"]["seconds_mean"] / arms["old"]["seconds_mean"],
-            "rule": rule(arms["old"], arms["new"]),
-        }
+        row = two_arms(Path(folder), "mixed")
+        row["rule"] = rule(row["old"], row["new"])
         passed.append(all(row["rule"].values()))
-        every.append(arms["new"]["success_worst"] >= 1.0)
-        for a in ("old", "new"):
-            r = arms[a]
-            print(
-                f"{draw} mixed {a}: {[round(100 * x['success'], 1) for x in r['per_seed']]} "
-                f"mean {100 * r['success_mean']:.2f} worst {100 * r['success_worst']:.1f} "
-                f"episodes {r['episodes_to_solve_mean']:.1f} "
-                f"{[x['episodes_to_solve'] for x in r['per_seed']]} s {r['seconds_mean']:.1f}"
-            )
+        every.append(row["new"]["success_worst"] >= 1.0)
+        print_arms(draw, "mixed", row)
         record["draws"][draw] = row
     record["imagine_to_the_end_becomes_default"] = all(passed)
     record["to_the_end_100_every_seed_on_every_draw"] = all(every)

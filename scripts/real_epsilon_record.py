@@ -14,7 +14,7 @@ import json
 import sys
 from pathlib import Path
 
-from default_record import arm, paired, times
+from default_record import print_arms, two_arms
 
 
 def rule(old: dict, new: dict) -> dict:
@@ -30,26 +30,12 @@ def main() -> None:
     out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
     record, passed = {"draws": {}}, []
     for draw, folder in draws.items():
-        run = Path(folder)
-        secs = times(run)
-        arms = {
-            a: arm(run / f"real-{a}", "real", secs.get(f"real-{a}", {})) for a in ("old", "new")
-        }
-        row = {
-            **arms,
-            "paired_new_minus_old": paired(arms["new"], arms["old"]),
-            "rule": rule(arms["old"], arms["new"]),
-        }
+        row = two_arms(Path(folder), "real")
+        row["rule"] = rule(row["old"], row["new"])
         passed.append(all(row["rule"].values()))
-        for a in ("old", "new"):
-            r = arms[a]
-            print(
-                f"{draw} real {a}: {[round(100 * x['success'], 1) for x in r['per_seed']]} "
-                f"mean {100 * r['success_mean']:.1f} worst {100 * r['success_worst']:.1f} "
-                f"episodes {r['episodes_to_solve_mean']:.1f} "
-                f"{[x['episodes_to_solve'] for x in r['per_seed']]} "
-                f"steps {[x['real_steps_to_solve'] for x in r['per_seed']]}"
-            )
+        print_arms(draw, "real", row)
+        steps = {a: [x["real_steps_to_solve"] for x in row[a]["per_seed"]] for a in ("old", "new")}
+        print(f"{draw} real steps to solve: {steps}")
         record["draws"][draw] = row
     record["epsilon_decay_50_becomes_default"] = all(passed)
     out.write_text(json.dumps(record, indent=2) + "\n")
