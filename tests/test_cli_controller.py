@@ -441,3 +441,23 @@ def test_dream_optimism_without_transitions_names_what_is_missing():
         recorded_transitions(gone, Path("m.h5"))
     with pytest.raises(UsageError, match="needs --transitions"):
         recorded_transitions(SimpleNamespace(inputs=[]), Path("m.h5"))
+
+
+def test_explore_is_recorded_defaults_to_avoid_and_is_refused_for_a_dream(
+    cli, controllers, tmp_path
+):
+    """train-controller records how its real steps explored: avoid when not given (the
+    default for real, mixed and baseline), what --explore asked otherwise; a dream, whose
+    exploration is free, refuses it in one line and writes nothing."""
+    base = ("train-controller", "--source", "baseline", "--episodes", "6", "--images",
+            controllers["images"], "--vae", controllers["vae"], "--plots", tmp_path)  # fmt: skip
+    for name, extra in (("default", ()), ("untried", ("--explore", "untried"))):
+        out = tmp_path / f"{name}.h5"
+        r = cli(*base, *extra, "--out", out, "--metrics", tmp_path / f"{name}.json")
+        assert r.exit_code == 0, r.output
+        explore = artefacts.read(out, "controller").params["explore"]
+        assert explore == ("avoid" if name == "default" else "untried")
+    out = tmp_path / "dream.h5"
+    r = cli("train-controller", "--source", "dream", "--explore", "avoid", "--out", out)
+    assert r.exit_code == 2 and "--explore applies to the sources with real steps" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
