@@ -77,7 +77,7 @@ controller:  # train-controller (C), shared by the sources
   parallel: 32
   imagined_per_real: 6
   model_epochs: 10
-  model_refit_steps: 0  # M online: at most this many minibatches a refit (0: model_epochs)
+  model_refit_steps: 32  # M online: at most this many minibatches a refit (0: model_epochs)
   model_batch_size: 64  # M online (mixed, real --train-model): minibatch
   model_lr: 0.002  # M online: Adam learning rate
   model_ensemble: 1  # mixed: members of the online M (an ensemble on bootstrap resamples)

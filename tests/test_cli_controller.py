@@ -195,7 +195,8 @@ def test_train_model_writes_the_online_m_with_its_loss_curve(cli, controllers, t
     curve = art["loss_curve"]
     assert curve.shape == (6 * 4, 3) and (curve[:, 0] == np.arange(1, 25)).all()
     assert np.isfinite(curve[:, 1]).all() and curve[-4:, 1].mean() < curve[:4, 1].mean()
-    assert art.params["online"] and art.params["refit_steps"] == 0 and model.cfg.latent == 4
+    # the default cap (32 minibatches) is recorded; these few transitions never reach it
+    assert art.params["online"] and art.params["refit_steps"] == 32 and model.cfg.latent == 4
     dream = cli(
         "dream",
         *("--mdn", model_out, "--vae", controllers["vae"], "--images", controllers["images"]),

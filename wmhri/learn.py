@@ -66,7 +66,10 @@ class Settings:
     imagined_per_real: int = DynaConfig.imagined_per_real  # mixed: imagined updates per step
     imagine_until: float | None = None  # mixed: imagination stops after this (1: never)
     model_epochs: int = DynaConfig.model_epochs  # mixed: epochs of M after each episode
-    model_refit_steps: int = 0  # M online: at most this many minibatches a refit (0: no cap)
+    # M online: at most this many minibatches a refit (0: no cap). 32 binds only once the
+    # data outgrow model_epochs' passes; mixed's C's acted the same at 0.77-0.80x the time
+    # on two draws (README, "A refit capped at 32 by default")
+    model_refit_steps: int = 32
     model_batch_size: int = DynaConfig.model_batch_size  # M online: minibatch
     model_lr: float = DynaConfig.model_lr  # M online: Adam learning rate
     model_ensemble: int = 1  # mixed: members of the online M (2+ for a gate; others ignore)
