@@ -101,6 +101,20 @@ def print_arms(draw: str, source: str, row: dict) -> None:
         )
 
 
+def ruled_draws(source: str, rule) -> tuple[Path, dict, list[bool]]:
+    """The command line `OUT.json DRAW=RUN_DIR ...` of a one-source record: each draw's two
+    arms of `source` (`two_arms`) with `rule(old, new)`'s clauses, printed. Returns OUT, the
+    record so far and each draw's verdict."""
+    out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
+    record, passed = {"draws": {}}, []
+    for draw, folder in draws.items():
+        row = record["draws"][draw] = two_arms(Path(folder), source)
+        row["rule"] = rule(row["old"], row["new"])
+        passed.append(all(row["rule"].values()))
+        print_arms(draw, source, row)
+    return out, record, passed
+
+
 def decide(kind: str, arms: dict[str, dict]) -> dict:
     """The pre-registered rule, clause by clause."""
     if kind == "mixed":

@@ -9,10 +9,8 @@ Each RUN_DIR is what `scripts/mixed_refit_arms.sh RUN_DIR` wrote.
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
-from default_record import print_arms, two_arms
+from default_record import ruled_draws
 
 
 def rule(old: dict, new: dict) -> dict:
@@ -26,15 +24,9 @@ def rule(old: dict, new: dict) -> dict:
 
 
 def main() -> None:
-    out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
-    record, passed = {"draws": {}}, []
-    for draw, folder in draws.items():
-        row = two_arms(Path(folder), "mixed")
-        row["rule"] = rule(row["old"], row["new"])
-        passed.append(all(row["rule"].values()))
-        print_arms(draw, "mixed", row)
+    out, record, passed = ruled_draws("mixed", rule)
+    for draw, row in record["draws"].items():
         print(f"{draw} time new/old: {row['time_new_over_old']:.2f}")
-        record["draws"][draw] = row
     record["refit_cap_32_becomes_default"] = all(passed)
     out.write_text(json.dumps(record, indent=2) + "\n")
     print("a refit capped at 32 becomes the default:", all(passed))

@@ -10,10 +10,8 @@ Each RUN_DIR is what `scripts/mixed_until_arms.sh RUN_DIR` wrote.
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
-from default_record import print_arms, two_arms
+from default_record import ruled_draws
 
 
 def rule(old: dict, new: dict) -> dict:
@@ -26,15 +24,8 @@ def rule(old: dict, new: dict) -> dict:
 
 
 def main() -> None:
-    out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
-    record, passed, every = {"draws": {}}, [], []
-    for draw, folder in draws.items():
-        row = two_arms(Path(folder), "mixed")
-        row["rule"] = rule(row["old"], row["new"])
-        passed.append(all(row["rule"].values()))
-        every.append(row["new"]["success_worst"] >= 1.0)
-        print_arms(draw, "mixed", row)
-        record["draws"][draw] = row
+    out, record, passed = ruled_draws("mixed", rule)
+    every = [row["new"]["success_worst"] >= 1.0 for row in record["draws"].values()]
     record["imagine_to_the_end_becomes_default"] = all(passed)
     record["to_the_end_100_every_seed_on_every_draw"] = all(every)
     out.write_text(json.dumps(record, indent=2) + "\n")

@@ -11,10 +11,8 @@ N = 10..14, and `times`.
 from __future__ import annotations
 
 import json
-import sys
-from pathlib import Path
 
-from default_record import print_arms, two_arms
+from default_record import ruled_draws
 
 
 def rule(old: dict, new: dict) -> dict:
@@ -27,16 +25,10 @@ def rule(old: dict, new: dict) -> dict:
 
 
 def main() -> None:
-    out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
-    record, passed = {"draws": {}}, []
-    for draw, folder in draws.items():
-        row = two_arms(Path(folder), "real")
-        row["rule"] = rule(row["old"], row["new"])
-        passed.append(all(row["rule"].values()))
-        print_arms(draw, "real", row)
+    out, record, passed = ruled_draws("real", rule)
+    for draw, row in record["draws"].items():
         steps = {a: [x["real_steps_to_solve"] for x in row[a]["per_seed"]] for a in ("old", "new")}
         print(f"{draw} real steps to solve: {steps}")
-        record["draws"][draw] = row
     record["epsilon_decay_50_becomes_default"] = all(passed)
     out.write_text(json.dumps(record, indent=2) + "\n")
     print("epsilon over 50 becomes real's default:", all(passed))

@@ -380,8 +380,7 @@ def failed_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
     """The actions that ended a real episode in failure (`REWARD_WRONG`) at an input in
     `buffer` within `KNOWN_RADIUS` of x, in order. One pass over the buffer's inputs."""
     n = len(buffer)
-    near = ((buffer.obs[:n] - np.asarray(x, np.float32)) ** 2).sum(1) <= KNOWN_RADIUS**2
-    near &= buffer.reward[:n] == REWARD_WRONG
+    near = _near(buffer, x) & (buffer.reward[:n] == REWARD_WRONG)
     return np.unique(buffer.action[:n][near])
 
 
@@ -401,9 +400,13 @@ def avoiding_failures(agent: DQN, x: np.ndarray, greedy: int) -> int:
 def untried_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
     """The actions that no real input in `buffer` within `KNOWN_RADIUS` of x took, in order
     (every action while the buffer is empty). One pass over the buffer's inputs."""
-    n = len(buffer)
-    near = ((buffer.obs[:n] - np.asarray(x, np.float32)) ** 2).sum(1) <= KNOWN_RADIUS**2
-    return np.setdiff1d(np.arange(N_ACTIONS), buffer.action[:n][near])
+    return np.setdiff1d(np.arange(N_ACTIONS), buffer.action[: len(buffer)][_near(buffer, x)])
+
+
+def _near(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
+    """(len(buffer),) bool: the buffer's real inputs within `KNOWN_RADIUS` of x."""
+    d = buffer.obs[: len(buffer)] - np.asarray(x, np.float32)
+    return (d**2).sum(1) <= KNOWN_RADIUS**2
 
 
 def untried(
