@@ -381,11 +381,12 @@ def test_avoid_never_greedily_repeats_a_failure_near_the_input():
     from wmhri.task import REWARD_PICK, REWARD_WRONG
 
     eye = np.eye(N_STATES, dtype=np.float32)
+    torch.manual_seed(0)  # C's weights, and so its ranking of the actions
     learner, agent = _explorer("avoid")
     agent.epsilon = lambda ep: 0.0  # greedy steps only
-    q = agent.q(torch.from_numpy(eye[:1]))[0].detach().numpy()
-    best, second = np.argsort(-q)[:2]
     near = eye[0] + 0.5 * KNOWN_RADIUS / N_STATES
+    q = agent.q(torch.from_numpy(near[None]))[0].detach().numpy()  # C's ranking where it acts
+    best, second = np.argsort(-q)[:2]
 
     def add(x, a, r):
         agent.buffer.add(x, np.array([a]), np.array([r]), x, np.array([float(r == -5)]))
