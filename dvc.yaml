@@ -382,6 +382,7 @@ stages:
         - controller.act_plan
         - controller.act_plan_samples
         - controller.explore
+        - controller.input_noise
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -462,6 +463,7 @@ stages:
         - controller.act_plan
         - controller.act_plan_samples
         - controller.explore
+        - controller.input_noise
         - controller.restarts
         - controller.imagined_reward
         - controller.probe_every
@@ -544,6 +546,7 @@ stages:
       - controller.act_plan
       - controller.act_plan_samples
       - controller.explore
+      - controller.input_noise
       - controller.restarts
       - controller.imagined_reward
       - controller.probe_every

@@ -89,6 +89,8 @@ controller:  # train-controller (C), shared by the sources
   explore: avoid  # real, mixed, baseline: a real step explores among the actions no real
   #   step of C's near this input took, and acts greedily among those that did not fail
   #   near it (untried: greedy among all four; uniform: epsilon-greedy)
+  input_noise: 0.0  # real, mixed, baseline: C learns from mu + this x V's posterior sd x N(0, 1)
+  #   per stored real input, drawn afresh each minibatch (0: V's mean latent alone)
   restarts: 1  # dream: C's trained (seeds seed, seed + 1, ...); the best inside M is kept
   imagined_reward: class  # dream, mixed: pay C M's likeliest reward class, or expected: its mean
   probe_every: 5

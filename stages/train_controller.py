@@ -33,7 +33,7 @@ from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
 from wmhri.rnn import ARCHS
 from wmhri.runtime import resolve_device, seed_everything, set_threads
-from wmhri.sources import EXPLORE_DEFAULT, READS_M, SOURCE_DEFAULTS, SOURCES
+from wmhri.sources import EXPLORE_DEFAULT, INPUT_NOISE_DEFAULT, READS_M, SOURCE_DEFAULTS, SOURCES
 
 S = Settings()  # the defaults, in one place
 AUDIT_COLUMNS = ["episode", *BAND_NAMES]
@@ -207,6 +207,15 @@ def command(
             "and a greedy step takes no action that failed within that distance while "
             "another did not) or uniform (DQN's epsilon-greedy) "
             f"[default: {EXPLORE_DEFAULT}; dream: uniform]."
+        ),
+    ] = None,
+    input_noise: Annotated[
+        float | None,
+        typer.Option(
+            help="Real, mixed and baseline: C learns from each stored real input drawn "
+            "afresh from V's posterior, mu + this x sigma x N(0, 1) per minibatch (mixed's "
+            "imagined rollouts start from such draws too; 0: V's mean latent alone) "
+            f"[default: {INPUT_NOISE_DEFAULT:g}; dream: 0]."
         ),
     ] = None,
     imagined_reward: Annotated[

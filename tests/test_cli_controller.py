@@ -6,6 +6,7 @@ from conftest import weights_differ
 
 from wmhri import artefacts, checkpoints
 from wmhri.controller import ControllerConfig, QNet, load_controller
+from wmhri.sources import INPUT_NOISE_DEFAULT
 
 
 def _evaluate(cli, c, controller, out, *extra):
@@ -442,6 +443,27 @@ def test_dream_optimism_without_transitions_names_what_is_missing():
         recorded_transitions(gone, Path("m.h5"))
     with pytest.raises(UsageError, match="needs --transitions"):
         recorded_transitions(SimpleNamespace(inputs=[]), Path("m.h5"))
+
+
+def test_input_noise_is_recorded_reaches_c_and_is_refused_for_a_dream(cli, controllers, tmp_path):
+    """train-controller records the input noise its C learnt with (the default when not
+    given) and it changes what C learns; a dream, whose inputs are M's draws, refuses it in
+    one line and writes nothing."""
+    base = ("train-controller", "--source", "baseline", "--episodes", "60", "--images",
+            controllers["images"], "--vae", controllers["vae"], "--plots", tmp_path)  # fmt: skip
+    q = {}
+    for name, extra in (("default", ()), ("noisy", ("--input-noise", "0.5"))):
+        out = tmp_path / f"{name}.h5"
+        r = cli(*base, *extra, "--out", out, "--metrics", tmp_path / f"{name}.json")
+        assert r.exit_code == 0, r.output
+        art = artefacts.read(out, "controller")
+        assert art.params["input_noise"] == (INPUT_NOISE_DEFAULT if name == "default" else 0.5)
+        q[name] = load_controller(out)[0]
+    assert INPUT_NOISE_DEFAULT != 0.5 and weights_differ(q["default"], q["noisy"])
+    out = tmp_path / "dream.h5"
+    r = cli("train-controller", "--source", "dream", "--input-noise", "0.5", "--out", out)
+    assert r.exit_code == 2 and "--input-noise applies to the sources with real steps" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
 
 
 def test_explore_is_recorded_defaults_to_avoid_and_is_refused_for_a_dream(

@@ -50,6 +50,43 @@ def test_replay_buffer_wraps_and_samples_typed_batches():
     assert torch.equal(batch.next_obs[:, 0], batch.obs[:, 0] + 1)  # rows stay aligned
 
 
+def test_input_noise_draws_each_input_from_vs_posterior_around_its_mean():
+    """With noise, a sampled input is mu + noise * sd * N(0, 1) for its own row's sd (a row
+    stored without sd stays exact), next inputs are never drawn, noise 0 gives the stored
+    means, and the same rng gives the same draws."""
+    buf = ReplayBuffer(capacity=4, obs_dim=2)
+    buf.add(np.zeros(2), np.array([0]), np.array([0.0]), np.full(2, 7.0), np.array([0.0]),
+            obs_sd=np.array([1.0, 2.0]))  # fmt: skip
+    buf.add(np.full(2, 5.0), np.array([1]), np.array([0.0]), np.full(2, 7.0), np.array([0.0]))
+    b = buf.sample(40_000, np.random.default_rng(0), noise=0.5)
+    drawn = b.obs[b.action == 0].numpy()
+    assert np.allclose(drawn.mean(0), 0.0, atol=0.03)
+    assert np.allclose(drawn.std(0), [0.5, 1.0], rtol=0.03)
+    assert torch.all(b.obs[b.action == 1] == 5.0) and torch.all(b.next_obs == 7.0)
+    exact = buf.sample(100, np.random.default_rng(0))
+    assert torch.all((exact.obs == 0.0) | (exact.obs == 5.0))
+    again = buf.sample(40_000, np.random.default_rng(0), noise=0.5)
+    assert torch.equal(again.obs, b.obs)
+
+
+def test_a_dqn_learns_from_noisy_inputs_only_when_told():
+    """DQN.sample (its updates' minibatches, and mixed's imagined starts) draws with the
+    config's input_noise; at 0 it reads the stored means."""
+    obs = np.random.default_rng(1).normal(size=(50, N_STATES)).astype(np.float32)
+    drawn = {}
+    for noise in (0.0, 0.5):
+        cfg = dataclasses.replace(STATE_CFG, input_noise=noise, learning_starts=10**9)
+        agent = DQN(cfg, np.random.default_rng(0))
+        agent.observe(obs, np.zeros(50, np.int64), np.zeros(50), obs, np.zeros(50),
+                      np.full_like(obs, 0.2))  # fmt: skip
+        batch = agent.sample(20)
+        drawn[noise] = batch.obs
+        stored = torch.from_numpy(obs)
+        assert all(any(torch.equal(row, o) for o in stored) for row in batch.next_obs)
+    assert all(any(torch.equal(row, o) for o in stored) for row in drawn[0.0])
+    assert not any(any(torch.equal(row, o) for o in stored) for row in drawn[0.5])
+
+
 def test_replay_buffer_adds_batches():
     buf = ReplayBuffer(capacity=10, obs_dim=3)
     buf.add(np.zeros((4, 3)), np.arange(4), np.ones(4), np.ones((4, 3)), np.zeros(4))

@@ -1,6 +1,7 @@
 """Mixed learning with a gate: imagined transitions M's members disagree on are not learnt."""
 
 import dataclasses
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -12,7 +13,7 @@ from wmhri.ensemble import EnsembleStep
 from wmhri.env import HRIPickPlaceEnv
 from wmhri.known import KnownInputs
 from wmhri.model import REWARDS, MDNConfig, Step
-from wmhri.rollout import Observer
+from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.task import N_ACTIONS, N_STATES
 from wmhri.training import FitConfig
 
@@ -369,6 +370,30 @@ def test_untried_exploration_never_pays_twice_for_a_failure_in_a_state():
             seen.add(int(action))
         assert sum(len(t) == N_ACTIONS for t in tried.values()) >= 3  # states fully tried
     assert retried["untried"] == 0 and retried["uniform"] > 10
+
+
+def test_a_real_step_stores_its_inputs_posterior_sd_only_for_input_noise():
+    """The env learner keeps each stored input's sd as the observer gives it (V's posterior),
+    for input_noise's draws; without noise it stores none, so the run is as before."""
+    observer = Observer()
+    observer.input_sd = lambda logvar: np.full(N_STATES, 0.3, np.float32)
+    for noise in (0.0, 0.5):
+        agent = DQN(dataclasses.replace(CFG, input_noise=noise), np.random.default_rng(0))
+        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), observer, 20, 0)
+        n = len(agent.buffer)
+        assert n > 20 and np.all(agent.buffer.obs_sd[:n] == (0.3 if noise else 0.0))
+
+
+def test_the_recurrent_observer_draws_no_noise_on_ms_state():
+    """[z, h]: z's sd is V's exp(logvar / 2), h's is 0 (M's state is no draw of V's); a
+    one-hot state has none."""
+    base = Observer()
+    base.vae, base.dim = object(), 2  # a V's latent of 2, as far as input_sd reads it
+    model = SimpleNamespace(memory=3, initial_state=lambda n: torch.zeros(n, 3))
+    rec = RecurrentObserver(base, model)
+    sd = rec.input_sd(np.array([np.log(0.25), 0.0, 0.0, 0.0, 0.0], np.float32))
+    assert np.allclose(sd, [0.5, 1.0, 0.0, 0.0, 0.0])
+    assert np.all(Observer().input_sd(np.zeros(N_STATES)) == 0.0)
 
 
 def test_avoid_never_greedily_repeats_a_failure_near_the_input():

@@ -44,6 +44,11 @@ def test_cli_defaults_equal_params_yaml(command, section):
             for source in ("real", "mixed", "baseline"):  # a dream's stays uniform
                 assert Settings(source=source).resolved().explore == value, source
             continue
+        if (section, key) == ("controller", "input_noise"):  # likewise (a dream's is 0)
+            assert defaults[key] is None
+            for source in ("real", "mixed", "baseline"):
+                assert Settings(source=source).resolved().input_noise == value, source
+            continue
         assert defaults[key] == value, f"{command} --{key}: {defaults[key]} != {value}"
     if section != "evaluate":  # evaluation seeds its runs apart from training
         assert defaults["seed"] == PARAMS["seed"]

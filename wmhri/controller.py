@@ -36,6 +36,9 @@ class ControllerConfig:
     epsilon_start: float = 1.0  # exploration at the first episode
     epsilon_end: float = 0.0  # exploration after the decay
     epsilon_decay: int = 200  # episodes over which epsilon decays linearly
+    # V's own posterior noise on the real inputs a minibatch reads: each draws
+    # x = mu + input_noise * sigma * N(0, 1), sigma V's for that image (0: mu alone)
+    input_noise: float = 0.0
 
 
 class Transitions(NamedTuple):
@@ -49,10 +52,12 @@ class Transitions(NamedTuple):
 
 
 class ReplayBuffer:
-    """A ring buffer over preallocated arrays."""
+    """A ring buffer over preallocated arrays. Each input may keep V's posterior standard
+    deviation (`obs_sd`, 0 where none was given), for `sample`'s noise."""
 
     def __init__(self, capacity: int, obs_dim: int) -> None:
         self.obs = np.zeros((capacity, obs_dim), np.float32)
+        self.obs_sd = np.zeros((capacity, obs_dim), np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), np.float32)
         self.action = np.zeros(capacity, np.int64)
         self.reward = np.zeros(capacity, np.float32)
@@ -69,22 +74,32 @@ class ReplayBuffer:
         reward: np.ndarray,
         next_obs: np.ndarray,
         done: np.ndarray,
+        obs_sd: np.ndarray | None = None,
     ) -> None:
-        """Store a batch of transitions (leading axis B; a single one is B = 1)."""
+        """Store a batch of transitions (leading axis B; a single one is B = 1), with V's
+        posterior standard deviation of each input if given."""
         obs = np.atleast_2d(obs)
         idx = (self._next + np.arange(len(obs))) % self.capacity
         self.obs[idx], self.next_obs[idx] = obs, np.atleast_2d(next_obs)
+        self.obs_sd[idx] = 0.0 if obs_sd is None else np.atleast_2d(obs_sd)
         self.action[idx], self.reward[idx], self.done[idx] = action, reward, done
         self._next = int((self._next + len(obs)) % self.capacity)
         self.size = min(self.capacity, self.size + len(obs))
 
-    def sample(self, n: int, rng: np.random.Generator) -> Transitions:
+    def sample(self, n: int, rng: np.random.Generator, noise: float = 0.0) -> Transitions:
+        """n transitions drawn with replacement; with `noise`, each input is drawn from V's
+        posterior around it, mu + noise * sd * N(0, 1) (next inputs stay V's means)."""
         idx = rng.integers(0, self.size, n)
+        obs = self.obs[idx]
+        if noise > 0:
+            draw = rng.standard_normal(obs.shape).astype(np.float32)
+            obs = obs + np.float32(noise) * self.obs_sd[idx] * draw
         return Transitions(
+            torch.from_numpy(obs),
             *(
                 torch.from_numpy(a[idx])
-                for a in (self.obs, self.action, self.reward, self.next_obs, self.done)
-            )
+                for a in (self.action, self.reward, self.next_obs, self.done)
+            ),
         )
 
 
@@ -154,15 +169,21 @@ class DQN:
         actions[explore] = self.rng.integers(0, N_ACTIONS, int(explore.sum()))
         return actions
 
-    def observe(self, obs, action, reward, next_obs, done) -> None:
-        """Store transitions, then take the updates the replay ratio owes."""
-        self.buffer.add(obs, action, reward, next_obs, done)
+    def observe(self, obs, action, reward, next_obs, done, obs_sd=None) -> None:
+        """Store transitions (with V's posterior sd of each input, for `input_noise`), then
+        take the updates the replay ratio owes."""
+        self.buffer.add(obs, action, reward, next_obs, done, obs_sd)
         if len(self.buffer) < self.cfg.learning_starts:
             return
         self._owed += self.cfg.replay_ratio * len(np.atleast_1d(action))
         while self._owed >= 1:
             self._owed -= 1
-            self.update(self.buffer.sample(self.cfg.batch_size, self.rng))
+            self.update(self.sample())
+
+    def sample(self, n: int | None = None) -> Transitions:
+        """A minibatch from the replay (`batch_size` by default), its inputs drawn with
+        `input_noise`."""
+        return self.buffer.sample(n or self.cfg.batch_size, self.rng, self.cfg.input_noise)
 
     def update(self, batch: Transitions) -> float:
         """One gradient step of the Huber TD loss (the batch may live on the CPU)."""

@@ -219,7 +219,17 @@ def train_in_env(
         raise ValueError(f"explore must be one of {EXPLORE}, got {explore!r}")
     index = None if known is None else KnownInputs(*known)  # once: M's data can be many
     learner = _EnvLearner(
-        agent, online, dyna, episodes, Curve(), probe, probe_every, fixed, index, explore
+        agent,
+        online,
+        dyna,
+        episodes,
+        Curve(),
+        probe,
+        probe_every,
+        fixed,
+        index,
+        explore,
+        getattr(observer, "input_sd", np.zeros_like),
     )
     rec = run_episodes(
         env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar
@@ -244,6 +254,7 @@ class _EnvLearner:
     fixed: Dynamics | None = None  # trained dynamics to imagine in, instead of `online`'s M
     known: KnownInputs | None = None  # the inputs and actions `fixed` learnt from
     explore: str = "uniform"  # how a real step explores (`EXPLORE`)
+    input_sd: Callable = np.zeros_like  # V's logvar -> each input's posterior sd (observer's)
     episode: int = 0  # real episodes finished
     model_ready: bool = False  # M can be imagined in: trained once, or a fixed M past warm-up
     imagined: int = 0  # imagined transitions learnt from
@@ -287,7 +298,8 @@ class _EnvLearner:
         return self.planner(x)
 
     def on_step(self, x, lv, a, r, x2, term) -> None:
-        self.agent.observe(x, a, r, x2, float(term))
+        sd = self.input_sd(lv) if self.agent.cfg.input_noise > 0 else None
+        self.agent.observe(x, a, r, x2, float(term), sd)
         if self.online is not None:
             self.online.add(x, lv, a, r, x2, term)
         if self.model_ready and self.imagining(self.episode):
@@ -328,8 +340,9 @@ def imagine(
     known: KnownInputs | None = None,
 ) -> int:
     """Dyna planning: imagined rollouts of `horizon` steps from real latents in the replay
-    buffer, each step one DQN update. Rolling on past the first step reaches states that
-    real experience rarely shows (those after rarer gestures). Actions are random at
+    buffer (drawn with C's `input_noise`), each step one DQN update. Rolling on past the
+    first step reaches states that real experience rarely shows (those after rarer
+    gestures). Actions are random at
     `epsilon` 1, else epsilon-greedy in C. With a `gate`, only the rows it passes are learnt
     from, and the others restart from real latents. `dyna.reward` "expected" pays each
     imagined step M's expected reward in place of its likeliest class. `known`: what
@@ -366,12 +379,12 @@ def imagine(
         used += len(batch.obs)
 
     def restart(i: int, out: Step) -> torch.Tensor:
-        fresh = torch.from_numpy(agent.buffer.sample(n, agent.rng).obs.numpy())
+        fresh = agent.sample(n).obs
         if (i + 1) % dyna.horizon == 0 and i + 1 < k:  # a new rollout from real latents
-            return agent.buffer.sample(n, agent.rng).obs
+            return agent.sample(n).obs
         return torch.where((out.done | out_of_gate | new)[:, None], fresh, out.z.clone())
 
-    z0 = agent.buffer.sample(n, agent.rng).obs
+    z0 = agent.sample(n).obs
     rollout(model, z0, choose, dyna.temperature, None, on_step, restart, steps=k)
     return used
 

@@ -34,7 +34,14 @@ from wmhri.params import SEED_MAX, check_options
 from wmhri.rnn import RECURRENT, RecurrentM, WithState
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.runtime import seed_everything
-from wmhri.sources import EXPLORE_DEFAULT, READS_M, SOURCE_DEFAULTS, SOURCES, SourceDefaults
+from wmhri.sources import (
+    EXPLORE_DEFAULT,
+    INPUT_NOISE_DEFAULT,
+    READS_M,
+    SOURCE_DEFAULTS,
+    SOURCES,
+    SourceDefaults,
+)
 from wmhri.tasks import get_task
 from wmhri.training import FitConfig
 from wmhri.vision import VAE
@@ -81,6 +88,7 @@ class Settings:
     optimism: float | None = None  # mixed, dream: reward for an untried pair (0: off)
     optimism_where: str | None = None  # untried anywhere, or at known inputs
     explore: str | None = None  # real, mixed, baseline: a real step's exploration (EXPLORE)
+    input_noise: float | None = None  # real, mixed, baseline: V's posterior noise on C's inputs
     train_model: bool = False  # real: also grow M online, as the paper did
     restarts: int = 1  # dream: C's trained (seeds seed, seed + 1, ...); the best in M is kept
     imagined_reward: str = DreamConfig.reward  # dream, mixed: M's likeliest class, or its mean
@@ -106,6 +114,12 @@ class Settings:
                 f"--explore applies to the sources with real steps (real, mixed, baseline); "
                 f"a dream's exploration is free: leave --explore out, got {self.explore!r}"
             )
+        if self.input_noise not in (None, 0) and self.source == "dream":
+            raise UsageError(
+                f"--input-noise applies to the sources with real steps (real, mixed, "
+                f"baseline): a dream's inputs are M's draws, with no V posterior to draw "
+                f"from; leave --input-noise out, got {self.input_noise:g}"
+            )
         if self.imagined_reward != "class" and self.source not in IMAGINES:
             raise UsageError(
                 f"--imagined-reward applies to --source dream and mixed only (what an "
@@ -117,6 +131,9 @@ class Settings:
         if s.explore is None:  # a dream explores for free, uniformly
             explore = "uniform" if s.source == "dream" else EXPLORE_DEFAULT
             s = dataclasses.replace(s, explore=explore)
+        if s.input_noise is None:
+            noise = 0.0 if s.source == "dream" else INPUT_NOISE_DEFAULT
+            s = dataclasses.replace(s, input_noise=noise)
         per_source = tuple(f.name for f in dataclasses.fields(SourceDefaults))
         check_options("source", **{k: getattr(s, k) for k in per_source})
         skip = {*per_source, "source", "seed", "train_model"}
@@ -148,6 +165,7 @@ class Settings:
             target_every=self.target_every,
             epsilon_decay=self.epsilon_decay,
             epsilon_end=self.epsilon_end,
+            input_noise=self.input_noise or 0.0,
         )
 
 
@@ -156,9 +174,10 @@ def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
     `optimism` and `optimism_where` live in the entries of the sources that imagine (dream
     and mixed, each its own), `imagine_until` in mixed's. `controller.restarts` is the
-    dream source's alone, `controller.explore` the sources' with real steps,
+    dream source's alone, `controller.explore` and `controller.input_noise` the sources' with
+    real steps,
     `controller.imagined_reward` the sources' that imagine."""
-    skip = {"sources", "explore"} if source == "dream" else {"sources", "restarts"}
+    skip = {"sources", "explore", "input_noise"} if source == "dream" else {"sources", "restarts"}
     if source not in IMAGINES:
         skip.add("imagined_reward")
     shared = {k: v for k, v in params["controller"].items() if k not in skip}

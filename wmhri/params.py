@@ -123,6 +123,7 @@ SCHEMA: dict[str, Any] = {
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
         "explore": (str, ("uniform", "untried", "avoid")),  # wmhri.dyna.EXPLORE
+        "input_noise": (float, 0.0, None),  # a scale of V's posterior sd (0: V's mean)
         "restarts": (int, 1, 64),
         "imagined_reward": (str, ("class", "expected")),
         "probe_every": (int, 1, None),

@@ -51,6 +51,12 @@ class Observer:
         mu, logvar = encode(self.vae, np.asarray(obs)[None])
         return mu[0], logvar[0]
 
+    def input_sd(self, logvar: np.ndarray) -> np.ndarray:
+        """V's posterior standard deviation of each input dimension (0 for a one-hot state)."""
+        if self.vae is None:
+            return np.zeros_like(logvar)
+        return np.exp(0.5 * np.asarray(logvar, np.float32))
+
     def reset(self) -> None:
         """A new episode starts (nothing to forget here)."""
 
@@ -79,6 +85,11 @@ class RecurrentObserver:
         self._z = z
         h = self._h[0].cpu().numpy()
         return np.concatenate([z, h]), np.concatenate([logvar, np.zeros_like(h)])
+
+    def input_sd(self, logvar: np.ndarray) -> np.ndarray:
+        """V's posterior sd for z's dimensions; 0 for h's (M's state is no draw of V's)."""
+        z = self.base.input_sd(logvar[: self.base.dim])
+        return np.concatenate([z, np.zeros(self.dim - self.base.dim, np.float32)])
 
     @torch.inference_mode()
     def advance(self, action: int) -> None:

@@ -11,6 +11,10 @@ SOURCES = ("real", "dream", "mixed", "baseline")
 # another has not (README, "Avoiding a failure seen": mixed and the baseline solved sooner
 # on two data draws); a dream's exploration is free and stays uniform.
 EXPLORE_DEFAULT = "avoid"
+# The scale of V's posterior noise on the real inputs C learns from (`ControllerConfig.
+# input_noise`; 0: V's mean latent alone) for the sources with real steps; a dream's inputs
+# are M's draws, with no V posterior to draw from.
+INPUT_NOISE_DEFAULT = 0.0
 READS_M = ("real", "mixed")  # with the rnn arch these act reading --mdn's h (dream: its M)
 
 
