@@ -11,11 +11,11 @@ and `eval-N.json` for N = 10..14, and `times`.
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
 import numpy as np
+from default_record import write_verdict
 from explore_record import draw_rows
 
 
@@ -28,10 +28,9 @@ def main() -> None:
         real_gain.append(old["episodes_to_solve_mean"] - new["episodes_to_solve_mean"])
     record["real_episodes_saved_mean"] = float(np.mean(real_gain))
     clauses = all(passed) and record["real_episodes_saved_mean"] > 0
-    record["avoid_becomes_default"] = clauses
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print("real episodes saved, mean over draws:", record["real_episodes_saved_mean"])
-    print("avoid becomes the default:", clauses)
+    shown = [("real episodes saved, mean over draws", record["real_episodes_saved_mean"])]
+    write_verdict(out, record, "avoid_becomes_default", clauses,
+                  [*shown, ("avoid becomes the default", clauses)])  # fmt: skip
 
 
 if __name__ == "__main__":

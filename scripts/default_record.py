@@ -32,6 +32,15 @@ ARMS = {
 SOURCE = {"mixed": "mixed", "dream": "dream", "draw3": "mixed"}
 
 
+def write_verdict(out: Path, record: dict, key: str, verdict: bool, shown: list) -> None:
+    """Set the record's verdict `key`, write it as JSON to `out`, and print each
+    (label, value) of `shown`, the verdict last."""
+    record[key] = verdict
+    out.write_text(json.dumps(record, indent=2) + "\n")
+    for label, value in shown:
+        print(f"{label}:", value)
+
+
 def times(run: Path) -> dict[str, dict[int, float]]:
     """{arm: {seed: seconds}} from the run's `times` file."""
     out: dict[str, dict[int, float]] = {}

@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from default_record import print_arms, two_arms
+from default_record import print_arms, two_arms, write_verdict
 from explore_record import rule
 
 SOURCES = ("real", "mixed", "baseline")  # every one is ruled
@@ -46,10 +46,9 @@ def fresh(out: Path, draws: dict[str, str]) -> None:
     record["success_gain_mean"] = {s: float(np.mean(v)) for s, v in gain.items()}
     g = record["success_gain_mean"]
     verdict = all(passed) and g["baseline"] > 0 and g["real"] >= -1e-9
-    record["input_noise_for_real_and_baseline"] = verdict
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print("success gain, mean over draws:", g)
-    print("input noise 0.5 becomes real's and the baseline's default:", verdict)
+    label = "input noise 0.5 becomes real's and the baseline's default"
+    shown = [("success gain, mean over draws", g), (label, verdict)]
+    write_verdict(out, record, "input_noise_for_real_and_baseline", verdict, shown)
 
 
 def _arms(folder: str, source: str) -> dict:
@@ -84,10 +83,9 @@ def main() -> None:
                 saved[source].append(old["episodes_to_solve_mean"] - new["episodes_to_solve_mean"])
     record["episodes_saved_mean"] = {s: float(np.mean(v)) for s, v in saved.items()}
     verdict = all(passed) and all(v > 0 for v in record["episodes_saved_mean"].values())
-    record["input_noise_becomes_default"] = verdict
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print("episodes saved, mean over draws:", record["episodes_saved_mean"])
-    print("input noise 0.5 becomes the default:", verdict)
+    shown = [("episodes saved, mean over draws", record["episodes_saved_mean"])]
+    shown.append(("input noise 0.5 becomes the default", verdict))
+    write_verdict(out, record, "input_noise_becomes_default", verdict, shown)
 
 
 if __name__ == "__main__":
