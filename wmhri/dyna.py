@@ -342,12 +342,11 @@ def imagine(
     """Dyna planning: imagined rollouts of `horizon` steps from real latents in the replay
     buffer (drawn with C's `input_noise`), each step one DQN update. Rolling on past the
     first step reaches states that real experience rarely shows (those after rarer
-    gestures). Actions are random at
-    `epsilon` 1, else epsilon-greedy in C. With a `gate`, only the rows it passes are learnt
-    from, and the others restart from real latents. `dyna.reward` "expected" pays each
-    imagined step M's expected reward in place of its likeliest class. `known`: what
-    optimism counts as tried (default C's replay buffer). Returns the transitions learnt
-    from.
+    gestures). Actions are random at `epsilon` 1, else epsilon-greedy in C. With a `gate`,
+    only the rows it passes are learnt from, and the others restart from real latents.
+    `dyna.reward` "expected" pays each imagined step M's expected reward in place of its
+    likeliest class. `known`: what optimism counts as tried (default C's replay buffer).
+    Returns the transitions learnt from.
     """
     n, k = agent.cfg.batch_size, dyna.imagined_per_real
     used = 0

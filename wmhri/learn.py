@@ -174,9 +174,8 @@ def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
     `optimism` and `optimism_where` live in the entries of the sources that imagine (dream
     and mixed, each its own), `imagine_until` in mixed's. `controller.restarts` is the
-    dream source's alone, `controller.explore` and `controller.input_noise` the sources' with
-    real steps,
-    `controller.imagined_reward` the sources' that imagine."""
+    dream source's alone, `controller.explore` and `controller.input_noise` the sources'
+    with real steps, `controller.imagined_reward` the sources' that imagine."""
     skip = {"sources", "explore", "input_noise"} if source == "dream" else {"sources", "restarts"}
     if source not in IMAGINES:
         skip.add("imagined_reward")
