@@ -8,9 +8,7 @@ Each RUN_DIR is what `scripts/mixed_refit_arms.sh RUN_DIR` wrote.
 
 from __future__ import annotations
 
-import json
-
-from default_record import ruled_draws
+from default_record import ruled_draws, write_verdict
 
 
 def rule(old: dict, new: dict) -> dict:
@@ -27,9 +25,8 @@ def main() -> None:
     out, record, passed = ruled_draws("mixed", rule)
     for draw, row in record["draws"].items():
         print(f"{draw} time new/old: {row['time_new_over_old']:.2f}")
-    record["refit_cap_32_becomes_default"] = all(passed)
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print("a refit capped at 32 becomes the default:", all(passed))
+    label = "a refit capped at 32 becomes the default"
+    write_verdict(out, record, "refit_cap_32_becomes_default", all(passed), [(label, all(passed))])
 
 
 if __name__ == "__main__":

@@ -10,9 +10,7 @@ N = 10..14, and `times`.
 
 from __future__ import annotations
 
-import json
-
-from default_record import ruled_draws
+from default_record import ruled_draws, write_verdict
 
 
 def rule(old: dict, new: dict) -> dict:
@@ -29,9 +27,10 @@ def main() -> None:
     for draw, row in record["draws"].items():
         steps = {a: [x["real_steps_to_solve"] for x in row[a]["per_seed"]] for a in ("old", "new")}
         print(f"{draw} real steps to solve: {steps}")
-    record["epsilon_decay_50_becomes_default"] = all(passed)
-    out.write_text(json.dumps(record, indent=2) + "\n")
-    print("epsilon over 50 becomes real's default:", all(passed))
+    label = "epsilon over 50 becomes real's default"
+    write_verdict(
+        out, record, "epsilon_decay_50_becomes_default", all(passed), [(label, all(passed))]
+    )
 
 
 if __name__ == "__main__":
