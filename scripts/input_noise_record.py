@@ -31,24 +31,19 @@ GAIN = ("real", "mixed")  # the episodes the tuning seeds saved must be saved he
 FRESH_RULED = ("real", "baseline")  # input-noise-fresh-prereg.md: mixed is reported only
 
 
-def fresh(out: Path, draws: dict[str, str]) -> None:
-    """input-noise-fresh-prereg.md's record and rule."""
-    record, passed, gain = {"draws": {}}, [], {s: [] for s in FRESH_RULED}
+def ruled(draws: dict[str, str], sources: tuple[str, ...]) -> tuple[dict, list[bool]]:
+    """Every draw's arms of every source, printed; the `sources` given each get the
+    clauses of `rule`. Returns the record and each ruled row's verdict."""
+    record, passed = {"draws": {}}, []
     for draw, folder in draws.items():
         rows = record["draws"][draw] = {}
         for source in SOURCES:
             rows[source] = row = _arms(folder, source)
             print_arms(draw, source, row)
-            if source in FRESH_RULED:
+            if source in sources:
                 row["rule"] = rule(row["old"], row["new"])
                 passed.append(all(row["rule"].values()))
-                gain[source].append(row["new"]["success_mean"] - row["old"]["success_mean"])
-    record["success_gain_mean"] = {s: float(np.mean(v)) for s, v in gain.items()}
-    g = record["success_gain_mean"]
-    verdict = all(passed) and g["baseline"] > 0 and g["real"] >= -1e-9
-    label = "input noise 0.5 becomes real's and the baseline's default"
-    shown = [("success gain, mean over draws", g), (label, verdict)]
-    write_verdict(out, record, "input_noise_for_real_and_baseline", verdict, shown)
+    return record, passed
 
 
 def _arms(folder: str, source: str) -> dict:
@@ -62,6 +57,24 @@ def _arms(folder: str, source: str) -> dict:
     return row
 
 
+def _mean_over_draws(record: dict, sources: tuple[str, ...], change) -> dict[str, float]:
+    """{source: the mean over draws of change(old, new)}."""
+    rows = record["draws"].values()
+    return {s: float(np.mean([change(r[s]["old"], r[s]["new"]) for r in rows])) for s in sources}
+
+
+def fresh(out: Path, draws: dict[str, str]) -> None:
+    """input-noise-fresh-prereg.md's record and rule."""
+    record, passed = ruled(draws, FRESH_RULED)
+    g = record["success_gain_mean"] = _mean_over_draws(
+        record, FRESH_RULED, lambda old, new: new["success_mean"] - old["success_mean"]
+    )
+    verdict = all(passed) and g["baseline"] > 0 and g["real"] >= -1e-9
+    label = "input noise 0.5 becomes real's and the baseline's default"
+    shown = [("success gain, mean over draws", g), (label, verdict)]
+    write_verdict(out, record, "input_noise_for_real_and_baseline", verdict, shown)
+
+
 def main() -> None:
     args = sys.argv[1:]
     if args[0] == "--rule":
@@ -70,20 +83,12 @@ def main() -> None:
         fresh(Path(args[2]), dict(a.split("=", 1) for a in args[3:]))
         return
     out, draws = Path(args[0]), dict(a.split("=", 1) for a in args[1:])
-    record, passed, saved = {"draws": {}}, [], {s: [] for s in GAIN}
-    for draw, folder in draws.items():
-        rows = record["draws"][draw] = {}
-        for source in SOURCES:
-            rows[source] = row = _arms(folder, source)
-            row["rule"] = rule(row["old"], row["new"])
-            passed.append(all(row["rule"].values()))
-            print_arms(draw, source, row)
-            if source in GAIN:
-                old, new = row["old"], row["new"]
-                saved[source].append(old["episodes_to_solve_mean"] - new["episodes_to_solve_mean"])
-    record["episodes_saved_mean"] = {s: float(np.mean(v)) for s, v in saved.items()}
-    verdict = all(passed) and all(v > 0 for v in record["episodes_saved_mean"].values())
-    shown = [("episodes saved, mean over draws", record["episodes_saved_mean"])]
+    record, passed = ruled(draws, SOURCES)
+    saved = record["episodes_saved_mean"] = _mean_over_draws(
+        record, GAIN, lambda old, new: old["episodes_to_solve_mean"] - new["episodes_to_solve_mean"]
+    )
+    verdict = all(passed) and all(v > 0 for v in saved.values())
+    shown = [("episodes saved, mean over draws", saved)]
     shown.append(("input noise 0.5 becomes the default", verdict))
     write_verdict(out, record, "input_noise_becomes_default", verdict, shown)
 

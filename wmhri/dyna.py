@@ -229,7 +229,7 @@ def train_in_env(
         fixed,
         index,
         explore,
-        getattr(observer, "input_sd", np.zeros_like),
+        observer.input_sd,
     )
     rec = run_episodes(
         env, observer, learner.choose, episodes, seed, learner.on_step, learner.on_episode, bar

@@ -74,6 +74,10 @@ class IndexObserver:
         x = np.array([info["image_index"]], np.float32)
         return x, np.zeros_like(x)
 
+    def input_sd(self, logvar: np.ndarray) -> np.ndarray:
+        """An index is no draw of V's: no posterior to draw C's inputs from."""
+        return np.zeros_like(logvar)
+
 
 def train_pixel_dqn(
     bank: ImageBank,
