@@ -488,3 +488,43 @@ def test_untried_actions_agree_with_the_untried_pair_rule():
         assert untried_actions(buffer, x).tolist() == want
         sizes.add(len(want))
     assert {0, N_ACTIONS} < sizes  # inputs with every action tried, none, and some
+
+
+def test_the_explorers_replay_scans_equal_a_full_comparison_of_every_row():
+    """failed_actions (failed steps only) and untried_actions (blocks, early stop, a screen
+    on the first columns) name exactly what comparing x with every stored input does, on
+    narrow and wide inputs, at rows exactly on the radius, and past a ring buffer's wrap."""
+    from wmhri.controller import ReplayBuffer
+    from wmhri.dyna import failed_actions, untried_actions
+    from wmhri.known import KNOWN_RADIUS
+    from wmhri.task import REWARD_WRONG
+
+    def reference(buffer, x):
+        n = len(buffer)
+        near = ((buffer.obs[:n] - x) ** 2).sum(1) <= KNOWN_RADIUS**2
+        failed = near & (buffer.reward[:n] == REWARD_WRONG)
+        untried = np.setdiff1d(np.arange(N_ACTIONS), buffer.action[:n][near])
+        return np.unique(buffer.action[:n][failed]).tolist(), untried.tolist()
+
+    g = np.random.default_rng(7)
+    kinds = set()
+    for dim in (4, 36):
+        buffer = ReplayBuffer(900, dim)
+        centres = g.normal(scale=2.0, size=(6, dim)).astype(np.float32)
+        for _ in range(3):  # 1,200 rows into 900: the ring wraps
+            which = g.integers(0, 6, 400)
+            scale = 0.6 / np.sqrt(dim)  # half the rows of a centre within the radius
+            obs = (centres[which] + g.normal(scale=scale, size=(400, dim))).astype(np.float32)
+            reward = np.where(g.random(400) < 0.3, REWARD_WRONG, 1.0)
+            buffer.add(obs, g.integers(0, 4, 400), reward, obs, np.zeros(400))
+        on_radius = np.zeros(dim, np.float32)
+        on_radius[0] = KNOWN_RADIUS  # a row at distance exactly 1 from x = buffer.obs[0]
+        buffer.obs[1] = buffer.obs[0] + on_radius
+        probes = list(centres) + list(buffer.obs[:40]) + [centres[0] + 5.0]
+        for x in probes:
+            want_failed, want_untried = reference(buffer, x)
+            for block in (7, 64, 16384):
+                assert untried_actions(buffer, x, block).tolist() == want_untried
+            assert failed_actions(buffer, x).tolist() == want_failed
+            kinds.add((len(want_failed) > 0, len(want_untried)))
+    assert {0, N_ACTIONS} <= {k for _, k in kinds} and {True, False} <= {f for f, _ in kinds}

@@ -46,6 +46,10 @@ SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
 # (`KNOWN_RADIUS`) while another action has not: a wrong action's value is exactly its -5,
 # which C's Q-network, among close values, may not yet rank below the others
 EXPLORE = ("uniform", "untried", "avoid")
+# The explorer's replay inputs compared with a real input at a time: a check stops at the
+# first block after which every action has been seen nearby
+NEAR_BLOCK = 16384
+SCREEN_DIMS = 4  # the columns screened first (V's latent, ahead of M's h where C reads it)
 
 
 @dataclass(frozen=True)
@@ -390,10 +394,10 @@ def imagine(
 
 def failed_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
     """The actions that ended a real episode in failure (`REWARD_WRONG`) at an input in
-    `buffer` within `KNOWN_RADIUS` of x, in order. One pass over the buffer's inputs."""
-    n = len(buffer)
-    near = _near(buffer, x) & (buffer.reward[:n] == REWARD_WRONG)
-    return np.unique(buffer.action[:n][near])
+    `buffer` within `KNOWN_RADIUS` of x, in order. Only the failed steps' inputs are
+    compared (at most one a real episode), so a long run's full buffer costs little."""
+    rows = np.flatnonzero(buffer.reward[: len(buffer)] == REWARD_WRONG)
+    return np.unique(buffer.action[rows][_near(buffer.obs[rows], x)])
 
 
 def avoiding_failures(agent: DQN, x: np.ndarray, greedy: int) -> int:
@@ -409,16 +413,32 @@ def avoiding_failures(agent: DQN, x: np.ndarray, greedy: int) -> int:
     return int(q.argmax())
 
 
-def untried_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
+def untried_actions(buffer: ReplayBuffer, x: np.ndarray, block: int = NEAR_BLOCK) -> np.ndarray:
     """The actions that no real input in `buffer` within `KNOWN_RADIUS` of x took, in order
-    (every action while the buffer is empty). One pass over the buffer's inputs."""
-    return np.setdiff1d(np.arange(N_ACTIONS), buffer.action[: len(buffer)][_near(buffer, x)])
+    (every action while the buffer is empty). The inputs are compared `block` rows at a
+    time, stopping once every action has been seen near x."""
+    n, seen = len(buffer), np.zeros(N_ACTIONS, bool)
+    for start in range(0, n, block):
+        stop = min(n, start + block)
+        seen[buffer.action[start:stop][_near(buffer.obs[start:stop], x)]] = True
+        if seen.all():
+            break
+    return np.flatnonzero(~seen)
 
 
-def _near(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
-    """(len(buffer),) bool: the buffer's real inputs within `KNOWN_RADIUS` of x."""
-    d = buffer.obs[: len(buffer)] - np.asarray(x, np.float32)
-    return (d**2).sum(1) <= KNOWN_RADIUS**2
+def _near(inputs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(len(inputs),) bool: the rows of `inputs` (N, D) within `KNOWN_RADIUS` of x. The rows
+    are first screened on their first `SCREEN_DIMS` columns, one column at a time (no
+    row reduction), whose distance cannot exceed the whole row's; only the rows that pass
+    (with a margin for rounding) are compared in full, as every row was before."""
+    x, limit = np.asarray(x, np.float32), KNOWN_RADIUS**2
+    head = np.zeros(len(inputs), np.float32)
+    for j in range(min(SCREEN_DIMS, inputs.shape[1])):
+        head += np.square(inputs[:, j] - x[j])
+    rows = np.flatnonzero(head <= limit * (1 + 1e-4))
+    near = np.zeros(len(inputs), bool)
+    near[rows] = ((inputs[rows] - x) ** 2).sum(1) <= limit
+    return near
 
 
 def untried(
