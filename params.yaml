@@ -88,7 +88,8 @@ controller:  # train-controller (C), shared by the sources
   act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
   explore: avoid  # real, mixed, baseline: a real step explores among the actions no real
   #   step of C's near this input took, and acts greedily among those that did not fail
-  #   near it (untried: greedy among all four; uniform: epsilon-greedy)
+  #   near it (untried: greedy among all four; uniform: epsilon-greedy; settle: as avoid,
+  #   and where an action paid near this input and never failed there, C's best such one)
   input_noise: 0.0  # real, mixed, baseline: C learns from mu + this x V's posterior sd x N(0, 1)
   #   per stored real input, drawn afresh each minibatch (0: V's mean latent alone)
   restarts: 1  # dream: C's trained (seeds seed, seed + 1, ...); the best inside M is kept

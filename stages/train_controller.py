@@ -205,7 +205,9 @@ def command(
             "untried (among the actions no real step of C's within distance "
             f"{KNOWN_RADIUS:g} of this input took; greedy where all were), avoid (untried, "
             "and a greedy step takes no action that failed within that distance while "
-            "another did not) or uniform (DQN's epsilon-greedy) "
+            "another did not), settle (avoid, and where an action paid within that "
+            "distance and never failed there, C's best such action, no exploring) or "
+            "uniform (DQN's epsilon-greedy) "
             f"[default: {EXPLORE_DEFAULT}; dream: uniform]."
         ),
     ] = None,

@@ -452,6 +452,60 @@ def test_avoid_never_fails_twice_with_a_pair_in_a_state():
     assert repeats["avoid"] == 0 and repeats["untried"] > 0
 
 
+def test_settle_takes_an_action_that_paid_near_the_input_without_exploring():
+    """With settle, an action that paid (did not fail) within KNOWN_RADIUS of the input
+    and never failed there is taken on every step, even at epsilon 1 and against C's
+    greedy choice; of two such actions, C's better; one that paid far away, or paid and
+    also failed nearby, is not settled on (the step explores or avoids as `avoid` would)."""
+    from wmhri.dyna import paid_actions
+    from wmhri.known import KNOWN_RADIUS
+    from wmhri.task import REWARD_PICK, REWARD_PLACE, REWARD_WRONG
+
+    eye = np.eye(N_STATES, dtype=np.float32)
+    torch.manual_seed(0)
+    learner, agent = _explorer("settle")  # epsilon stays near 1: every step would explore
+    near = eye[0] + 0.5 * KNOWN_RADIUS / N_STATES
+    q = agent.q(torch.from_numpy(near[None]))[0].detach().numpy()
+    ranked = [int(a) for a in np.argsort(-q)]  # C's actions at `near`, best first
+
+    def add(x, a, r):
+        agent.buffer.add(x, np.array([a]), np.array([r]), x, np.array([float(r == -5)]))
+
+    add(eye[4], ranked[3], REWARD_PICK)  # paid at another state: explore here as avoid
+    assert {learner.choose(near, 0, 0) for _ in range(60)} == set(range(N_ACTIONS))
+    add(eye[0], ranked[3], REWARD_PLACE)  # C's worst action paid here (a put-back's 0)
+    assert paid_actions(agent.buffer, near).tolist() == [ranked[3]]
+    assert {learner.choose(near, 0, 0) for _ in range(60)} == {ranked[3]}
+    add(eye[0], ranked[2], REWARD_PICK)  # two paid here: C's better of them
+    assert {learner.choose(near, 0, 0) for _ in range(30)} == {ranked[2]}
+    add(eye[0], ranked[2], REWARD_WRONG)  # ranked[2] also failed here: not settled on
+    add(eye[0], ranked[3], REWARD_WRONG)
+    assert paid_actions(agent.buffer, near).tolist() == []
+    avoid, other = _explorer("avoid")
+    other.q.load_state_dict(agent.q.state_dict())
+    other.buffer = agent.buffer
+    picks = {learner.choose(near, 0, 0) for _ in range(60)}
+    assert picks == {avoid.choose(near, 0, 0) for _ in range(60)} == {ranked[0], ranked[1]}
+
+
+def test_settle_never_fails_in_a_state_where_an_action_already_paid():
+    """In the env, with exact state inputs: once an action paid in a state, settle never
+    fails there again (it explores only where nothing has paid yet); avoid, whose random
+    steps go on trying the untried actions of a solved state, does."""
+    late = {}
+    for explore in ("settle", "avoid"):
+        agent = DQN(CFG, np.random.default_rng(1))
+        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 60, 0,
+                     explore=explore)  # fmt: skip
+        n, paid, late[explore] = len(agent.buffer), set(), 0
+        states = agent.buffer.obs[:n].argmax(1)
+        for state, r in zip(states, agent.buffer.reward[:n], strict=True):
+            late[explore] += int(state) in paid and r == -5
+            if r != -5:
+                paid.add(int(state))
+    assert late["settle"] == 0 and late["avoid"] > 0
+
+
 def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
     from wmhri.errors import UsageError
     from wmhri.learn import Settings, from_params

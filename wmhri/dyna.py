@@ -44,8 +44,13 @@ SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
 # already seen is not paid for again by a random action; avoid: as untried, and a greedy
 # step takes no action that ended a real episode of C's in failure near this input
 # (`KNOWN_RADIUS`) while another action has not: a wrong action's value is exactly its -5,
-# which C's Q-network, among close values, may not yet rank below the others
-EXPLORE = ("uniform", "untried", "avoid")
+# which C's Q-network, among close values, may not yet rank below the others; settle: as
+# avoid, and where an action paid near this input (a real step of C's with it did not end
+# in failure) and never failed near it, a real step takes C's best such action, neither
+# exploring nor trying another: in these tasks only one action of the four does not fail,
+# so once it has paid at an input like this one there is nothing left there to find
+EXPLORE = ("uniform", "untried", "avoid", "settle")
+AVOIDS = ("avoid", "settle")  # the kinds whose greedy step skips a failure seen nearby
 # The explorer's replay inputs compared with a real input at a time: a check stops at the
 # first block after which every action has been seen nearby
 NEAR_BLOCK = 16384
@@ -276,6 +281,10 @@ class _EnvLearner:
 
     def choose(self, x, state, ep: int) -> int:
         epsilon = self.agent.epsilon(ep)
+        if self.explore == "settle":  # the way on is known here: take it
+            paid = paid_actions(self.agent.buffer, x)
+            if len(paid):
+                return best_among(self.agent, x, paid)
         if self.explore != "uniform":  # explore among the actions not tried near x, if any
             if self.agent.rng.random() < epsilon:
                 fresh = untried_actions(self.agent.buffer, x)
@@ -285,7 +294,7 @@ class _EnvLearner:
         planned = self.dyna is not None and self.model_ready and self.dyna.act_depth > 0
         if not planned:
             a = int(self.agent.act(x, epsilon)[0])
-            return avoiding_failures(self.agent, x, a) if self.explore == "avoid" else a
+            return avoiding_failures(self.agent, x, a) if self.explore in AVOIDS else a
         if self.agent.rng.random() < epsilon:  # explore as C's epsilon-greedy would
             return int(self.agent.rng.integers(0, N_ACTIONS))
         if self.planner is None:  # the online M is trained in place: one planner serves
@@ -400,17 +409,33 @@ def failed_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
     return np.unique(buffer.action[rows][_near(buffer.obs[rows], x)])
 
 
+def paid_actions(buffer: ReplayBuffer, x: np.ndarray) -> np.ndarray:
+    """The actions that a real step in `buffer` within `KNOWN_RADIUS` of x took without
+    failing (any reward but `REWARD_WRONG`) and that never failed there, in order. One
+    pass over the buffer's inputs."""
+    n = len(buffer)
+    near = _near(buffer.obs[:n], x)
+    failed = buffer.reward[:n] == REWARD_WRONG
+    paid = np.unique(buffer.action[:n][near & ~failed])
+    return np.setdiff1d(paid, buffer.action[:n][near & failed])
+
+
+def best_among(agent: DQN, x: np.ndarray, allowed: np.ndarray) -> int:
+    """C's best action at x among `allowed` (ties to the lowest, as argmax)."""
+    with torch.inference_mode():
+        q = agent.q(torch.from_numpy(np.asarray(x, np.float32)[None]).to(agent.device))[0]
+    masked = np.full(N_ACTIONS, -np.inf)
+    masked[allowed] = q.cpu().numpy()[allowed]
+    return int(masked.argmax())
+
+
 def avoiding_failures(agent: DQN, x: np.ndarray, greedy: int) -> int:
     """`greedy`, C's greedy action at x, unless it failed near x (`failed_actions`) while
     another action did not: then C's best among those."""
     failed = failed_actions(agent.buffer, x)
     if greedy not in failed or len(failed) == N_ACTIONS:
         return greedy
-    with torch.inference_mode():
-        q = agent.q(torch.from_numpy(np.asarray(x, np.float32)[None]).to(agent.device))[0]
-    q = q.cpu().numpy().copy()
-    q[failed] = -np.inf
-    return int(q.argmax())
+    return best_among(agent, x, np.setdiff1d(np.arange(N_ACTIONS), failed))
 
 
 def untried_actions(buffer: ReplayBuffer, x: np.ndarray, block: int = NEAR_BLOCK) -> np.ndarray:

@@ -122,7 +122,7 @@ SCHEMA: dict[str, Any] = {
         "imagine_epsilon": (float, 0.0, 1.0),
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
-        "explore": (str, ("uniform", "untried", "avoid")),  # wmhri.dyna.EXPLORE
+        "explore": (str, ("uniform", "untried", "avoid", "settle")),  # wmhri.dyna.EXPLORE
         "input_noise": (float, 0.0, None),  # a scale of V's posterior sd (0: V's mean)
         "restarts": (int, 1, 64),
         "imagined_reward": (str, ("class", "expected")),
