@@ -381,7 +381,6 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
-        - controller.explore
         - controller.input_noise
         - controller.restarts
         - controller.imagined_reward
@@ -462,7 +461,6 @@ stages:
         - controller.imagine_epsilon
         - controller.act_plan
         - controller.act_plan_samples
-        - controller.explore
         - controller.input_noise
         - controller.restarts
         - controller.imagined_reward
@@ -545,7 +543,6 @@ stages:
       - controller.imagine_epsilon
       - controller.act_plan
       - controller.act_plan_samples
-      - controller.explore
       - controller.input_noise
       - controller.restarts
       - controller.imagined_reward

@@ -86,10 +86,6 @@ controller:  # train-controller (C), shared by the sources
   imagine_epsilon: 1.0  # mixed: epsilon of imagined actions (1: random)
   act_plan: 0  # mixed: plan each real action this deep in the online M (0: C's epsilon-greedy)
   act_plan_samples: 8  # mixed, act_plan > 0: next latents drawn from M per branch
-  explore: avoid  # real, mixed, baseline: a real step explores among the actions no real
-  #   step of C's near this input took, and acts greedily among those that did not fail
-  #   near it (untried: greedy among all four; uniform: epsilon-greedy; settle: as avoid,
-  #   and where an action paid near this input and never failed there, C's best such one)
   input_noise: 0.0  # real, mixed, baseline: C learns from mu + this x V's posterior sd x N(0, 1)
   #   per stored real input, drawn afresh each minibatch (0: V's mean latent alone)
   restarts: 1  # dream: C's trained (seeds seed, seed + 1, ...); the best inside M is kept
@@ -101,6 +97,10 @@ controller:  # train-controller (C), shared by the sources
       epsilon_decay: 20
       replay_ratio: 1.0
       epsilon_end: 0.0
+      explore: avoid  # a real step: uniform (epsilon-greedy), untried (among the
+      #   actions no real step of C's near this input took), avoid (untried, and no
+      #   greedy retake of an action that failed nearby) or settle (avoid, and an action
+      #   that paid nearby and never failed there is taken: no exploring)
       needs: stages/train_controller.py  # learns from the env alone (mdn.arch rnn: data/mdn.h5)
     dream:
       episodes: 40
@@ -120,12 +120,14 @@ controller:  # train-controller (C), shared by the sources
       optimism: -4.9  # an imagined action no real step near a known input took: read as a
       #   failure (0: M's guess; above 0: R-MAX optimism)
       optimism_where: state  # state: only where the imagined input is near a real one; pair: any
+      explore: avoid  # how a real step explores (as real's entry says)
       needs: stages/train_controller.py  # learns its own M online (mdn.arch rnn: data/mdn.h5)
     baseline:  # mixed's matched model-free DQN: same episodes, schedule, updates per step
       episodes: 10
       epsilon_decay: 4
       replay_ratio: 3.0
       epsilon_end: 0.0
+      explore: avoid  # how a real step explores (as real's entry says)
       needs: stages/train_controller.py
 
 dream:  # dream (the Fig. 2 rollouts)

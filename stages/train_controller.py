@@ -33,7 +33,10 @@ from wmhri.params import load_params
 from wmhri.plots import save_csv, save_json
 from wmhri.rnn import ARCHS
 from wmhri.runtime import resolve_device, seed_everything, set_threads
-from wmhri.sources import EXPLORE_DEFAULT, INPUT_NOISE_DEFAULT, READS_M, SOURCE_DEFAULTS, SOURCES
+from wmhri.sources import INPUT_NOISE_DEFAULT, READS_M, SOURCE_DEFAULTS, SOURCES
+
+# --explore's default, each source's own (params controller.sources.<source>.explore)
+EXPLORE_DEFAULTS = ", ".join(f"{k} {SOURCE_DEFAULTS[k].explore}" for k in SOURCES if k != "dream")
 
 S = Settings()  # the defaults, in one place
 AUDIT_COLUMNS = ["episode", *BAND_NAMES]
@@ -208,7 +211,7 @@ def command(
             "another did not), settle (avoid, and where an action paid within that "
             "distance and never failed there, C's best such action, no exploring) or "
             "uniform (DQN's epsilon-greedy) "
-            f"[default: {EXPLORE_DEFAULT}; dream: uniform]."
+            f"[default: {EXPLORE_DEFAULTS}; dream: uniform]."
         ),
     ] = None,
     input_noise: Annotated[

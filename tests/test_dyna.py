@@ -519,8 +519,8 @@ def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
         assert Settings(source=source).resolved().explore == "avoid"
         assert Settings(source=source, explore="uniform").resolved().explore == "uniform"
     assert Settings(source="dream").resolved().explore == "uniform"
-    params = {"controller": {"explore": "untried", "sources": {"dream": {}, "real": {}}}}
-    assert "explore" not in from_params(params, "dream")  # a params file's: real steps only
+    params = {"controller": {"sources": {"dream": {}, "real": {"explore": "untried"}}}}
+    assert "explore" not in from_params(params, "dream")  # each real-step source's own
     assert from_params(params, "real")["explore"] == "untried"
 
 

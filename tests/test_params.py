@@ -39,11 +39,6 @@ def test_cli_defaults_equal_params_yaml(command, section):
         if key in ("sources", "test_seed", "rounds", "transitions"):
             continue
         assert key in defaults, f"params.yaml {section}.{key} is no option of {command}"
-        if (section, key) == ("controller", "explore"):  # the CLI leaves it to the source
-            assert defaults[key] is None
-            for source in ("real", "mixed", "baseline"):  # a dream's stays uniform
-                assert Settings(source=source).resolved().explore == value, source
-            continue
         if (section, key) == ("controller", "input_noise"):  # likewise (a dream's is 0)
             assert defaults[key] is None
             for source in ("real", "mixed", "baseline"):
@@ -62,9 +57,13 @@ def test_per_source_defaults_equal_params_yaml():
         assert sources[name]["epsilon_decay"] == d.epsilon_decay
         assert sources[name]["replay_ratio"] == d.replay_ratio
         assert sources[name]["epsilon_end"] == d.epsilon_end
-        for key in ("imagine_until", "optimism", "optimism_where"):  # mixed's entry alone
+        for key in ("imagine_until", "optimism", "optimism_where", "explore"):  # not all have
             assert sources[name].get(key, getattr(d, key)) == getattr(d, key), (name, key)
-    assert set(sources["mixed"]) >= {"imagine_until", "optimism", "optimism_where"}
+    assert set(sources["mixed"]) >= {"imagine_until", "optimism", "optimism_where", "explore"}
+    for name in ("real", "baseline"):  # the sources with real steps say how they explore
+        assert sources[name]["explore"] == SOURCE_DEFAULTS[name].explore
+        assert Settings(source=name).resolved().explore == sources[name]["explore"]
+    assert "explore" not in sources["dream"] and SOURCE_DEFAULTS["dream"].explore == "uniform"
 
 
 def _stages() -> dict:

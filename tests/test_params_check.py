@@ -34,6 +34,14 @@ def _write(tmp_path, mutate):
             "'controller.sources.dream.episodes' must be >= 1",
         ),
         (lambda p: p["images"].update(colour=3), "unknown key 'images.colour'"),
+        (  # a key that moved says where to
+            lambda p: p["controller"].update(explore="uniform"),
+            "unknown key 'controller.explore'; each source with real steps now sets its own",
+        ),
+        (
+            lambda p: p["controller"]["sources"]["dream"].update(explore="avoid"),
+            "unknown key 'controller.sources.dream.explore'",
+        ),
         (lambda p: p.update(seed=True), "'seed' must be int"),
     ],
 )

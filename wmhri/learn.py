@@ -35,7 +35,6 @@ from wmhri.rnn import RECURRENT, RecurrentM, WithState
 from wmhri.rollout import Observer, RecurrentObserver
 from wmhri.runtime import seed_everything
 from wmhri.sources import (
-    EXPLORE_DEFAULT,
     INPUT_NOISE_DEFAULT,
     READS_M,
     SOURCE_DEFAULTS,
@@ -128,9 +127,6 @@ class Settings:
             )
         d = dataclasses.asdict(SOURCE_DEFAULTS[self.source])
         s = dataclasses.replace(self, **{k: v for k, v in d.items() if getattr(self, k) is None})
-        if s.explore is None:  # a dream explores for free, uniformly
-            explore = "uniform" if s.source == "dream" else EXPLORE_DEFAULT
-            s = dataclasses.replace(s, explore=explore)
         if s.input_noise is None:
             noise = 0.0 if s.source == "dream" else INPUT_NOISE_DEFAULT
             s = dataclasses.replace(s, input_noise=noise)
@@ -173,10 +169,11 @@ def from_params(params: dict[str, Any], source: str) -> dict[str, Any]:
     """The settings a params file gives for `source`: the shared `controller` keys and
     that source's entry under `controller.sources` (its `needs` is for dvc.yaml only).
     `optimism` and `optimism_where` live in the entries of the sources that imagine (dream
-    and mixed, each its own), `imagine_until` in mixed's. `controller.restarts` is the
-    dream source's alone, `controller.explore` and `controller.input_noise` the sources'
-    with real steps, `controller.imagined_reward` the sources' that imagine."""
-    skip = {"sources", "explore", "input_noise"} if source == "dream" else {"sources", "restarts"}
+    and mixed, each its own), `imagine_until` in mixed's, `explore` in the entries of the
+    sources with real steps. `controller.restarts` is the dream source's alone,
+    `controller.input_noise` the sources' with real steps, `controller.imagined_reward`
+    the sources' that imagine."""
+    skip = {"sources", "input_noise"} if source == "dream" else {"sources", "restarts"}
     if source not in IMAGINES:
         skip.add("imagined_reward")
     shared = {k: v for k, v in params["controller"].items() if k not in skip}

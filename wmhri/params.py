@@ -27,7 +27,15 @@ _DREAM: dict[str, Rule] = _SOURCE | {  # what the sources that imagine set
     "optimism": (float, -5.0, 100.0, OPEN),  # above a wrong action's -5 (0: off)
     "optimism_where": (str, ("pair", "state")),  # wmhri.imagination.OPTIMISM_WHERE
 }
-_MIXED: dict[str, Rule] = _DREAM | {"imagine_until": (float, 0.0, 1.0)}
+# what the sources with real steps set: how a real step explores (a dream's is uniform)
+_EXPLORE: dict[str, Rule] = {"explore": (str, ("uniform", "untried", "avoid", "settle"))}
+_REAL: dict[str, Rule] = _SOURCE | _EXPLORE  # wmhri.dyna.EXPLORE
+_MIXED: dict[str, Rule] = _DREAM | _EXPLORE | {"imagine_until": (float, 0.0, 1.0)}
+# Keys that moved, and where to: an old params file is told what to write instead
+MOVED = {
+    "controller.explore": "each source with real steps now sets its own: move it to "
+    "controller.sources.real.explore, .mixed.explore and .baseline.explore (session 41)",
+}
 SEEDS = "seeds"  # a non-empty list of distinct seeds, each an int >= 0: checked below
 TARGETS = "targets"  # a list of {source, metric, min | max}: checked below
 ROUNDS = "rounds"  # a list (maybe empty) of distinct ints >= 1: checked below
@@ -122,12 +130,11 @@ SCHEMA: dict[str, Any] = {
         "imagine_epsilon": (float, 0.0, 1.0),
         "act_plan": (int, 0, 4),
         "act_plan_samples": (int, 1, 64),
-        "explore": (str, ("uniform", "untried", "avoid", "settle")),  # wmhri.dyna.EXPLORE
         "input_noise": (float, 0.0, None),  # a scale of V's posterior sd (0: V's mean)
         "restarts": (int, 1, 64),
         "imagined_reward": (str, ("class", "expected")),
         "probe_every": (int, 1, None),
-        "sources": {"real": _SOURCE, "dream": _DREAM, "mixed": _MIXED, "baseline": _SOURCE},
+        "sources": {"real": _REAL, "dream": _DREAM, "mixed": _MIXED, "baseline": _REAL},
     },
     "dream": {
         "rollouts": (int, 1, None),
@@ -190,7 +197,9 @@ def _check(path: Path, data: Any, schema: dict[str, Any], prefix: str) -> None:
             _check_value(path, name, data[key], rule)
     unknown = sorted(set(data) - set(schema))
     if unknown:
-        raise WmhriError(f"{path}: unknown key '{prefix}{unknown[0]}'; remove or rename it")
+        name = prefix + unknown[0]
+        hint = MOVED.get(name, "remove or rename it")
+        raise WmhriError(f"{path}: unknown key '{name}'; {hint}")
 
 
 def _check_value(path: Path, name: str, value: Any, rule: Rule) -> None:

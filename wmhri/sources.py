@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 SOURCES = ("real", "dream", "mixed", "baseline")
-# How the sources with real steps explore (`wmhri.dyna.EXPLORE`): among the actions no real
-# step of C's near this input took, greedy where all were (README, "Untried exploration by
-# default"), and a greedy step does not retake an action that failed near the input while
-# another has not (README, "Avoiding a failure seen": mixed and the baseline solved sooner
-# on two data draws); a dream's exploration is free and stays uniform.
+# How the sources with real steps explore by default (`wmhri.dyna.EXPLORE`; each source's
+# entry below): `avoid`, among the actions no real step of C's near this input took, greedy
+# where all were, and no greedy retake of an action that failed near the input while
+# another has not (README, "Avoiding a failure seen"); a dream's exploration is free and
+# stays uniform.
 EXPLORE_DEFAULT = "avoid"
 # The scale of V's posterior noise on the real inputs C learns from (`ControllerConfig.
 # input_noise`; 0: V's mean latent alone) for the sources with real steps; a dream's inputs
@@ -26,6 +26,7 @@ class SourceDefaults:
     epsilon_decay: int  # episodes over which epsilon decays from 1 to its floor
     replay_ratio: float  # gradient updates per stored transition
     epsilon_end: float  # exploration left after the decay
+    explore: str = EXPLORE_DEFAULT  # how a real step explores (a dream's: uniform, free)
     # what only the sources that imagine use (dream and mixed set their own below)
     imagine_until: float = 1.0  # mixed: the fraction of episodes C imagines in (then real only)
     optimism: float = 0.0  # reward imagined for an action no real input nearby took (0: off)
@@ -47,7 +48,12 @@ SOURCE_DEFAULTS = {
     # (pessimism at known inputs): M's guess at a pair its data never tried is not taught
     # (README, "Pessimism at known inputs by default"; it needs M's transitions).
     "dream": SourceDefaults(
-        episodes=1000, epsilon_decay=300, replay_ratio=0.25, epsilon_end=0.05, **PESSIMISM
+        episodes=1000,
+        epsilon_decay=300,
+        replay_ratio=0.25,
+        epsilon_end=0.05,
+        explore="uniform",
+        **PESSIMISM,
     ),
     # Mixed treats an imagined action no real step near a known input took as a failure: on
     # two data draws (README, "Pessimism at known inputs by default") that kept C's from
