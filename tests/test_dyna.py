@@ -548,17 +548,11 @@ def test_the_explorers_replay_scans_equal_a_full_comparison_of_every_row():
     """failed_actions (failed steps only) and untried_actions (blocks, early stop, a screen
     on the first columns) name exactly what comparing x with every stored input does, on
     narrow and wide inputs, at rows exactly on the radius, and past a ring buffer's wrap."""
+    from bench.explore import one_pass as reference  # the checks as they were
     from wmhri.controller import ReplayBuffer
     from wmhri.dyna import failed_actions, untried_actions
     from wmhri.known import KNOWN_RADIUS
     from wmhri.task import REWARD_WRONG
-
-    def reference(buffer, x):
-        n = len(buffer)
-        near = ((buffer.obs[:n] - x) ** 2).sum(1) <= KNOWN_RADIUS**2
-        failed = near & (buffer.reward[:n] == REWARD_WRONG)
-        untried = np.setdiff1d(np.arange(N_ACTIONS), buffer.action[:n][near])
-        return np.unique(buffer.action[:n][failed]).tolist(), untried.tolist()
 
     g = np.random.default_rng(7)
     kinds = set()
