@@ -1,6 +1,8 @@
 """R-MAX's untried check (`wmhri.known`): milliseconds per imagined batch, blocked and
 grouped by action once (`KnownInputs`) against the one-shot check it replaced (every
-imagined row against every known input, the known inputs split by action on each call).
+imagined row against every known input, the known inputs split by action on each call)
+and against session 37's blocks (`blocked_cdist`: `torch.cdist` and a comparison per entry
+on every block, the reference whose answers `KnownInputs` must repeat exactly).
 
 Run `.venv/bin/python -m bench.known [TRANSITIONS_H5 MDN_H5 VAE_H5]` from the project root. With no
 arguments the known inputs are synthetic: clustered rows the size of the `sequence`
@@ -23,7 +25,7 @@ from pathlib import Path
 
 import torch
 
-from wmhri.known import KNOWN_RADIUS, OPTIMISM_WHERE, KnownInputs
+from wmhri.known import BLOCK, KNOWN_RADIUS, OPTIMISM_WHERE, KnownInputs
 from wmhri.runtime import set_threads
 from wmhri.task import N_ACTIONS
 
@@ -41,6 +43,34 @@ def one_shot(known, known_actions, z, a, radius=KNOWN_RADIUS, where="pair"):
             out[rows] = ~(torch.cdist(z[rows].float(), took.float()) <= radius).any(1)
     if where == "state":
         out &= len(known) > 0 and torch.cdist(z.float(), known.float()).amin(1) <= radius
+    return out
+
+
+def blocked_cdist(z, known, radius=KNOWN_RADIUS, block=BLOCK):
+    """Session 37's `any_within`: `torch.cdist` block after block, the rows answered leaving
+    the batch. `wmhri.known.Blocks` must answer as this does, bit for bit."""
+    found = torch.zeros(len(z), dtype=torch.bool)
+    open_rows = torch.arange(len(z))
+    for start in range(0, len(known), block):
+        if not len(open_rows):
+            break
+        near = (torch.cdist(z[open_rows], known[start : start + block]) <= radius).any(1)
+        found[open_rows[near]] = True
+        open_rows = open_rows[~near]
+    return found
+
+
+def blocked_untried(index: KnownInputs, z, a, where="pair"):
+    """Session 37's `KnownInputs.untried`, on `blocked_cdist`: the timing reference."""
+    z, out = z.float(), torch.ones(len(a), dtype=torch.bool)
+    for action in torch.unique(a).tolist():
+        took = index.by_action.get(action)
+        if took is not None:
+            rows = a == action
+            out[rows] = ~blocked_cdist(z[rows], took, index.radius, index.block)
+    if where == "state":
+        rest = out.nonzero().squeeze(1)
+        out[rest] = blocked_cdist(z[rest], index.inputs, index.radius, index.block)
     return out
 
 
@@ -85,40 +115,45 @@ def recorded(transitions: Path, mdn: Path, vae: Path, gen: torch.Generator):
 
 
 def compare(name: str, known, actions, batches) -> list[dict]:
-    """Each rule's ms per call for both checks, best round's median; answers must agree."""
+    """Each rule's ms per call for the three checks, best round's median; `KnownInputs`
+    must answer as session 37's blocks on every batch (the one-shot check's single
+    distance matrix may round a row at the radius the other way: counted, not required)."""
     index = KnownInputs(known, actions)
+    checks = {
+        "one_shot": lambda z, a, where: one_shot(known, actions, z, a, where=where),
+        "blocked": lambda z, a, where: blocked_untried(index, z, a, where),
+        "known_inputs": lambda z, a, where: index.untried(z, a, where),
+    }
     rows = []
     for where in OPTIMISM_WHERE:
-        old, new = [], []
+        times = {key: [] for key in checks}
         for _ in range(ROUNDS):
-            for fresh, times in ((False, old), (True, new)):
+            for key, check in checks.items():
                 laps = []
                 for z, a in batches:
                     t = time.perf_counter()
-                    if fresh:
-                        index.untried(z, a, where)
-                    else:
-                        one_shot(known, actions, z, a, where=where)
+                    check(z, a, where)
                     laps.append(time.perf_counter() - t)
-                times.append(statistics.median(laps))
-        for z, a in batches:
-            if not torch.equal(
-                one_shot(known, actions, z, a, where=where), index.untried(z, a, where)
-            ):
-                raise SystemExit(
-                    f"{name}, {where}: the blocked check disagrees with the one-shot one"
-                )
-        fired = float(torch.cat([index.untried(z, a, where) for z, a in batches]).float().mean())
+                times[key].append(statistics.median(laps))
+        answers = {key: [check(z, a, where) for z, a in batches] for key, check in checks.items()}
+        if not all(map(torch.equal, answers["blocked"], answers["known_inputs"])):
+            raise SystemExit(f"{name}, {where}: KnownInputs disagrees with session 37's blocks")
+        ms = {key: 1000 * min(t) for key, t in times.items()}
         rows.append(
             {
                 "inputs": name,
                 "known": len(known),
                 "dim": known.shape[1],
                 "where": where,
-                "one_shot_ms": 1000 * min(old),
-                "known_inputs_ms": 1000 * min(new),
-                "speedup": min(old) / min(new),
-                "untried_share": fired,
+                "one_shot_ms": ms["one_shot"],
+                "blocked_ms": ms["blocked"],
+                "known_inputs_ms": ms["known_inputs"],
+                "speedup_vs_one_shot": ms["one_shot"] / ms["known_inputs"],
+                "speedup_vs_blocked": ms["blocked"] / ms["known_inputs"],
+                "one_shot_differs": int(
+                    (torch.cat(answers["one_shot"]) != torch.cat(answers["known_inputs"])).sum()
+                ),
+                "untried_share": float(torch.cat(answers["known_inputs"]).float().mean()),
             }
         )
     return rows
@@ -139,13 +174,16 @@ def main() -> None:
         f"{platform.processor() or platform.machine()}, torch {torch.__version__}, "
         f"{torch.get_num_threads()} thread(s), batch {BATCH}"
     )
-    print("| inputs | known | dim | where | one-shot ms | KnownInputs ms | speed-up | untried |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    print(
+        "| inputs | known | dim | where | one-shot ms | session 37 blocks ms | KnownInputs ms "
+        "| speed-up over the blocks | untried |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         print(
             f"| {r['inputs']} | {r['known']:,} | {r['dim']} | {r['where']} | "
-            f"{r['one_shot_ms']:.2f} | {r['known_inputs_ms']:.2f} | {r['speedup']:.1f}× | "
-            f"{r['untried_share']:.1%} |"
+            f"{r['one_shot_ms']:.2f} | {r['blocked_ms']:.2f} | {r['known_inputs_ms']:.2f} | "
+            f"{r['speedup_vs_blocked']:.1f}× | {r['untried_share']:.1%} |"
         )
     Path("bench-known.json").write_text(json.dumps(rows, indent=2) + "\n")
 

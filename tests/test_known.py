@@ -1,9 +1,12 @@
 """R-MAX's known pairs (`wmhri.known`): the blocked check answers as the one-shot one."""
 
+from math import inf
+
 import pytest
 import torch
 
-from wmhri.known import KNOWN_RADIUS, KnownInputs, any_within, untried_pairs
+from bench.known import blocked_cdist
+from wmhri.known import KNOWN_RADIUS, Blocks, KnownInputs, any_within, squared_limit, untried_pairs
 
 
 def one_shot(known, took, z, a, where="pair"):
@@ -62,3 +65,64 @@ def test_any_within_finds_a_neighbour_in_any_block():
     assert any_within(z, known, 1.0, block=1).tolist() == [True, True, False, True]
     assert any_within(z, known[:0], 1.0).tolist() == [False] * 4
     assert any_within(z[:0], known, 1.0).tolist() == []
+
+
+def at_the_radius(n_known: int, n_z: int, dim: int, radius: float, gen: torch.Generator):
+    """Known rows, and queries each at `radius` from one of them give or take 1e-7 (so
+    float32 rounding decides many answers), with a tenth of the queries far from all."""
+    known = 2.0 * torch.randn(n_known, dim, generator=gen)
+    u = torch.randn(n_z, dim, generator=gen)
+    u /= u.norm(dim=1, keepdim=True)
+    stretch = radius * (1 + 1e-7 * torch.randn(n_z, 1, generator=gen))
+    z = known[torch.randint(n_known, (n_z,), generator=gen)] + u * stretch
+    z[: n_z // 10] = 20.0 + torch.randn(n_z // 10, dim, generator=gen)
+    return known, z
+
+
+@pytest.mark.parametrize("dim", [1, 4, 36])
+@pytest.mark.parametrize("block", [25, 26, 4096])
+@pytest.mark.parametrize("radius", [0.3, 1.0])
+def test_blocks_answer_as_cdist_block_by_block_to_the_last_bit(dim, block, radius):
+    """Session 37's check (`torch.cdist`, then a comparison per entry) is the reference:
+    the padded products and one comparison a row must give its answer on rows whose
+    distance rounds either side of the radius, with wide and narrow batches (cdist's
+    pairwise formula at 25 rows or fewer on both sides) and uneven last blocks."""
+    g = torch.Generator().manual_seed(dim * 100 + block)
+    for n_known, n_z in [(5000, 200), (30, 20), (20, 300), (7, 3)]:
+        known, z = at_the_radius(n_known, n_z, dim, radius, g)
+        want = blocked_cdist(z, known, radius, block)
+        assert Blocks(known, block).any_within(z, radius).tolist() == want.tolist()
+        assert any_within(z, known, radius, block).tolist() == want.tolist()
+    if dim > 1:  # (on a line 5,000 known rows leave no query alone at the radius)
+        known, z = at_the_radius(5000, 200, dim, radius, g)
+        exact = (torch.cdist(z.double(), known.double()) <= radius).any(1)
+        assert (exact != blocked_cdist(z, known, radius, block)).any()  # rounding decides
+
+
+def test_blocks_on_lattice_points_and_non_finite_or_double_inputs():
+    """Integer points lie exactly at the radius; a NaN known row (where one comparison a
+    row would miss the other rows' neighbours) and float64 inputs take cdist itself."""
+    g = torch.Generator().manual_seed(3)
+    known = torch.randint(-2, 3, (3000, 3), generator=g).float()
+    z = torch.randint(-3, 4, (400, 3), generator=g).float() + 0.5 * (torch.arange(400) % 2)[:, None]
+    want = blocked_cdist(z, known, 1.0, 64)
+    assert Blocks(known, 64).any_within(z, 1.0).tolist() == want.tolist()
+    assert 0 < int(want.sum()) < len(want)
+    known[0] = float("nan")  # in each query's only block: its smallest distance is NaN
+    assert Blocks(known, 4096).any_within(z, 1.0).tolist() == want.tolist()
+    z[1] = float("nan")
+    assert Blocks(known[1:], 4096).any_within(z, 1.0).tolist() == (
+        blocked_cdist(z, known[1:], 1.0, 4096).tolist()
+    )
+    twice = known.double(), z.double()
+    assert Blocks(twice[0], 64).any_within(twice[1], 1.0).tolist() == (
+        blocked_cdist(twice[1], twice[0], 1.0, 64).tolist()
+    )
+
+
+@pytest.mark.parametrize("radius", [0.0, 1e-3, 0.3, 1.0, 2.5, 7.0])
+def test_squared_limit_is_the_last_square_within_the_radius(radius):
+    limit = torch.tensor(squared_limit(radius))
+    r = torch.tensor(radius)
+    assert torch.sqrt(limit) <= r < torch.sqrt(torch.nextafter(limit, torch.tensor(inf)))
+    assert squared_limit(-1.0) == -inf

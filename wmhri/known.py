@@ -4,10 +4,15 @@ The dream and mixed sources' pessimism (`--optimism`) asks, for every batch of i
 inputs, whether a real input near each one took the same action. M's recorded inputs can
 be many (81,799 [z, h] rows on the `sequence` variant), so `KnownInputs` groups them by
 action once and checks them in blocks, dropping each imagined row as soon as one block
-holds a neighbour: the same answer as comparing every row with every input.
+holds a neighbour: the same answer as comparing every row with every input. Each block
+is compared through `torch.cdist`'s own matrix product, padded once (`Blocks`), so the
+answers are those of cdist on the same blocks to the last bit.
 """
 
 from __future__ import annotations
+
+from functools import cache
+from math import inf
 
 import torch
 
@@ -22,6 +27,9 @@ OPTIMISM_WHERE = ("pair", "state")
 # Known inputs compared with a batch at a time: bounds the (B, block) distance matrix, and
 # a row with a neighbour in the first block skips the rest
 BLOCK = 4096
+# torch.cdist's default compute mode uses its matrix-product formula once either input
+# has more rows than this
+MM_ABOVE = 25
 
 
 def check_where(where: str) -> None:
@@ -34,15 +42,70 @@ def any_within(z: torch.Tensor, known: torch.Tensor, radius: float, block: int =
     """(B,) bool: whether some row of `known` (N, D) lies within `radius` of each z (B, D).
 
     Blocks of `block` known rows at a time; the rows already answered leave the batch."""
-    found = torch.zeros(len(z), dtype=torch.bool)
-    open_rows = torch.arange(len(z))
-    for start in range(0, len(known), block):
-        if not len(open_rows):
-            break
-        near = (torch.cdist(z[open_rows], known[start : start + block]) <= radius).any(1)
-        found[open_rows[near]] = True
-        open_rows = open_rows[~near]
-    return found
+    return Blocks(known, block).any_within(z, radius)
+
+
+class Blocks:
+    """Known rows (N, D) in blocks of `block`, each padded once (on first use) as
+    `torch.cdist` pads its second input for its matrix-product formula.
+
+    `any_within` answers exactly as `(torch.cdist(z_open, block) <= radius).any(1)` block
+    after block did (the open rows and blocks, so every product's shape, are the same), but
+    it reuses the padding, compares each row's smallest squared distance with the largest
+    one whose rounded square root is within the radius (square root is correctly rounded
+    and monotone, so one comparison a row replaces a square root and a comparison an
+    entry), and skips cdist's square roots. Inputs cdist would not send to that formula
+    (both sides at most `MM_ABOVE` rows), non-float32 ones and known rows that are not all
+    finite (a NaN entry would hide a row's other distances from its smallest) take cdist.
+    """
+
+    def __init__(self, known: torch.Tensor, block: int = BLOCK) -> None:
+        self.known, self.block = known, block
+        self.fast = known.dtype == torch.float32 and bool(torch.isfinite(known).all())
+        self.padded: dict[int, torch.Tensor] = {}
+
+    def any_within(self, z: torch.Tensor, radius: float) -> torch.Tensor:
+        """(B,) bool: whether some known row lies within `radius` of each row of z."""
+        found = torch.zeros(len(z), dtype=torch.bool)
+        open_rows = torch.arange(len(z))
+        fast = self.fast and z.dtype == torch.float32  # a non-finite z row: False both ways
+        limit = squared_limit(radius) if fast else None
+        for start in range(0, len(self.known), self.block):
+            if not len(open_rows):
+                break
+            near = self._near(z[open_rows], start, radius, limit)
+            found[open_rows[near]] = True
+            open_rows = open_rows[~near]
+        return found
+
+    def _near(self, x: torch.Tensor, start: int, radius: float, limit: float | None):
+        """(P,) bool: rows of x (P, D) within the radius of some row of block `start`."""
+        rows = self.known[start : start + self.block]  # (R, D)
+        if limit is None:
+            return (torch.cdist(x, rows) <= radius).any(1)
+        if len(x) <= MM_ABOVE and len(rows) <= MM_ABOVE:  # cdist's pairwise formula
+            return torch.cdist(x, rows).amin(1) <= radius
+        if start not in self.padded:  # [y, 1, |y|^2], as cdist pads it
+            norm = rows.pow(2).sum(-1, keepdim=True)
+            self.padded[start] = torch.cat([rows, torch.ones_like(norm), norm], -1)
+        norm = x.pow(2).sum(-1, keepdim=True)
+        padded = torch.cat([x.mul(-2), norm, torch.ones_like(norm)], -1)  # [-2x, |x|^2, 1]
+        return padded.matmul(self.padded[start].mT).amin(1) <= limit  # (P, R) -> (P,)
+
+
+@cache
+def squared_limit(radius: float) -> float:
+    """The largest float32 v with sqrt(max(v, 0)) <= radius in float32 (as cdist's
+    distances meet the radius in `(d <= radius)`): v <= it exactly when d <= radius."""
+    r, up, down = (torch.tensor(x, dtype=torch.float32) for x in (radius, inf, -inf))
+    if r < 0:
+        return -inf
+    v = r * r
+    while torch.isfinite(v) and torch.sqrt(torch.nextafter(v, up)) <= r:
+        v = torch.nextafter(v, up)
+    while v > 0 and torch.sqrt(v) > r:
+        v = torch.nextafter(v, down)
+    return float(v)
 
 
 class KnownInputs:
@@ -62,6 +125,8 @@ class KnownInputs:
     ) -> None:
         self.inputs, self.radius, self.block = inputs.float(), radius, block
         self.by_action = {int(k): self.inputs[actions == k] for k in torch.unique(actions)}
+        self.blocks = {k: Blocks(rows, block) for k, rows in self.by_action.items()}
+        self.everything = Blocks(self.inputs, block)
 
     def __len__(self) -> int:
         return len(self.inputs)
@@ -75,13 +140,13 @@ class KnownInputs:
         check_where(where)
         z, out = z.float(), torch.ones(len(a), dtype=torch.bool)
         for action in torch.unique(a).tolist():
-            took = self.by_action.get(action)
+            took = self.blocks.get(action)
             if took is not None:
                 rows = a == action
-                out[rows] = ~any_within(z[rows], took, self.radius, self.block)
+                out[rows] = ~took.any_within(z[rows], self.radius)
         if where == "state":  # a tried pair's input is near a known one: check the rest
             rest = out.nonzero().squeeze(1)
-            out[rest] = any_within(z[rest], self.inputs, self.radius, self.block)
+            out[rest] = self.everything.any_within(z[rest], self.radius)
         return out
 
 
