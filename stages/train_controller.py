@@ -209,7 +209,8 @@ def command(
             f"{KNOWN_RADIUS:g} of this input took; greedy where all were), avoid (untried, "
             "and a greedy step takes no action that failed within that distance while "
             "another did not), settle (avoid, and where an action paid within that "
-            "distance and never failed there, C's best such action, no exploring) or "
+            "distance and never failed there, C's best such action, no exploring), "
+            "unsolved (avoid, exploring only where no action paid that way) or "
             "uniform (DQN's epsilon-greedy) "
             f"[default: {EXPLORE_DEFAULTS}; dream: uniform]."
         ),

@@ -506,6 +506,52 @@ def test_settle_never_fails_in_a_state_where_an_action_already_paid():
     assert late["settle"] == 0 and late["avoid"] > 0
 
 
+def test_unsolved_explores_only_where_nothing_paid_and_acts_as_c_elsewhere():
+    """With unsolved, where an action paid near the input (and never failed there) even a
+    step at epsilon 1 is C's greedy one, not the paid action settle would take, and a
+    greedy action that failed nearby is still skipped; where nothing paid nearby (only
+    elsewhere, or paid and failed) it explores as avoid does."""
+    from wmhri.known import KNOWN_RADIUS
+    from wmhri.task import REWARD_PICK, REWARD_WRONG
+
+    eye = np.eye(N_STATES, dtype=np.float32)
+    torch.manual_seed(0)
+    learner, agent = _explorer("unsolved")  # epsilon stays near 1: every step would explore
+    near = eye[0] + 0.5 * KNOWN_RADIUS / N_STATES
+    q = agent.q(torch.from_numpy(near[None]))[0].detach().numpy()
+    ranked = [int(a) for a in np.argsort(-q)]  # C's actions at `near`, best first
+
+    def add(x, a, r):
+        agent.buffer.add(x, np.array([a]), np.array([r]), x, np.array([float(r == -5)]))
+
+    add(eye[4], ranked[3], REWARD_PICK)  # paid at another state: explore here
+    assert {learner.choose(near, 0, 0) for _ in range(60)} == set(range(N_ACTIONS))
+    add(eye[0], ranked[3], REWARD_PICK)  # C's worst action paid here: C's greedy, no exploring
+    assert {learner.choose(near, 0, 0) for _ in range(60)} == {ranked[0]}
+    add(eye[0], ranked[0], REWARD_WRONG)  # C's greedy failed here: avoid's check skips it
+    assert {learner.choose(near, 0, 0) for _ in range(60)} == {ranked[1]}
+    add(eye[0], ranked[3], REWARD_WRONG)  # the paid action failed too: explore again
+    assert {learner.choose(near, 0, 0) for _ in range(60)} == {ranked[1], ranked[2]}
+
+
+def test_unsolved_fails_less_than_avoid_in_states_where_an_action_already_paid():
+    """In the env, with exact state inputs: unsolved's late failures (in a state where an
+    action had paid) are only C's greedy mistakes, fewer than avoid's, whose random steps
+    also try the solved states' untried actions."""
+    late = {}
+    for explore in ("unsolved", "avoid"):
+        agent = DQN(CFG, np.random.default_rng(1))
+        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 60, 0,
+                     explore=explore)  # fmt: skip
+        n, paid, late[explore] = len(agent.buffer), set(), 0
+        states = agent.buffer.obs[:n].argmax(1)
+        for state, r in zip(states, agent.buffer.reward[:n], strict=True):
+            late[explore] += int(state) in paid and r == -5
+            if r != -5:
+                paid.add(int(state))
+    assert late["unsolved"] < late["avoid"]
+
+
 def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
     from wmhri.errors import UsageError
     from wmhri.learn import Settings, from_params

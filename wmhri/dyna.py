@@ -48,9 +48,12 @@ SPREAD_FLOOR = 1e-3  # the smallest threshold: spreads below it always pass
 # avoid, and where an action paid near this input (a real step of C's with it did not end
 # in failure) and never failed near it, a real step takes C's best such action, neither
 # exploring nor trying another: in these tasks only one action of the four does not fail,
-# so once it has paid at an input like this one there is nothing left there to find
-EXPLORE = ("uniform", "untried", "avoid", "settle")
-AVOIDS = ("avoid", "settle")  # the kinds whose greedy step skips a failure seen nearby
+# so once it has paid at an input like this one there is nothing left there to find;
+# unsolved: as avoid, but an exploring step comes only where no action has paid nearby in
+# that way (elsewhere the step is greedy, with avoid's check), so exploration is spent
+# where something is left to find while C's own greedy mistakes are still tried and learnt
+EXPLORE = ("uniform", "untried", "avoid", "settle", "unsolved")
+AVOIDS = ("avoid", "settle", "unsolved")  # the kinds whose greedy step skips a failure nearby
 # The explorer's replay inputs compared with a real input at a time: a check stops at the
 # first block after which every action has been seen nearby
 NEAR_BLOCK = 16384
@@ -279,6 +282,11 @@ class _EnvLearner:
         """M keeps learning while C imagines in it or plans its real actions in it."""
         return self.imagining(episode) or (self.dyna is not None and self.dyna.act_depth > 0)
 
+    def _unsolved(self, x) -> bool:
+        """Whether exploring at x may find something: always, but with `unsolved` only
+        where no action paid near x and never failed there (`paid_actions`)."""
+        return self.explore != "unsolved" or not len(paid_actions(self.agent.buffer, x))
+
     def choose(self, x, state, ep: int) -> int:
         epsilon = self.agent.epsilon(ep)
         if self.explore == "settle":  # the way on is known here: take it
@@ -286,7 +294,7 @@ class _EnvLearner:
             if len(paid):
                 return best_among(self.agent, x, paid)
         if self.explore != "uniform":  # explore among the actions not tried near x, if any
-            if self.agent.rng.random() < epsilon:
+            if self.agent.rng.random() < epsilon and self._unsolved(x):
                 fresh = untried_actions(self.agent.buffer, x)
                 if len(fresh):
                     return int(self.agent.rng.choice(fresh))

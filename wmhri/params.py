@@ -28,7 +28,9 @@ _DREAM: dict[str, Rule] = _SOURCE | {  # what the sources that imagine set
     "optimism_where": (str, ("pair", "state")),  # wmhri.imagination.OPTIMISM_WHERE
 }
 # what the sources with real steps set: how a real step explores (a dream's is uniform)
-_EXPLORE: dict[str, Rule] = {"explore": (str, ("uniform", "untried", "avoid", "settle"))}
+_EXPLORE: dict[str, Rule] = {
+    "explore": (str, ("uniform", "untried", "avoid", "settle", "unsolved"))
+}
 _REAL: dict[str, Rule] = _SOURCE | _EXPLORE  # wmhri.dyna.EXPLORE
 _MIXED: dict[str, Rule] = _DREAM | _EXPLORE | {"imagine_until": (float, 0.0, 1.0)}
 # Keys that moved, and where to: an old params file is told what to write instead
