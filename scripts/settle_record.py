@@ -1,12 +1,14 @@
-"""The record of settle-default-prereg.md: avoid against settle (avoid, and where an action
-paid near the input and never failed there, C's best such action) for the sources with real
-steps, on two data draws, and the pre-registered rule, one verdict for each of real and
-mixed.
+"""The record of settle-default-prereg.md (and, with `--kind unsolved`, of
+unsolved-default-prereg.md): avoid against another explore kind (settle: avoid, and where
+an action paid near the input and never failed there, C's best such action; unsolved:
+avoid, exploring only where no action paid so) for the sources with real steps, on two
+data draws, and the pre-registered rule (the same for both), one verdict for each of real
+and mixed.
 
-    .venv/bin/python scripts/settle_record.py OUT.json DRAW=RUN_DIR ...
+    .venv/bin/python scripts/settle_record.py [--kind KIND] OUT.json DRAW=RUN_DIR ...
 
 Each RUN_DIR is what `scripts/arms.sh RUN_DIR "real mixed baseline" "--explore avoid"
-"--explore settle"` wrote: `SOURCE-ARM/` folders (ARM old for avoid, new for settle) with
+"--explore KIND"` wrote: `SOURCE-ARM/` folders (ARM old for avoid, new for KIND) with
 train-controller's `SOURCE-N.json` and `eval-N.json` for N = 10..14, and `times`.
 """
 
@@ -21,7 +23,10 @@ from explore_record import RULED, draw_rows
 
 
 def main() -> None:
-    out, draws = Path(sys.argv[1]), dict(a.split("=", 1) for a in sys.argv[2:])
+    args, kind = sys.argv[1:], "settle"
+    if args[0] == "--kind":
+        kind, args = args[1], args[2:]
+    out, draws = Path(args[0]), dict(a.split("=", 1) for a in args[1:])
     record = {"draws": {}}
     for draw, folder in draws.items():
         record["draws"][draw] = draw_rows(draw, folder, [])
@@ -35,7 +40,7 @@ def main() -> None:
         record[f"{source}_episodes_saved_mean"] = saved
         verdicts[source] = all(all(r["rule"].values()) for r in rows) and saved > 0
         shown += [(f"{source} episodes saved, mean over draws", saved),
-                  (f"settle becomes {source}'s default", verdicts[source])]  # fmt: skip
+                  (f"{kind} becomes {source}'s default", verdicts[source])]  # fmt: skip
     for draw in draws:  # mixed against the matched baseline, which keeps avoid
         d = record["draws"][draw]
         for arm in ("old", "new"):
@@ -45,8 +50,8 @@ def main() -> None:
             )
             d["mixed"][arm]["ratio_to_avoid_baseline"] = ratio
             shown.append((f"{draw} mixed ({arm}) / baseline (avoid)", round(ratio, 3)))
-    record["settle_defaults"] = verdicts
-    write_verdict(out, record, "settle_becomes_a_default", any(verdicts.values()), shown)
+    record[f"{kind}_defaults"] = verdicts
+    write_verdict(out, record, f"{kind}_becomes_a_default", any(verdicts.values()), shown)
 
 
 if __name__ == "__main__":
