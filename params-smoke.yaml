@@ -97,10 +97,11 @@ controller:  # train-controller (C), shared by the sources
       epsilon_decay: 20
       replay_ratio: 1.0
       epsilon_end: 0.0
-      explore: avoid  # a real step: uniform (epsilon-greedy), untried (among the
+      explore: unsolved  # a real step: uniform (epsilon-greedy), untried (among the
       #   actions no real step of C's near this input took), avoid (untried, and no
-      #   greedy retake of an action that failed nearby) or settle (avoid, and an action
-      #   that paid nearby and never failed there is taken: no exploring)
+      #   greedy retake of an action that failed nearby), settle (avoid, and an action
+      #   that paid nearby and never failed there is taken: no exploring) or unsolved
+      #   (avoid, exploring only where no action paid nearby so; C acts greedily elsewhere)
       needs: stages/train_controller.py  # learns from the env alone (mdn.arch rnn: data/mdn.h5)
     dream:
       episodes: 40

@@ -466,20 +466,21 @@ def test_input_noise_is_recorded_reaches_c_and_is_refused_for_a_dream(cli, contr
     assert len(r.stderr.strip().splitlines()) == 1 and not out.exists()
 
 
-def test_explore_is_recorded_defaults_to_avoid_and_is_refused_for_a_dream(
+def test_explore_is_recorded_defaults_by_source_and_is_refused_for_a_dream(
     cli, controllers, tmp_path
 ):
-    """train-controller records how its real steps explored: avoid when not given (the
-    default for real, mixed and baseline), what --explore asked otherwise; a dream, whose
-    exploration is free, refuses it in one line and writes nothing."""
-    base = ("train-controller", "--source", "baseline", "--episodes", "6", "--images",
-            controllers["images"], "--vae", controllers["vae"], "--plots", tmp_path)  # fmt: skip
-    for name, extra in (("default", ()), ("untried", ("--explore", "untried"))):
-        out = tmp_path / f"{name}.h5"
-        r = cli(*base, *extra, "--out", out, "--metrics", tmp_path / f"{name}.json")
+    """train-controller records how its real steps explored: when not given, avoid for the
+    baseline (and mixed) and unsolved for real; what --explore asked otherwise; a dream,
+    whose exploration is free, refuses it in one line and writes nothing."""
+    runs = (("baseline", (), "avoid"), ("baseline", ("--explore", "untried"), "untried"),
+            ("real", (), "unsolved"))  # fmt: skip
+    for i, (source, extra, want) in enumerate(runs):
+        out = tmp_path / f"{i}.h5"
+        r = cli("train-controller", "--source", source, "--episodes", "6", "--images",
+                controllers["images"], "--vae", controllers["vae"], "--plots", tmp_path,
+                *extra, "--out", out, "--metrics", tmp_path / f"{i}.json")  # fmt: skip
         assert r.exit_code == 0, r.output
-        explore = artefacts.read(out, "controller").params["explore"]
-        assert explore == ("avoid" if name == "default" else "untried")
+        assert artefacts.read(out, "controller").params["explore"] == want
     out = tmp_path / "dream.h5"
     r = cli("train-controller", "--source", "dream", "--explore", "avoid", "--out", out)
     assert r.exit_code == 2 and "--explore applies to the sources with real steps" in r.stderr

@@ -561,8 +561,9 @@ def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():
         train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 1, 0, explore="ucb")
     with pytest.raises(UsageError, match="--explore applies to the sources with real steps"):
         Settings(source="dream", explore="untried").resolved()
-    for source in ("real", "mixed", "baseline"):  # the default, and uniform when asked
-        assert Settings(source=source).resolved().explore == "avoid"
+    defaults = {"real": "unsolved", "mixed": "avoid", "baseline": "avoid"}
+    for source, explore in defaults.items():  # the default, and uniform when asked
+        assert Settings(source=source).resolved().explore == explore
         assert Settings(source=source, explore="uniform").resolved().explore == "uniform"
     assert Settings(source="dream").resolved().explore == "uniform"
     params = {"controller": {"sources": {"dream": {}, "real": {"explore": "untried"}}}}

@@ -5,11 +5,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 SOURCES = ("real", "dream", "mixed", "baseline")
-# How the sources with real steps explore by default (`wmhri.dyna.EXPLORE`; each source's
-# entry below): `avoid`, among the actions no real step of C's near this input took, greedy
-# where all were, and no greedy retake of an action that failed near the input while
-# another has not (README, "Avoiding a failure seen"); a dream's exploration is free and
-# stays uniform.
+# How mixed and the baseline explore by default (`wmhri.dyna.EXPLORE`; real's entry below
+# says `unsolved`): `avoid`, among the actions no real step of C's near this input took,
+# greedy where all were, and no greedy retake of an action that failed near the input
+# while another has not (README, "Avoiding a failure seen"); a dream's exploration is free
+# and stays uniform.
 EXPLORE_DEFAULT = "avoid"
 # The scale of V's posterior noise on the real inputs C learns from (`ControllerConfig.
 # input_noise`; 0: V's mean latent alone) for the sources with real steps; a dream's inputs
@@ -39,7 +39,12 @@ class SourceDefaults:
 PESSIMISM = {"optimism": -4.9, "optimism_where": "state"}
 
 SOURCE_DEFAULTS = {
-    "real": SourceDefaults(episodes=1000, epsilon_decay=200, replay_ratio=1.0, epsilon_end=0.0),
+    # A real C explores only where no action has paid near the input yet (`unsolved`):
+    # 58 episodes sooner to solve over two data draws, success held (README, "Exploring
+    # only where nothing has paid"); mixed was later with it and keeps `avoid`.
+    "real": SourceDefaults(
+        episodes=1000, epsilon_decay=200, replay_ratio=1.0, epsilon_end=0.0, explore="unsolved"
+    ),
     # In a dream exploring costs nothing, so it never stops: a greedy dreamer can lock onto
     # a wrong action whose untried alternative the network values below it.
     # One update per 4 imagined transitions: imagined data is free to regenerate, so fewer,
