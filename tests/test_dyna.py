@@ -488,22 +488,24 @@ def test_settle_takes_an_action_that_paid_near_the_input_without_exploring():
     assert picks == {avoid.choose(near, 0, 0) for _ in range(60)} == {ranked[0], ranked[1]}
 
 
+def _late_failures(explore: str) -> int:
+    """Failures, in 60 real episodes with exact state inputs, in a state where an action had
+    already paid."""
+    agent = DQN(CFG, np.random.default_rng(1))
+    train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 60, 0, explore=explore)
+    n, paid, late = len(agent.buffer), set(), 0
+    for state, r in zip(agent.buffer.obs[:n].argmax(1), agent.buffer.reward[:n], strict=True):
+        late += int(state) in paid and r == -5
+        if r != -5:
+            paid.add(int(state))
+    return late
+
+
 def test_settle_never_fails_in_a_state_where_an_action_already_paid():
     """In the env, with exact state inputs: once an action paid in a state, settle never
     fails there again (it explores only where nothing has paid yet); avoid, whose random
     steps go on trying the untried actions of a solved state, does."""
-    late = {}
-    for explore in ("settle", "avoid"):
-        agent = DQN(CFG, np.random.default_rng(1))
-        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 60, 0,
-                     explore=explore)  # fmt: skip
-        n, paid, late[explore] = len(agent.buffer), set(), 0
-        states = agent.buffer.obs[:n].argmax(1)
-        for state, r in zip(states, agent.buffer.reward[:n], strict=True):
-            late[explore] += int(state) in paid and r == -5
-            if r != -5:
-                paid.add(int(state))
-    assert late["settle"] == 0 and late["avoid"] > 0
+    assert _late_failures("settle") == 0 and _late_failures("avoid") > 0
 
 
 def test_unsolved_explores_only_where_nothing_paid_and_acts_as_c_elsewhere():
@@ -538,18 +540,7 @@ def test_unsolved_fails_less_than_avoid_in_states_where_an_action_already_paid()
     """In the env, with exact state inputs: unsolved's late failures (in a state where an
     action had paid) are only C's greedy mistakes, fewer than avoid's, whose random steps
     also try the solved states' untried actions."""
-    late = {}
-    for explore in ("unsolved", "avoid"):
-        agent = DQN(CFG, np.random.default_rng(1))
-        train_in_env(agent, HRIPickPlaceEnv(obs_mode="state"), Observer(), 60, 0,
-                     explore=explore)  # fmt: skip
-        n, paid, late[explore] = len(agent.buffer), set(), 0
-        states = agent.buffer.obs[:n].argmax(1)
-        for state, r in zip(states, agent.buffer.reward[:n], strict=True):
-            late[explore] += int(state) in paid and r == -5
-            if r != -5:
-                paid.add(int(state))
-    assert late["unsolved"] < late["avoid"]
+    assert _late_failures("unsolved") < _late_failures("avoid")
 
 
 def test_explore_must_be_a_known_kind_and_is_for_the_sources_with_real_steps():

@@ -55,13 +55,15 @@ class Blocks:
     one whose rounded square root is within the radius (square root is correctly rounded
     and monotone, so one comparison a row replaces a square root and a comparison an
     entry), and skips cdist's square roots. Inputs cdist would not send to that formula
-    (both sides at most `MM_ABOVE` rows), non-float32 ones and known rows that are not all
-    finite (a NaN entry would hide a row's other distances from its smallest) take cdist.
+    (both sides at most `MM_ABOVE` rows), non-float32 ones and known rows whose squares are
+    not all finite (a NaN entry would hide a row's other distances from its smallest) take
+    cdist; a query row that is not finite has no entry within the radius either way.
     """
 
     def __init__(self, known: torch.Tensor, block: int = BLOCK) -> None:
         self.known, self.block = known, block
-        self.fast = known.dtype == torch.float32 and bool(torch.isfinite(known).all())
+        squares = known.pow(2).sum(-1)  # finite only where the row and its |y|^2 both are
+        self.fast = known.dtype == torch.float32 and bool(torch.isfinite(squares).all())
         self.padded: dict[int, torch.Tensor] = {}
 
     def any_within(self, z: torch.Tensor, radius: float) -> torch.Tensor:
