@@ -121,14 +121,14 @@ controller:  # train-controller (C), shared by the sources
       optimism: -4.9  # an imagined action no real step near a known input took: read as a
       #   failure (0: M's guess; above 0: R-MAX optimism)
       optimism_where: state  # state: only where the imagined input is near a real one; pair: any
-      explore: avoid  # how a real step explores (as real's entry says)
+      explore: avoid  # how a real step explores (the kinds as real's entry lists them)
       needs: stages/train_controller.py  # learns its own M online (mdn.arch rnn: data/mdn.h5)
     baseline:  # mixed's matched model-free DQN: same episodes, schedule, updates per step
       episodes: 150
       epsilon_decay: 30
       replay_ratio: 7.0
       epsilon_end: 0.0
-      explore: avoid  # how a real step explores (as real's entry says)
+      explore: avoid  # how a real step explores (the kinds as real's entry lists them)
       needs: stages/train_controller.py
 
 dream:  # dream (the Fig. 2 rollouts)

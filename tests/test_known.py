@@ -99,6 +99,20 @@ def test_blocks_answer_as_cdist_block_by_block_to_the_last_bit(dim, block, radiu
         assert (exact != blocked_cdist(z, known, radius, block)).any()  # rounding decides
 
 
+def test_blocks_switch_formula_where_cdist_does_at_25_rows():
+    """Blocks of 26 and 25 rows against 25 queries: cdist's matrix-product formula (26) and
+    its pairwise one (25) round many of these at-the-radius rows differently, so the switch
+    must sit exactly where cdist's does."""
+    g, disagree = torch.Generator().manual_seed(5), 0
+    for rows in (25, 26) * 20:
+        known, z = at_the_radius(rows, 25, 4, 1.0, g)
+        want = blocked_cdist(z, known, 1.0, rows)
+        assert Blocks(known, rows).any_within(z, 1.0).tolist() == want.tolist()
+        mm = (torch.cdist(z, known, compute_mode="use_mm_for_euclid_dist") <= 1.0).any(1)
+        disagree += int((mm != want).sum()) if rows == 25 else 0
+    assert disagree > 0  # the other formula would answer otherwise: the switch matters
+
+
 def test_blocks_on_lattice_points_and_non_finite_or_double_inputs():
     """Integer points lie exactly at the radius; a NaN known row (where one comparison a
     row would miss the other rows' neighbours) and float64 inputs take cdist itself."""

@@ -57,7 +57,10 @@ class Blocks:
     entry), and skips cdist's square roots. Inputs cdist would not send to that formula
     (both sides at most `MM_ABOVE` rows), non-float32 ones and known rows whose squares are
     not all finite (a NaN entry would hide a row's other distances from its smallest) take
-    cdist; a query row that is not finite has no entry within the radius either way.
+    cdist; a query row that is not finite has no entry within the radius either way. (Rows
+    of finite squares whose products overflow, coordinates near 1e19, could still give a
+    NaN entry; V's latents and M's state are a few units.) The pairwise branch calls cdist
+    itself, so a larger `MM_ABOVE` would only be slower, never different.
     """
 
     def __init__(self, known: torch.Tensor, block: int = BLOCK) -> None:
