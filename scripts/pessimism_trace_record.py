@@ -21,8 +21,10 @@ SEEDS = (10, 15, 20, 25, 30)
 S40 = Path(__file__).parent.parent / "data/metrics/variants/sequence-rnn-s40.json"
 
 
-def row(trace: Path, arm: str, seed: int) -> dict:
-    m = json.loads((trace / f"mixed-{arm}-{seed}.json").read_text())
+def row(trace: Path, arm: str, seed: int, source: str = "mixed") -> dict:
+    """One seed of a sequence trace: train-controller's `SOURCE-ARM-SEED.json` and
+    `evaluate --json`'s `eval-ARM-SEED.json` in TRACE_DIR."""
+    m = json.loads((trace / f"{source}-{arm}-{seed}.json").read_text())
     e = json.loads((trace / f"eval-{arm}-{seed}.json").read_text())
     return {
         "seed": seed,

@@ -16,31 +16,18 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-SEEDS = (10, 15, 20, 25, 30)
-S40 = Path(__file__).parent.parent / "data/metrics/variants/sequence-rnn-s40.json"
-
-
-def row(trace: Path, arm: str, seed: int) -> dict:
-    m = json.loads((trace / f"real-{arm}-{seed}.json").read_text())
-    e = json.loads((trace / f"eval-{arm}-{seed}.json").read_text())
-    return {
-        "seed": seed,
-        "success": e["success_rate"],
-        "episodes_to_solve": m["episodes_to_solve"],
-        "real_steps": m["real_steps"],
-    }
+from pessimism_trace_record import S40, SEEDS, row
 
 
 def main() -> None:
     out, trace = Path(sys.argv[1]), Path(sys.argv[2])
     avoid = json.loads(S40.read_text())["sources"]["real"]
-    check, was = row(trace, "avoid", 10), avoid["per_seed"][0]
+    check, was = row(trace, "avoid", 10, "real"), avoid["per_seed"][0]
     reproduced = (round(check["success"], 3), check["episodes_to_solve"]) == (
         round(was["success"], 3),
         was["episodes_to_solve"],
     )
-    rows = [row(trace, "unsolved", s) for s in SEEDS]
+    rows = [row(trace, "unsolved", s, "real") for s in SEEDS]
     success = [r["success"] for r in rows]
     episodes = float(np.mean([r["episodes_to_solve"] or 10_000 for r in rows]))
     clauses = {
