@@ -16,9 +16,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
-SEEDS = (10, 15, 20, 25, 30)
-S40 = Path(__file__).parent.parent / "data/metrics/variants/sequence-rnn-s40.json"
+from pessimism_trace_record import S40, SEEDS
 
 
 def row(trace: Path, seed: int) -> dict:

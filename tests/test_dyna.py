@@ -452,24 +452,34 @@ def test_avoid_never_fails_twice_with_a_pair_in_a_state():
     assert repeats["avoid"] == 0 and repeats["untried"] > 0
 
 
-def test_settle_takes_an_action_that_paid_near_the_input_without_exploring():
-    """With settle, an action that paid (did not fail) within KNOWN_RADIUS of the input
-    and never failed there is taken on every step, even at epsilon 1 and against C's
-    greedy choice; of two such actions, C's better; one that paid far away, or paid and
-    also failed nearby, is not settled on (the step explores or avoids as `avoid` would)."""
-    from wmhri.dyna import paid_actions
+def _near_state_0(explore: str):
+    """An exploring learner (`_explorer`), the one-hot state inputs, an input within
+    KNOWN_RADIUS of state 0's, C's actions there best first, and `add(x, a, r)`, which
+    stores a real step in C's replay (a -5 ends the episode)."""
     from wmhri.known import KNOWN_RADIUS
-    from wmhri.task import REWARD_PICK, REWARD_PLACE, REWARD_WRONG
 
     eye = np.eye(N_STATES, dtype=np.float32)
     torch.manual_seed(0)
-    learner, agent = _explorer("settle")  # epsilon stays near 1: every step would explore
+    learner, agent = _explorer(explore)  # epsilon stays near 1: every step would explore
     near = eye[0] + 0.5 * KNOWN_RADIUS / N_STATES
     q = agent.q(torch.from_numpy(near[None]))[0].detach().numpy()
     ranked = [int(a) for a in np.argsort(-q)]  # C's actions at `near`, best first
 
     def add(x, a, r):
         agent.buffer.add(x, np.array([a]), np.array([r]), x, np.array([float(r == -5)]))
+
+    return learner, agent, eye, near, ranked, add
+
+
+def test_settle_takes_an_action_that_paid_near_the_input_without_exploring():
+    """With settle, an action that paid (did not fail) within KNOWN_RADIUS of the input
+    and never failed there is taken on every step, even at epsilon 1 and against C's
+    greedy choice; of two such actions, C's better; one that paid far away, or paid and
+    also failed nearby, is not settled on (the step explores or avoids as `avoid` would)."""
+    from wmhri.dyna import paid_actions
+    from wmhri.task import REWARD_PICK, REWARD_PLACE, REWARD_WRONG
+
+    learner, agent, eye, near, ranked, add = _near_state_0("settle")
 
     add(eye[4], ranked[3], REWARD_PICK)  # paid at another state: explore here as avoid
     assert {learner.choose(near, 0, 0) for _ in range(60)} == set(range(N_ACTIONS))
@@ -513,18 +523,9 @@ def test_unsolved_explores_only_where_nothing_paid_and_acts_as_c_elsewhere():
     step at epsilon 1 is C's greedy one, not the paid action settle would take, and a
     greedy action that failed nearby is still skipped; where nothing paid nearby (only
     elsewhere, or paid and failed) it explores as avoid does."""
-    from wmhri.known import KNOWN_RADIUS
     from wmhri.task import REWARD_PICK, REWARD_WRONG
 
-    eye = np.eye(N_STATES, dtype=np.float32)
-    torch.manual_seed(0)
-    learner, agent = _explorer("unsolved")  # epsilon stays near 1: every step would explore
-    near = eye[0] + 0.5 * KNOWN_RADIUS / N_STATES
-    q = agent.q(torch.from_numpy(near[None]))[0].detach().numpy()
-    ranked = [int(a) for a in np.argsort(-q)]  # C's actions at `near`, best first
-
-    def add(x, a, r):
-        agent.buffer.add(x, np.array([a]), np.array([r]), x, np.array([float(r == -5)]))
+    learner, agent, eye, near, ranked, add = _near_state_0("unsolved")
 
     add(eye[4], ranked[3], REWARD_PICK)  # paid at another state: explore here
     assert {learner.choose(near, 0, 0) for _ in range(60)} == set(range(N_ACTIONS))
