@@ -215,3 +215,15 @@ def test_the_optimism_rules_in_the_schema_are_the_imaginations():
     from wmhri.params import SCHEMA
 
     assert SCHEMA["controller"]["sources"]["mixed"]["optimism_where"][1] == OPTIMISM_WHERE
+
+
+def test_the_explore_kinds_in_the_schema_are_the_learners():
+    """params.py keeps torch out, so it writes the kinds again: every source with real
+    steps must accept exactly what `wmhri.dyna` runs."""
+    from wmhri.dyna import EXPLORE
+    from wmhri.params import SCHEMA
+
+    sources = SCHEMA["controller"]["sources"]
+    for source in ("real", "mixed", "baseline"):
+        assert sources[source]["explore"][1] == EXPLORE, source
+    assert "explore" not in sources["dream"]
