@@ -1,10 +1,13 @@
 """Where mixed learning's real episodes go before it solves, against the oracle of
 wmhri/floor.py (README: "Why mixed cannot learn like the oracle"). Trains mixed on
 pickplace with params.yaml's settings for each SEED (tuning seeds only) and counts its
-failed episodes by their failing step: a random (explored) or a greedy action, in a state
-whose right action had or had not been taken before (the oracle never fails in the first
-kind), and the episode by which every state's right action had been taken. The labels only
-score it: a hook reads the env's true state beside each step. Run after `dvc repro`.
+failed episodes by their failing step: C's greedy action (after avoid's check) or another
+one (explored; under settle and --seek also a paid action taken for C), in a state whose
+right action had or had not been taken before (the oracle without epsilon never fails in
+a solved state), and the episode by which every state's right action had been taken. An
+explored action that equals C's greedy one counts as greedy, so the greedy counts are upper
+bounds. The labels only score it: a hook reads the env's true state beside each step. Run
+after `dvc repro`.
 
     .venv/bin/python scripts/mixed_trace.py SEEDS EXPLORE [--radius R] [--recall] [--seek]
         [--nearest]
@@ -37,7 +40,7 @@ from wmhri.floor import WINDOW, Oracle
 from wmhri.imagination import expected_reward, rollout
 from wmhri.learn import Settings, from_params, learn
 from wmhri.runtime import seed_everything, set_threads
-from wmhri.task import N_ACTIONS, REWARD_HANDOVER, REWARD_WRONG
+from wmhri.task import N_ACTIONS, N_STATES, REWARD_WRONG
 
 
 def recorded(buffer, z: torch.Tensor, a: torch.Tensor):
@@ -56,6 +59,7 @@ def imagine_recalled(agent, model, dy, epsilon=1.0, gate=None, known=None):
     """`dyna.imagine` without a gate, paying known pairs what real steps there paid."""
     n, k, used = agent.cfg.batch_size, dy.imagined_per_real, 0
     new = torch.zeros(n, dtype=torch.bool)
+    ended_here = torch.zeros(n, dtype=torch.bool)  # the rows learnt as ended: restart them
 
     def choose(z):
         if epsilon >= 1.0:
@@ -72,13 +76,14 @@ def imagine_recalled(agent, model, dy, epsilon=1.0, gate=None, known=None):
             new[:] = dyna.untried(agent.buffer, z, a, dy.optimism_where)
             reward[new], done = dy.optimism, done | new
         agent.update(Transitions(z, a, reward, out.z.clone(), done.float()))
+        ended_here[:] = done
         used += n
 
     def restart(i, out):
         fresh = agent.sample(n).obs
         if (i + 1) % dy.horizon == 0 and i + 1 < k:
             return agent.sample(n).obs
-        return torch.where((out.done | new)[:, None], fresh, out.z.clone())
+        return torch.where(ended_here[:, None], fresh, out.z.clone())
 
     rollout(model, agent.sample(n).obs, choose, dy.temperature, None, on_step, restart, steps=k)
     return used
@@ -149,9 +154,9 @@ def classify(logged: list, greedy: list, solve: int) -> dict:
             n[("greedy_" if was_greedy else "random_") + kind] += 1
         else:
             right.setdefault(state, episode)
-        if ended or reward in (REWARD_WRONG, REWARD_HANDOVER):
+        if ended:  # a failure, a handover, or the step limit
             episode += 1
-    every = max(right.values()) if len(right) == 12 else None
+    every = max(right.values()) if len(right) == N_STATES else None
     return {"failed": sum(n.values()), **n, "every_state_solved_by": every}
 
 
@@ -171,6 +176,8 @@ def oracle_counts(runs: int, epsilon_decay: int, seed: int = 0) -> dict:
             streak = streak + 1 if ok else 0
             if streak == WINDOW:
                 break
+        else:  # floor.floor refuses it too: a mean would hide it
+            raise RuntimeError("an oracle run did not solve within 1,000 episodes")
         rows.append((ep, every, failed))
     solve, every, failed = np.array(rows, float).T  # every: NaN where it solved first
     return {"runs": runs, "epsilon_decay": epsilon_decay, "episodes_to_solve": solve.mean(),
@@ -182,7 +189,7 @@ def main(argv: list[str]) -> None:
     if argv[0] == "oracle":
         print(json.dumps(oracle_counts(int(argv[1]), int(argv[2]))))
         return
-    flags = {a for a in argv if a.startswith("--recall") or a in ("--seek", "--nearest")}
+    flags = {a for a in argv if a in ("--recall", "--seek", "--nearest")}
     args = [a for a in argv if a not in flags]
     radius = None
     if "--radius" in args:

@@ -75,7 +75,8 @@ def test_neighbourhoods_recall_and_purity():
 
 def test_the_oracle_never_fails_twice_the_same_way_and_solves_after_finding_states():
     got = TRACE["oracle_counts"](200, 0)
-    assert got["failed"] <= 12 * 3  # at most every wrong action once in every state
+    # each state's right action is found after 1.5 wrong ones on average (none repeated)
+    assert 16 <= got["failed"] <= 19
     assert 20 <= got["every_state_solved_by"] <= got["episodes_to_solve"]
     with_epsilon = TRACE["oracle_counts"](200, 30)
     assert with_epsilon["episodes_to_solve"] > got["episodes_to_solve"] + 5  # 57 against 47
