@@ -31,7 +31,7 @@ _DREAM: dict[str, Rule] = _SOURCE | {  # what the sources that imagine set
 _EXPLORE: dict[str, Rule] = {
     "explore": (str, ("uniform", "untried", "avoid", "settle", "unsolved"))
 }
-_REAL: dict[str, Rule] = _SOURCE | _EXPLORE  # wmhri.dyna.EXPLORE (a test holds them equal)
+_REAL: dict[str, Rule] = _SOURCE | _EXPLORE  # wmhri.dyna.EXPLORE
 _MIXED: dict[str, Rule] = _DREAM | _EXPLORE | {"imagine_until": (float, 0.0, 1.0)}
 # Keys that moved, and where to: an old params file is told what to write instead
 MOVED = {
