@@ -79,36 +79,51 @@ def classify(eps: list[list[Step]], radius: float = KNOWN_RADIUS) -> dict:
     return n | {"repeats": repeats}
 
 
-def _hooked_run(s: Settings, v, bank) -> tuple[list[Step], int]:
-    """One mixed run with the env's step and C's choice logged; returns the steps and the
-    episode that solved (the budget if none)."""
-    logged, chosen = [], []
+def hooked_learn(s: Settings, v, bank, on_step, on_choose) -> int:
+    """One mixed run of `learn` with the env's step and C's choice hooked: `on_step(state,
+    action, out)` sees each env step with the true state before it, `on_choose(learner, x,
+    state, ep, choose)` returns the action (`choose` is the learner's own). Both are
+    restored after. Returns the episode that solved (the budget if none)."""
     step, choose = env.HRIPickPlaceEnv.step, dyna._EnvLearner.choose
 
     def logging_step(self, action):
         state, out = self._state, step(self, action)
-        logged.append((state, int(action), float(out[1])))
+        on_step(state, int(action), out)
         return out
 
     def logging_choose(self, x, state, ep):
-        a = choose(self, x, state, ep)
-        x = np.asarray(x, np.float32).ravel().copy()
-        m = None
-        with torch.no_grad():
-            if self.model_ready and self.online is not None:
-                z, act = torch.from_numpy(x)[None], torch.tensor([a])
-                m = float(expected_reward(self.online.model, z, act)[0])
-            q = self.agent.q(torch.from_numpy(x)[None])[0].tolist()
-        chosen.append((int(self.agent.greedy(x)[0]) == a, x, m, q))
-        return a
+        return on_choose(self, x, state, ep, choose)
 
     env.HRIPickPlaceEnv.step, dyna._EnvLearner.choose = logging_step, logging_choose
     try:
         run = learn(s, v, bank, seed_everything(s.seed), torch.device("cpu"))
     finally:
         env.HRIPickPlaceEnv.step, dyna._EnvLearner.choose = step, choose
-    steps = [Step(*a, *b) for a, b in zip(logged, chosen, strict=True)]
-    return steps, run.summary(s)["episodes_to_solve"] or s.episodes
+    return run.summary(s)["episodes_to_solve"] or s.episodes
+
+
+def _hooked_run(s: Settings, v, bank) -> tuple[list[Step], int]:
+    """One mixed run with the env's step and C's choice logged; returns the steps and the
+    episode that solved (the budget if none)."""
+    logged, chosen = [], []
+
+    def log_choice(learner, x, state, ep, choose):
+        a = choose(learner, x, state, ep)
+        x = np.asarray(x, np.float32).ravel().copy()
+        m = None
+        with torch.no_grad():
+            if learner.model_ready and learner.online is not None:
+                z, act = torch.from_numpy(x)[None], torch.tensor([a])
+                m = float(expected_reward(learner.online.model, z, act)[0])
+            q = learner.agent.q(torch.from_numpy(x)[None])[0].tolist()
+        chosen.append((int(learner.agent.greedy(x)[0]) == a, x, m, q))
+        return a
+
+    def log_step(state, action, out):
+        logged.append((state, action, float(out[1])))
+
+    solve = hooked_learn(s, v, bank, log_step, log_choice)
+    return [Step(*a, *b) for a, b in zip(logged, chosen, strict=True)], solve
 
 
 def main(seeds: list[int], decay: int | None, show: bool) -> None:

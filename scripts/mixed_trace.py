@@ -31,15 +31,15 @@ from pathlib import Path
 import numpy as np
 import torch
 import yaml
+from mixed_failures import hooked_learn
 
 import wmhri.dyna as dyna
-import wmhri.env as env
 from stages._shared import load_vae_and_bank
 from wmhri.controller import Transitions
 from wmhri.floor import WINDOW, Oracle
 from wmhri.imagination import expected_reward, rollout
-from wmhri.learn import Settings, from_params, learn
-from wmhri.runtime import seed_everything, set_threads
+from wmhri.learn import Settings, from_params
+from wmhri.runtime import set_threads
 from wmhri.task import N_ACTIONS, N_STATES, REWARD_WRONG
 
 
@@ -117,27 +117,19 @@ def seek(learner, x) -> int:
 def traced(s: Settings, v, bank, use_seek: bool) -> dict:
     """One mixed run with the env's true state and C's greedy choice logged."""
     logged, greedy = [], []
-    step, choose = env.HRIPickPlaceEnv.step, dyna._EnvLearner.choose
 
-    def logging_step(self, action):
-        state, out = self._state, step(self, action)
-        logged.append((state, int(action), float(out[1]), bool(out[2] or out[3])))
-        return out
+    def log_step(state, action, out):
+        logged.append((state, action, float(out[1]), bool(out[2] or out[3])))
 
-    def logging_choose(self, x, state, ep):
-        a = seek(self, x) if use_seek else choose(self, x, state, ep)
-        g = int(self.agent.greedy(np.asarray(x, np.float32).ravel())[0])
-        if self.explore in dyna.AVOIDS:
-            g = dyna.avoiding_failures(self.agent, x, g)
+    def log_choice(learner, x, state, ep, choose):
+        a = seek(learner, x) if use_seek else choose(learner, x, state, ep)
+        g = int(learner.agent.greedy(np.asarray(x, np.float32).ravel())[0])
+        if learner.explore in dyna.AVOIDS:
+            g = dyna.avoiding_failures(learner.agent, x, g)
         greedy.append(a == g)
         return a
 
-    env.HRIPickPlaceEnv.step, dyna._EnvLearner.choose = logging_step, logging_choose
-    try:
-        run = learn(s, v, bank, seed_everything(s.seed), torch.device("cpu"))
-    finally:
-        env.HRIPickPlaceEnv.step, dyna._EnvLearner.choose = step, choose
-    solve = run.summary(s)["episodes_to_solve"] or s.episodes
+    solve = hooked_learn(s, v, bank, log_step, log_choice)
     return {"seed": s.seed, "episodes_to_solve": solve, **classify(logged, greedy, solve)}
 
 

@@ -2,6 +2,7 @@
 scripts/latent_neighbourhoods.py's recall and purity, on constructed cases."""
 
 import runpy
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ import torch
 from wmhri.controller import ReplayBuffer
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "scripts"))  # the script imports its sibling, as when run
 TRACE = runpy.run_path(str(ROOT / "scripts" / "mixed_trace.py"))
 NEAR = runpy.run_path(str(ROOT / "scripts" / "latent_neighbourhoods.py"))
 
