@@ -91,7 +91,7 @@ stages:
       --epochs ${vae.epochs}
       --batch-size ${vae.batch_size} --lr ${vae.lr} --min-probe ${vae.min_probe} --seed ${seed}
       --rounds ${vae.rounds} --round-episodes ${vae.round_episodes}
-      --round-epsilon-floor ${vae.round_epsilon_floor}
+      --round-epsilon-floor ${vae.round_epsilon_floor} --copies ${vae.copies}
     deps:
       - data/images.h5
       - stages/_options.py

@@ -29,6 +29,7 @@ vae:  # train-vae
   #   predecessor's latents taught (train-vae --rounds)
   round_episodes: 1000  # --rounds: real episodes each later round plays
   round_epsilon_floor: 0.3  # --rounds: the round's DQN keeps this exploration
+  copies: 0  # jittered copies V also reads each image through, averaged (test-time augmentation)
 
 collect:  # collect: label-free, the paper's recipe (transitions of a Q-learning run)
   episodes: 1000

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Annotated, NamedTuple
 
@@ -94,6 +95,14 @@ def command(
             "--epsilon-floor), so it still tries wrong actions in the rare states."
         ),
     ] = 0.3,
+    copies: Annotated[
+        int,
+        typer.Option(
+            help="Read every image (for the probe and every later stage) as the mean of V's "
+            "latent over it and this many fixed jittered copies (augment.py's jitter, which the "
+            "augmenting objectives train on); 0: the image alone. Training is unchanged."
+        ),
+    ] = D.copies,
     epochs: Annotated[int, typer.Option(help="Training epochs.")] = 60,
     batch_size: Annotated[int, typer.Option(help="Minibatch size.")] = 32,
     lr: Annotated[float, typer.Option(help="Adam learning rate.")] = 1e-3,
@@ -117,7 +126,7 @@ def command(
 ) -> None:
     """Train the convolutional VAE (V) that maps scenes to a small latent."""
     check_options("vae", latent=latent, beta=beta, epochs=epochs, batch_size=batch_size, lr=lr)
-    check_options("vae", min_probe=min_probe, head_batch=head_batch, balance=balance)
+    check_options("vae", min_probe=min_probe, head_batch=head_batch, balance=balance, copies=copies)
     rounds_cfg = Rounds(rounds, round_episodes, round_epsilon_floor)
     _check_play(objective, interact, rounds_cfg, seed)
     dev = resolve_device(device)
@@ -134,7 +143,7 @@ def command(
     play = _play(objective, train_bank, interact, seed)
     fit_cfg = FitConfig(epochs, batch_size, lr)
     vae, curve, play, history = _fit_rounds(
-        rounds_cfg, cfg, fit_cfg, train_bank, x[val], s[val], gen, dev, play, seed
+        rounds_cfg, cfg, fit_cfg, train_bank, x[val], s[val], gen, dev, play, seed, copies
     )
     predicted = probe_predictions(vae, x[val], x[train], s[train])
     report = validation_metrics(vae, x[val], s[val], predicted)
@@ -147,7 +156,7 @@ def command(
     if health["warning"] and strict:
         raise WmhriError(f"train-vae --strict: {health['warning']}; nothing written")
     params = dict(latent=latent, interact=interact, epochs=epochs, batch_size=batch_size, lr=lr)
-    params |= shape | rounds_cfg.params() | dict(seed=seed)
+    params |= shape | rounds_cfg.params() | dict(copies=copies, seed=seed)
     inputs, attrs = {"images": images}, {"health": health, "task": task}
     checkpoints.save(
         out, "vae", vae, {"loss_curve": curve}, params=params, inputs=inputs, attrs=attrs
@@ -202,12 +211,16 @@ def _check_play(objective: str, interact: int, rounds: Rounds, seed: int) -> Non
                          "give a predictive one (e.g. --objective multistep-free)")  # fmt: skip
 
 
-def _fit_rounds(rounds: Rounds, cfg, fit_cfg, bank: ImageBank, val_x, val_s, gen, dev, play, seed):
+def _fit_rounds(
+    rounds: Rounds, cfg, fit_cfg, bank: ImageBank, val_x, val_s, gen, dev, play, seed, copies=0
+):
     """Train V `rounds.n` times, from scratch each time: after each round but the last, the
     round's V lets collect's DQN play `rounds.episodes` episodes on the training images
     (`learned_transitions`, label-free; round 2's is `collect --seed SEED`'s), added to the
     play the next V learns from. Returns the last V, its loss curve, all the play, and each
-    round's validation metrics (the labels score the rounds, never train them)."""
+    round's validation metrics (the labels score the rounds, never train them). The last V
+    reads images through `copies` jittered copies (vision.encode); the rounds' play reads
+    each image alone, as V trained."""
     scores = []
     for r in range(rounds.n):
         vae, curve = train_vae(cfg, fit_cfg, bank.images, val_x, gen, dev, play)
@@ -223,6 +236,7 @@ def _fit_rounds(rounds: Rounds, cfg, fit_cfg, bank: ImageBank, val_x, val_s, gen
                 vae, bank, rounds.episodes, seed + r, rounds.epsilon_floor, dev, bar=bar
             )
             play = {k: np.concatenate([play[k], more[k]]) for k in play}
+    vae.cfg = replace(vae.cfg, copies=copies)  # how V reads images from here on
     return vae, curve, play, ({"rounds": scores} if scores else {})
 
 

@@ -113,3 +113,28 @@ def test_probe_confusions_names_the_most_confused_pair():
     assert pairs and {pairs[0][0], pairs[0][1]} == {0, 1}
     assert 0 < pairs[0][2] <= 1
     assert all(t in (0, 1) and p in (0, 1) for t, p, _ in pairs)
+
+
+def test_fixed_views_are_the_same_every_call_and_differ_from_each_other():
+    """fixed_views draws from its own seed: the same K changes every call, whatever the
+    global generator did, and the first K of a longer list (so K = 8 extends K = 4)."""
+    from wmhri.augment import apply_jitter, fixed_views
+
+    a = fixed_views(4)
+    torch.rand(10)
+    b, longer = fixed_views(4), fixed_views(8)
+    for field in ("scale", "shift", "gain", "contrast"):
+        assert torch.equal(getattr(a, field), getattr(b, field))
+        assert torch.equal(getattr(a, field), getattr(longer, field)[:4])
+    x = _images(n=1).repeat(4, 1, 1, 1)
+    moved = apply_jitter(x, a).flatten(1)
+    assert len({round(float(d), 6) for d in (moved - x.flatten(1)).mean(1)}) == 4
+
+
+def test_augment_is_draw_jitter_then_apply_jitter():
+    from wmhri.augment import apply_jitter, draw_jitter
+
+    x = _images()
+    a = augment(x, torch.Generator().manual_seed(5))
+    b = apply_jitter(x, draw_jitter(len(x), torch.Generator().manual_seed(5)))
+    assert torch.equal(a, b)

@@ -130,6 +130,7 @@ def test_options_out_of_range(cli, chain, tmp_path):
     for args, needle in [
         (("train-mdn", "--components", "0"), "--components"),
         (("train-vae", "--latent", "-1"), "--latent"),
+        (("train-vae", "--copies", "-1"), "--copies"),
         (("collect", "--episodes", "-1"), "--episodes"),
         (("train-mdn", "--dropout", "1.5"), "--dropout"),
         (("train-mdn", "--balance", "1.5"), "--balance"),
@@ -426,6 +427,31 @@ def test_v_in_rounds_learns_from_the_play_its_first_round_taught(cli, tiny_bank,
     assert "Traceback" not in r.stderr and not (tmp_path / "v2.h5").exists()
     r = cli(*args, "--rounds", "0", "--out", tmp_path / "v3.h5")
     assert r.exit_code == 2 and "--rounds must be >= 1" in r.stderr
+
+
+def test_copies_change_how_v_reads_not_how_it_trains(cli, tiny_bank, tmp_path):
+    """train-vae --copies 3 trains the very V that --copies 0 trains (same seed, same
+    weights), saves it reading images through 3 fixed jittered copies, and scores its probe
+    and health check that way: the probe in the metrics is the copied V's."""
+    from wmhri.env import ImageBank
+    from wmhri.vision import probe_predictions
+
+    base = ("train-vae", "--images", tiny_bank, "--epochs", "1", "--plots", tmp_path)
+    for k in (0, 3):
+        r = cli(*base, "--copies", k, "--out", tmp_path / f"v{k}.h5",
+                "--metrics", tmp_path / f"v{k}.json")  # fmt: skip
+        assert r.exit_code == 0, r.stderr
+    (plain, _), (copied, art) = load_vae(tmp_path / "v0.h5"), load_vae(tmp_path / "v3.h5")
+    assert plain.cfg.copies == 0 and copied.cfg.copies == 3 and art.params["copies"] == 3
+    for (name, a), b in zip(plain.state_dict().items(), copied.state_dict().values(), strict=True):
+        assert torch.equal(a, b), name
+    train, val = ImageBank.load(tiny_bank, split=0), ImageBank.load(tiny_bank, split=1)
+    for k, vae in ((0, plain), (3, copied)):
+        probe = probe_predictions(vae, val.images, train.images, train.states) == val.states
+        metrics = json.loads((tmp_path / f"v{k}.json").read_text())
+        assert metrics["probe_accuracy"] == pytest.approx(float(probe.mean()))
+    m0, m3 = (json.loads((tmp_path / f"v{k}.json").read_text()) for k in (0, 3))
+    assert m0["kl"] != m3["kl"]  # the copies were read, not ignored
 
 
 def test_learned_play_is_collects_play(cli, chain, tmp_path):

@@ -26,6 +26,46 @@ class AugmentConfig:
     contrast: float = 0.25  # distance from the image's mean scaled by 1 +/- this
 
 
+@dataclass(frozen=True)
+class Jitter:
+    """One draw of augment's random changes for n images (each field's first axis is n)."""
+
+    scale: torch.Tensor  # (n,) zoom
+    shift: torch.Tensor  # (n, 2) translation in normalised coordinates
+    gain: torch.Tensor  # (n, 3, 1, 1) brightness times each channel's colour
+    contrast: torch.Tensor  # (n, 1, 1, 1)
+
+    def take(self, index: torch.Tensor) -> Jitter:
+        """The changes of rows `index` (so one view can be repeated over a batch)."""
+        return Jitter(self.scale[index], self.shift[index], self.gain[index], self.contrast[index])
+
+
+def draw_jitter(n: int, gen: torch.Generator, cfg: AugmentConfig = AugmentConfig()) -> Jitter:
+    """n draws of the changes, from `gen` (on the CPU, so a seed gives the same on any device)."""
+
+    def uniform(*shape: int) -> torch.Tensor:  # in [-1, 1]
+        return torch.rand(*shape, generator=gen) * 2 - 1
+
+    scale = 1 + cfg.zoom * uniform(n)
+    shift = 2 * cfg.shift * uniform(n, 2)  # normalised coordinates span 2
+    gain = (1 + cfg.brightness * uniform(n, 1, 1, 1)) * (1 + cfg.colour * uniform(n, 3, 1, 1))
+    return Jitter(scale, shift, gain, 1 + cfg.contrast * uniform(n, 1, 1, 1))
+
+
+def apply_jitter(x: torch.Tensor, jitter: Jitter) -> torch.Tensor:
+    """x (B, 3, H, W) in [0, 1] changed by `jitter` (B rows): same shape, dtype and device.
+    Borders are filled by replicating the edge."""
+    b = len(x)
+    theta = torch.zeros(b, 2, 3, device=x.device, dtype=x.dtype)
+    theta[:, 0, 0] = theta[:, 1, 1] = 1 / jitter.scale.to(x.device, x.dtype)  # zoom in by scale
+    theta[:, :, 2] = jitter.shift.to(x.device, x.dtype)
+    grid = F.affine_grid(theta, list(x.shape), align_corners=False)
+    moved = F.grid_sample(x, grid, mode="bilinear", padding_mode="border", align_corners=False)
+    mean = moved.mean(dim=(1, 2, 3), keepdim=True)  # (B, 1, 1, 1)
+    contrast = jitter.contrast.to(x.device, x.dtype)
+    return ((moved - mean) * contrast + mean).mul(jitter.gain.to(x.device, x.dtype)).clamp(0, 1)
+
+
 def augment(
     x: torch.Tensor, gen: torch.Generator, cfg: AugmentConfig = AugmentConfig()
 ) -> torch.Tensor:
@@ -34,18 +74,21 @@ def augment(
     Same shape, dtype and device as `x`; the random numbers come from `gen` (on the CPU, so
     a seed gives the same copies on any device). Borders are filled by replicating the edge.
     """
-    b = len(x)
+    return apply_jitter(x, draw_jitter(len(x), gen, cfg))
 
-    def uniform(*shape: int) -> torch.Tensor:  # in [-1, 1]
-        return (torch.rand(*shape, generator=gen) * 2 - 1).to(x.device, x.dtype)
 
-    scale = 1 + cfg.zoom * uniform(b)  # (B,)
-    theta = torch.zeros(b, 2, 3, device=x.device, dtype=x.dtype)
-    theta[:, 0, 0] = theta[:, 1, 1] = 1 / scale  # output -> input coordinates: zoom in by scale
-    theta[:, :, 2] = 2 * cfg.shift * uniform(b, 2)  # normalised coordinates span 2
-    grid = F.affine_grid(theta, list(x.shape), align_corners=False)
-    moved = F.grid_sample(x, grid, mode="bilinear", padding_mode="border", align_corners=False)
-    gain = (1 + cfg.brightness * uniform(b, 1, 1, 1)) * (1 + cfg.colour * uniform(b, 3, 1, 1))
-    contrast = 1 + cfg.contrast * uniform(b, 1, 1, 1)
-    mean = moved.mean(dim=(1, 2, 3), keepdim=True)  # (B, 1, 1, 1)
-    return ((moved - mean) * contrast + mean).mul(gain).clamp(0, 1)
+VIEW_SEED = 0  # the generator of every V's fixed views (fixed_views)
+
+
+def fixed_views(k: int, cfg: AugmentConfig = AugmentConfig()) -> Jitter:
+    """The k changes a V with `views: k` reads every image through: drawn once from
+    VIEW_SEED, the same for every image, batch and V, so an image's latent never depends on
+    which batch it came in or on a generator's state. Drawn one view at a time, so the first
+    k of a longer list are these k."""
+    gen = torch.Generator().manual_seed(VIEW_SEED)
+    rows = [draw_jitter(1, gen, cfg) for _ in range(k)]
+    fields = ("scale", "shift", "gain", "contrast")
+    empty = draw_jitter(0, gen, cfg)
+    return Jitter(
+        *(torch.cat([getattr(r, f) for r in rows] or [getattr(empty, f)]) for f in fields)
+    )

@@ -77,6 +77,7 @@ SCHEMA: dict[str, Any] = {
         "rounds": (int, 1, None),
         "round_episodes": (int, 1, None),
         "round_epsilon_floor": (float, 0.0, 1.0),
+        "copies": (int, 0, 64),
     },
     "collect": {
         "episodes": (int, 1, None),

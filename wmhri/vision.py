@@ -11,7 +11,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from wmhri import checkpoints
-from wmhri.augment import augment
+from wmhri.augment import apply_jitter, augment, fixed_views
 from wmhri.runtime import device_of
 from wmhri.task import N_ACTIONS, REWARD_VALUES
 from wmhri.training import Batch, FitConfig, class_weights, fit
@@ -39,6 +39,7 @@ class VAEConfig:
     head_hidden: int = 64  # predictive: hidden units of the heads on (z, action)
     head_batch: int = 128  # predictive: transitions (and step pairs) per minibatch of images
     balance: float = 0.0  # predictive: reward classes weighted by frequency ** -balance
+    copies: int = 0  # reading: also encode this many fixed jittered copies and average (encode)
 
 
 def _mlp(n_in: int, width: int, n_out: int) -> nn.Module:
@@ -175,18 +176,36 @@ def to_images(x: torch.Tensor) -> np.ndarray:
 
 @torch.inference_mode()
 def encode(vae: VAE, images: np.ndarray, batch_size: int = 512) -> tuple[np.ndarray, np.ndarray]:
-    """Batched, no-grad encoding: uint8 images (N, H, W, 3) -> mu, logvar (N, D) float32."""
+    """Batched, no-grad encoding: uint8 images (N, H, W, 3) -> mu, logvar (N, D) float32.
+
+    A V with `copies: K` reads each image as the mean of its latent means (and log-variances)
+    over the image and K jittered copies of it (test-time augmentation with augment.py's
+    jitter, which the augmenting objectives train V on). The copies are augment.fixed_views,
+    the same K changes for every image, so a latent never depends on the batch or a seed.
+    """
     vae.eval()
+    views = fixed_views(vae.cfg.copies) if vae.cfg.copies else None
+    step = max(1, batch_size // (1 + vae.cfg.copies))
     mus, logvars = [], []
-    for start in range(0, len(images), batch_size):
-        x = to_tensor(images[start : start + batch_size]).to(device_of(vae))
-        mu, logvar = (t.cpu() for t in vae.encode(x))
+    for start in range(0, len(images), step):
+        x = to_tensor(images[start : start + step]).to(device_of(vae))
+        mu, logvar = (t.cpu() for t in _read(vae, x, views))
         mus.append(mu)
         logvars.append(logvar)
     if not mus:
         empty = np.zeros((0, vae.cfg.latent), np.float32)
         return empty, empty.copy()
     return torch.cat(mus).numpy(), torch.cat(logvars).numpy()
+
+
+def _read(vae: VAE, x: torch.Tensor, views) -> tuple[torch.Tensor, torch.Tensor]:
+    """V's mu and logvar of x (B, 3, H, W), averaged over x and its fixed `views` (Jitter)."""
+    if views is None:
+        return vae.encode(x)
+    k, b = len(views.scale), len(x)
+    copies = apply_jitter(x.repeat(k, 1, 1, 1), views.take(torch.arange(k).repeat_interleave(b)))
+    mu, logvar = vae.encode(torch.cat([x, copies]))
+    return mu.view(k + 1, b, -1).mean(0), logvar.view(k + 1, b, -1).mean(0)
 
 
 @torch.inference_mode()
