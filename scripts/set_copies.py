@@ -1,7 +1,8 @@
 """A copy of a trained V that reads every image through K fixed jittered copies, as
 `train-vae --copies K` would have saved it, without training it again (V's weights, loss
-curve, health record and provenance are kept; its config and params say copies K). For
-trying test-time copies on a V that took long to train, such as the photo recipe's.
+curve, health record and provenance are kept, so the health record's probe is still the
+one read without copies; its config and params say copies K). For trying test-time copies
+on a V that took long to train, such as the photo recipe's.
 
     .venv/bin/python scripts/set_copies.py VAE K OUT
 """

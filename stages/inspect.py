@@ -29,6 +29,9 @@ def command(file: Annotated[Path, typer.Argument(help="A wmhri HDF5 artefact.")]
             f"input {item.get('role', '')}",
             f"{item.get('path')}  sha256 {str(item.get('sha256'))[:12]}",
         )
+    copies = (attrs.get("config") or {}).get("copies") if attrs.get("kind") == "vae" else None
+    if copies:  # V reads images through test-time copies (vae.copies)
+        meta.add_row("reads", f"each image and {copies} fixed jittered copies, averaged")
     health = attrs.get("health")
     if isinstance(health, dict):  # V's health check (train-vae)
         meta.add_row("state probe", f"{health.get('probe_accuracy', float('nan')):.1%}")

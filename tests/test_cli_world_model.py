@@ -452,6 +452,9 @@ def test_copies_change_how_v_reads_not_how_it_trains(cli, tiny_bank, tmp_path):
         assert metrics["probe_accuracy"] == pytest.approx(float(probe.mean()))
     m0, m3 = (json.loads((tmp_path / f"v{k}.json").read_text()) for k in (0, 3))
     assert m0["kl"] != m3["kl"]  # the copies were read, not ignored
+    shown = cli("inspect", tmp_path / "v3.h5")
+    assert shown.exit_code == 0 and "each image and 3 fixed jittered copies" in shown.output
+    assert "jittered copies" not in cli("inspect", tmp_path / "v0.h5").output
 
 
 def test_learned_play_is_collects_play(cli, chain, tmp_path):

@@ -81,7 +81,7 @@ VIEW_SEED = 0  # the generator of every V's fixed views (fixed_views)
 
 
 def fixed_views(k: int, cfg: AugmentConfig = AugmentConfig()) -> Jitter:
-    """The k changes a V with `views: k` reads every image through: drawn once from
+    """The k changes a V with `copies: k` reads every image through: drawn once from
     VIEW_SEED, the same for every image, batch and V, so an image's latent never depends on
     which batch it came in or on a generator's state. Drawn one view at a time, so the first
     k of a longer list are these k."""
