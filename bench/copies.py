@@ -9,11 +9,11 @@ a bank (collect, the controllers, evaluate) pays this once per bank it encodes.
 
 from __future__ import annotations
 
-import statistics
 import sys
 import time
 from dataclasses import replace
 
+from bench import print_ratio_table
 from wmhri.env import ImageBank
 from wmhri.runtime import set_threads
 from wmhri.vision import encode, load_vae
@@ -33,12 +33,8 @@ def main() -> None:
             encode(vae, images)
             times[k].append(time.perf_counter() - start)
             print(f"round {r + 1} copies {k}: {times[k][-1]:.2f} s", flush=True)
-    base = statistics.median(times[ks[0]])
-    print(f"\n| copies | encode {len(images)} images (median of {rounds}) | × copies {ks[0]} |")
-    print("| --- | --- | --- |")
-    for k, got in times.items():
-        med = statistics.median(got)
-        print(f"| {k} | {med:.2f} s | {med / base:.2f} |")
+    named = {f"copies {k}": t for k, t in times.items()}
+    print_ratio_table(named, f"encode {len(images)} images", f"copies {ks[0]}")
 
 
 if __name__ == "__main__":

@@ -9,13 +9,13 @@ objectives' time includes their random-action play (2,000 episodes, as the ablat
 
 from __future__ import annotations
 
-import statistics
 import sys
 import time
 
 import numpy as np
 import torch
 
+from bench import print_ratio_table
 from wmhri.env import ImageBank
 from wmhri.explore import random_transitions
 from wmhri.runtime import set_threads
@@ -47,12 +47,8 @@ def main() -> None:
         for objective in order:
             times[objective].append(seconds(objective, bank.images, bank.states, val, epochs))
             print(f"round {r + 1} {objective}: {times[objective][-1]:.1f} s", flush=True)
-    base = statistics.median(times["reconstruct"])
-    print(f"\n| objective | train-vae, {epochs} epochs (median of {rounds}) | × reconstruct |")
-    print("| --- | --- | --- |")
-    for objective, got in times.items():
-        med = statistics.median(got)
-        print(f"| `{objective}` | {med:.1f} s | {med / base:.2f} |")
+    named = {f"`{o}`": t for o, t in times.items()}
+    print_ratio_table(named, f"train-vae, {epochs} epochs", "`reconstruct`", ".1f")
 
 
 if __name__ == "__main__":
