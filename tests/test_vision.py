@@ -1,3 +1,6 @@
+import json
+
+import h5py
 import numpy as np
 import torch
 
@@ -98,15 +101,11 @@ def test_copies_do_not_depend_on_the_batch_or_a_seed():
 
 def test_an_older_v_without_copies_loads_as_reading_the_image_alone(tmp_path):
     """A V saved before `copies` existed (no such field in its config) reads images alone."""
-    import h5py
-
     vae = VAE(VAEConfig(latent=3, size=32))
     path = checkpoints.save(
         tmp_path / "vae.h5", "vae", vae, {"loss_curve": np.zeros((1, 3), np.float32)},
         params={}, inputs={},
     )  # fmt: skip
-    import json
-
     with h5py.File(path, "r+") as f:
         cfg = json.loads(f.attrs["config"])
         del cfg["copies"]
